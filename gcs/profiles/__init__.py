@@ -1,0 +1,1 @@
+"""Built-in ascent profiles (TOML), loaded by name: ``--profile paper``."""

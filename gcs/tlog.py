@@ -1,0 +1,85 @@
+"""Telemetry logs (.tlog): every frame received and sent, as MAVProxy/QGC write them.
+
+Record = big-endian uint64 µs since the Unix epoch + the raw MAVLink frame
+(``msg.get_msgbuf()``). pymavlink's ``mavutil.mavlink_connection(path)`` and
+mavlogdump read it (custom messages once the airship dialect is loaded).
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+from typing import Iterator
+
+from mavlink_dialect import mavlink
+
+_STAMP = struct.Struct(">Q")
+
+
+class TlogWriter:
+    """Append frames with wall-clock stamps; flushes at least every ``flush_period_s``."""
+
+    def __init__(self, path: Path, clock, *, flush_period_s: float = 0.5):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.clock = clock
+        self.flush_period_s = flush_period_s
+        self._f = open(self.path, "ab", buffering=1 << 20)
+        self._next_flush_s = clock.monotonic_s() + flush_period_s
+        self.frames = 0
+
+    def record(self, buf: bytes, direction: str = "in") -> None:
+        self._f.write(_STAMP.pack(self.clock.epoch_us()) + bytes(buf))
+        self.frames += 1
+
+    def tick(self, now_s: float) -> None:
+        if now_s >= self._next_flush_s:
+            self._next_flush_s = now_s + self.flush_period_s
+            self._f.flush()
+
+    def close(self) -> None:
+        if not self._f.closed:
+            self._f.close()
+
+
+def attach(link, writer: TlogWriter) -> None:
+    """Record everything ``link`` sends and receives (chains an existing on_bytes hook)."""
+    prev = getattr(link, "on_bytes", None)
+    if prev is None:
+        link.on_bytes = writer.record
+    else:
+        def both(buf, direction):
+            prev(buf, direction)
+            writer.record(buf, direction)
+
+        link.on_bytes = both
+
+
+def _frame_len(buf: bytes, i: int) -> int:
+    magic = buf[i]
+    if magic == 0xFD:  # MAVLink 2: 10-byte header, payload, crc, optional 13-byte signature
+        return 12 + buf[i + 1] + (13 if buf[i + 2] & 0x01 else 0)
+    if magic == 0xFE:  # MAVLink 1
+        return 8 + buf[i + 1]
+    return -1
+
+
+def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
+    """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
+    data = Path(path).read_bytes()
+    mav = mavlink.MAVLink(None)
+    mav.robust_parsing = True
+    i, n = 0, len(data)
+    while i + 8 < n:
+        (t_us,) = _STAMP.unpack_from(data, i)
+        j = i + 8
+        ln = _frame_len(data, j) if j < n else -1
+        if ln < 0 or j + ln > n:
+            break  # truncated tail (log still being written) or garbage
+        try:
+            msg = mav.decode(bytearray(data[j : j + ln]))
+        except mavlink.MAVError:
+            msg = None
+        if msg is not None:
+            yield t_us, msg
+        i = j + ln

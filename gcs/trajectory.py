@@ -1,0 +1,129 @@
+"""Ascent profiles (altitude/climb-speed segments) from TOML, CSV or a name, and their mission form.
+
+Mission form per CONTRACTS.md: each segment is the pair
+``MAV_CMD_DO_CHANGE_SPEED(param1=2 climb, param2=v)`` then
+``MAV_CMD_NAV_WAYPOINT(frame GLOBAL_RELATIVE_ALT_INT, z=top altitude)``, seq from 0.
+The paper's profile (§4.1.2, eq 35-37 with v_r = 0.5 m/s) is 0.5 m/s to 7 km,
+then 2 v_r = 1.0 m/s to 20 km; the vehicle shapes the transitions.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from gcs.mission import MissionItem
+from mavlink_dialect import mavlink
+
+SPEED_TYPE_CLIMB = 2
+
+
+class ProfileError(ValueError):
+    """Bad profile file; one line for the user."""
+
+
+@dataclass(frozen=True)
+class Segment:
+    top_altitude_m: float
+    climb_mps: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    segments: tuple[Segment, ...]
+
+    @property
+    def ceiling_m(self) -> float:
+        return self.segments[-1].top_altitude_m
+
+    def validate(self) -> "Profile":
+        if not self.segments:
+            raise ProfileError(f"profile {self.name!r}: no segments")
+        prev = 0.0
+        for s in self.segments:
+            if not s.top_altitude_m > prev:
+                raise ProfileError(f"profile {self.name!r}: altitudes must increase ({s.top_altitude_m:g} after {prev:g})")
+            if not s.climb_mps > 0:
+                raise ProfileError(f"profile {self.name!r}: climb speed must be > 0 (got {s.climb_mps:g})")
+            prev = s.top_altitude_m
+        return self
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("gcs.profiles").iterdir() if p.name.endswith(".toml"))
+
+
+def load_profile(spec: str | Path) -> Profile:
+    """A file path (.toml / .csv) or a built-in name such as ``paper``."""
+    path = Path(spec)
+    if not path.exists():
+        name = str(spec)
+        res = resources.files("gcs.profiles") / f"{name}.toml"
+        if not res.is_file():
+            raise ProfileError(f"no profile file or built-in profile {name!r} (built-ins: {', '.join(builtin_names())})")
+        return parse_toml(res.read_text(), name)
+    text = path.read_text()
+    if path.suffix.lower() == ".csv":
+        return parse_csv(text, path.stem)
+    return parse_toml(text, path.stem)
+
+
+def parse_toml(text: str, default_name: str) -> Profile:
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProfileError(f"{default_name}: {exc}") from None
+    rows = doc.get("segment") or doc.get("segments") or []
+    try:
+        segs = tuple(Segment(float(r["top_altitude_m"]), float(r["climb_mps"])) for r in rows)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ProfileError(f"{default_name}: each [[segment]] needs top_altitude_m and climb_mps ({exc})") from None
+    return Profile(str(doc.get("name", default_name)), segs).validate()
+
+
+def parse_csv(text: str, name: str) -> Profile:
+    """Columns top_altitude_m,climb_mps (header optional; '#' lines are comments)."""
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    segs = []
+    for i, row in enumerate(csv.reader(io.StringIO("\n".join(lines)))):
+        try:
+            segs.append(Segment(float(row[0]), float(row[1])))
+        except (ValueError, IndexError):
+            if i == 0:
+                continue  # header
+            raise ProfileError(f"{name}: bad CSV row {row!r}") from None
+    return Profile(name, tuple(segs)).validate()
+
+
+def to_mission(profile: Profile) -> list[MissionItem]:
+    items = []
+    for s in profile.segments:
+        items.append(
+            MissionItem(mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_FRAME_MISSION, SPEED_TYPE_CLIMB, s.climb_mps, -1.0)
+        )
+        items.append(
+            MissionItem(mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, z=s.top_altitude_m)
+        )
+    return items
+
+
+def from_mission(items: list[MissionItem], name: str = "downloaded") -> Profile:
+    segs, speed = [], None
+    for it in items:
+        if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            speed = it.param2
+        elif it.command == mavlink.MAV_CMD_NAV_WAYPOINT and speed is not None:
+            segs.append(Segment(float(it.z), float(speed)))
+    return Profile(name, tuple(segs))
+
+
+def to_toml(profile: Profile) -> str:
+    out = [f'name = "{profile.name}"', ""]
+    for s in profile.segments:
+        out += ["[[segment]]", f"top_altitude_m = {s.top_altitude_m:g}", f"climb_mps = {s.climb_mps:g}", ""]
+    return "\n".join(out)

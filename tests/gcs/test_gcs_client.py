@@ -1,0 +1,147 @@
+"""issue #5 §1: the GCS Vehicle client against a scripted fake vehicle (protocols, retries, signing, gaps)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gcs import mission
+from gcs import trajectory as profiles
+from gcs.client import ClientError, load_signing_key
+from gcs.linkstats import SequenceTracker
+from mavlink_dialect import mavlink
+
+
+def test_heartbeat_learns_target(client, make_vehicle):
+    make_vehicle()
+    hb = client.wait_heartbeat(5)
+    assert hb.type == mavlink.MAV_TYPE_AIRSHIP
+    assert (client.target_system, client.target_component) == (1, 1)
+
+
+def test_gcs_sends_heartbeats(client, make_vehicle, gcs_link):
+    v = make_vehicle()
+    client.wait_heartbeat(5)
+    sent = []
+    gcs_link.on_bytes = lambda buf, d: sent.append((d, buf[7] if buf[0] == 0xFD else None))
+    client.wait_message(lambda m: False, 1.2)
+    hb_out = [b for d, b in sent if d == "out" and b == 0]
+    assert hb_out, "GCS must send HEARTBEAT at 1 Hz"
+
+
+def test_arm_takeoff_hold_and_denials(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    assert client.takeoff(1000).name == "DENIED"  # not armed
+    r = client.arm()
+    assert r.ok and r.attempts == 1
+    assert client.takeoff(1500).ok
+    assert client.hold().ok
+    assert client.set_climb_speed(99).name == "DENIED"
+    assert client.command_long(12345).name == "UNSUPPORTED"
+    assert client.arm(False).name == "DENIED"  # in flight
+
+
+def test_command_retries_until_ack(client, make_vehicle):
+    v = make_vehicle(drop_commands=2)
+    client.wait_heartbeat(5)
+    r = client.arm()
+    assert r.ok and r.attempts == 3
+    assert len(v.commands) == 3
+
+
+def test_command_gives_up_without_ack(client, make_vehicle):
+    make_vehicle(drop_commands=100)
+    client.wait_heartbeat(5)
+    r = client.arm()
+    assert not r.ok and r.name == "NO_ACK" and r.attempts == client.retries + 1
+
+
+def test_params_list_get_set(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    ps = client.param_list(timeout_s=5)
+    assert set(ps) >= {"ASC_CEIL_M", "DP_BAND_MIN", "CTL_RATE_HZ"}
+    assert client.param_get("DP_BAND_MAX").value == 600
+    ok, pv = client.param_set("ASC_CEIL_M", 18000)
+    assert ok and pv.value == 18000
+    ok, pv = client.param_set("ASC_CEIL_M", 1e9)  # out of range: refused, old value kept
+    assert not ok and pv.value == 18000
+    with pytest.raises(ClientError):
+        client.param_get("NO_SUCH_PARAM")
+
+
+def test_mission_upload_download_clear(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    prof = profiles.load_profile("paper")
+    mission.upload(client, profiles.to_mission(prof))
+    back = profiles.from_mission(mission.download(client))
+    assert back.segments == prof.segments
+    mission.clear(client)
+    assert mission.download(client) == []
+
+
+def test_mission_upload_survives_lost_items(client, make_vehicle):
+    make_vehicle(drop_mission_requests=2)
+    client.wait_heartbeat(5)
+    prof = profiles.load_profile("paper")
+    mission.upload(client, profiles.to_mission(prof), timeout_s=0.3)
+    assert profiles.from_mission(mission.download(client)).segments == prof.segments
+
+
+def test_mission_upload_refused(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    bad = profiles.Profile("bad", (profiles.Segment(30000, 1.0),))  # above the fake's ceiling limit
+    with pytest.raises(ClientError, match="INVALID_PARAM7"):
+        mission.upload(client, profiles.to_mission(bad))
+
+
+def test_message_interval(client, make_vehicle):
+    v = make_vehicle(speedup=50)
+    client.wait_heartbeat(5)
+    assert client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10).ok
+    assert v.intervals["ENVELOPE_STATUS"] == pytest.approx(0.1)
+    assert client.set_message_interval(99999 % 65536, 1).name == "DENIED"
+
+
+def test_signing_signs_outgoing(client, make_vehicle, tmp_path):
+    v = make_vehicle()
+    client.wait_heartbeat(5)
+    key_file = tmp_path / "key"
+    key_file.write_bytes(bytes(range(32)))
+    client.setup_signing(load_signing_key(key_file))
+    client.wait_message(lambda m: False, 0.2)
+    assert client.arm().ok
+    assert v.commands[-1] == (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, True)
+    # The vehicle now signs too, and we still parse it.
+    assert client.wait_heartbeat(3)
+
+
+def test_signing_key_length_checked(tmp_path):
+    p = tmp_path / "short"
+    p.write_bytes(b"x" * 16)
+    with pytest.raises(ClientError):
+        load_signing_key(p)
+    (tmp_path / "hex").write_text("ab" * 32 + "\n")
+    assert load_signing_key(tmp_path / "hex") == b"\xab" * 32
+
+
+def test_sequence_gaps_counted():
+    s = SequenceTracker()
+    for seq in [250, 251, 252, 255, 0, 1, 1, 5]:
+        s.update(1, 1, seq)
+    st = s.senders[(1, 1)]
+    assert st.lost == 2 + 3 and st.duplicates == 1 and st.received == 8
+    s.update(2, 1, 7)
+    assert s.report()["senders"]["2/1"]["lost"] == 0
+    assert 0 < s.quality < 1
+
+
+def test_no_loss_on_healthy_link(client, make_vehicle):
+    make_vehicle(speedup=200)
+    client.wait_heartbeat(5)
+    client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10)
+    client.wait_message(lambda m: False, 1.0)
+    assert client.seq.received > 100
+    assert client.seq.lost == 0
