@@ -1,0 +1,7 @@
+"""Vehicle side of the ground link (issue #4): identity, telemetry streams, PARAM,
+COMMAND, mission and signing services behind one :class:`GroundLink` per GCS URL."""
+
+from firmware_sim.services.link import GroundLink
+from firmware_sim.services.signing import SigningKeyError, load_signing_key
+
+__all__ = ["GroundLink", "SigningKeyError", "load_signing_key"]

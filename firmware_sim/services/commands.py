@@ -1,0 +1,221 @@
+"""COMMAND_LONG / COMMAND_INT with exactly one COMMAND_ACK per received request (issue #4 section 4).
+
+Retransmissions: a ground station that lost our ACK sends the command again,
+either as an exact copy (same ``confirmation``) or with ``confirmation`` + 1.
+Executing it twice would turn a lost ACK into a wrong answer (a second TAKEOFF is
+DENIED in ASCENT). So the last state-changing command of each source
+``(sysid, compid)`` is remembered with its parameters, confirmation and result:
+a request that repeats it - same command and parameters, same confirmation within
+``DUP_WINDOW_S`` or a higher confirmation within ``RETRY_WINDOW_S`` (monotonic
+clock) - is answered with the cached result and not executed again. Queries
+(REQUEST_MESSAGE, GET/SET_MESSAGE_INTERVAL, capabilities) have no side effects
+and are simply executed again. Either way every request gets one ACK.
+
+Results: ACCEPTED; DENIED when invalid in the current phase or out of range (with
+a STATUSTEXT saying why); UNSUPPORTED for commands this vehicle does not know.
+Commands addressed to another system/component are ignored (no ACK).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from typing import Callable
+
+from mavlink_dialect import mavlink
+
+M = mavlink
+log = logging.getLogger(__name__)
+
+DUP_WINDOW_S = 1.0
+RETRY_WINDOW_S = 10.0
+SPEED_TYPE_CLIMB = 2  # MAV_CMD_DO_CHANGE_SPEED param1
+ARM_MAGIC_FORCE = 21196
+
+
+@dataclasses.dataclass(frozen=True)
+class Request:
+    command: int
+    params: tuple  # p1..p7 (COMMAND_INT: x, y as floats, z as p7)
+    confirmation: int
+    src_system: int
+    src_component: int
+    is_int: bool
+    frame: int = 0
+
+
+@dataclasses.dataclass
+class _Cached:
+    request: Request
+    result: int
+    time_s: float
+
+
+def _nan_or_zero(x: float) -> bool:
+    return not math.isfinite(x) or x == 0.0
+
+
+class CommandService:
+    def __init__(self, gl):
+        self.gl = gl
+        self._last: dict[tuple[int, int], _Cached] = {}
+        v = gl.vehicle
+        # command -> (handler(req) -> (result, reason, after), has_side_effects)
+        self._handlers: dict[int, tuple[Callable, bool]] = {
+            M.MAV_CMD_COMPONENT_ARM_DISARM: (self._arm_disarm, True),
+            M.MAV_CMD_NAV_TAKEOFF: (self._takeoff, True),
+            M.MAV_CMD_MISSION_START: (lambda r: self._vehicle_call("Start", v.takeoff, None), True),
+            M.MAV_CMD_DO_CHANGE_SPEED: (self._change_speed, True),
+            M.MAV_CMD_NAV_LOITER_UNLIM: (lambda r: self._vehicle_call("Hold", v.hold), True),
+            M.MAV_CMD_AIRSHIP_SET_DP_TARGET: (self._dp_target, True),
+            M.MAV_CMD_AIRSHIP_ABORT: (lambda r: self._vehicle_call("Abort", v.abort), True),
+            M.MAV_CMD_SET_MESSAGE_INTERVAL: (self._set_interval, False),
+            M.MAV_CMD_GET_MESSAGE_INTERVAL: (self._get_interval, False),
+            M.MAV_CMD_REQUEST_MESSAGE: (self._request_message, False),
+            M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: (self._capabilities, False),
+        }
+
+    # --- entry ------------------------------------------------------------------------
+    def handle(self, msg) -> None:
+        if not self.gl.addressed_to_me(msg):
+            return
+        is_int = msg.get_type() == "COMMAND_INT"
+        if is_int:
+            params = (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z)
+            confirmation, frame = 0, msg.frame
+        else:
+            params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+            confirmation, frame = msg.confirmation, 0
+        req = Request(msg.command, params, confirmation, msg.get_srcSystem(), msg.get_srcComponent(), is_int, frame)
+        self.gl.stats["commands"] += 1
+        handler = self._handlers.get(req.command)
+        if handler is None:
+            self._ack(req, M.MAV_RESULT_UNSUPPORTED)
+            return
+        fn, side_effects = handler
+        now_s = self.gl.clock.monotonic_s()
+        source = (req.src_system, req.src_component)
+        if side_effects:
+            cached = self._last.get(source)
+            if cached is not None and self._is_repeat(cached, req, now_s):
+                self.gl.stats["commands_duplicate"] += 1
+                cached.time_s = now_s
+                cached.request = req
+                self._ack(req, cached.result)
+                return
+        try:
+            result, reason, after = fn(req)
+        except Exception:  # a bug in one handler must not kill the link; the GCS gets FAILED
+            log.exception("command %d failed", req.command)
+            result, reason, after = M.MAV_RESULT_FAILED, "internal error", None
+        if side_effects:
+            self._last[source] = _Cached(req, result, now_s)
+        if result != M.MAV_RESULT_ACCEPTED:
+            self.gl.stats["commands_rejected"] += 1
+            if reason:
+                self.gl.statustext(M.MAV_SEVERITY_WARNING, reason)
+        self._ack(req, result)
+        if after is not None:
+            after()
+
+    @staticmethod
+    def _is_repeat(cached: _Cached, req: Request, now_s: float) -> bool:
+        old = cached.request
+        same = (old.command, old.is_int, old.frame) == (req.command, req.is_int, req.frame) and all(
+            a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(old.params, req.params)
+        )
+        if not same:
+            return False
+        age = now_s - cached.time_s
+        if req.confirmation == old.confirmation:
+            return age < DUP_WINDOW_S
+        return req.confirmation > old.confirmation and age < RETRY_WINDOW_S
+
+    def _ack(self, req: Request, result: int) -> None:
+        self.gl.stats["acks"] += 1
+        self.gl.send(self.gl.mav.command_ack_encode(req.command, result, 0, 0, req.src_system, req.src_component))
+
+    # --- handlers: return (MAV_RESULT, reason for STATUSTEXT, callable to run after the ACK) -------
+    @staticmethod
+    def _vehicle_call(label: str, fn, *args):
+        ok, reason = fn(*args)
+        if ok:
+            return M.MAV_RESULT_ACCEPTED, "", None
+        return M.MAV_RESULT_DENIED, f"{label} denied: {reason}", None
+
+    def _param(self, name: str, default: float) -> float:
+        try:
+            return float(self.gl.vehicle.params.get(name))
+        except (KeyError, ValueError):
+            return default
+
+    def _arm_disarm(self, req: Request):
+        p1 = req.params[0]
+        v = self.gl.vehicle
+        if p1 == 1.0:
+            if v.armed:
+                return M.MAV_RESULT_ACCEPTED, "", None
+            if not self.gl.link_up:
+                return M.MAV_RESULT_DENIED, "Arm denied: no GCS heartbeat (link down)", None
+            return self._vehicle_call("Arm", v.arm)
+        if p1 == 0.0:
+            if not v.armed:
+                return M.MAV_RESULT_ACCEPTED, "", None
+            return self._vehicle_call("Disarm", v.disarm)
+        return M.MAV_RESULT_DENIED, f"Arm/disarm: param1 {p1} is neither 0 nor 1", None
+
+    def _takeoff(self, req: Request):
+        ceiling = req.params[6]
+        if _nan_or_zero(ceiling):
+            ceiling = None
+        else:
+            top = self._param("ASC_CEIL_MAX_M", math.inf)
+            if ceiling < 0 or ceiling > top:
+                return M.MAV_RESULT_DENIED, f"Takeoff denied: ceiling {ceiling:.0f} m outside 0..{top:.0f} m", None
+        return self._vehicle_call("Takeoff", self.gl.vehicle.takeoff, ceiling)
+
+    def _change_speed(self, req: Request):
+        speed_type, v_mps = req.params[0], req.params[1]
+        if speed_type != SPEED_TYPE_CLIMB:
+            return M.MAV_RESULT_DENIED, f"Change speed: speed type {speed_type:g} unsupported, use 2 (climb)", None
+        if v_mps == -1.0:
+            return M.MAV_RESULT_ACCEPTED, "", None  # -1 = no change
+        lo, hi = self._param("ASC_VMIN_MPS", 0.0), self._param("ASC_VMAX_MPS", math.inf)
+        if not math.isfinite(v_mps) or not lo <= v_mps <= hi:
+            return M.MAV_RESULT_DENIED, f"Change speed denied: {v_mps:g} m/s outside {lo:g}..{hi:g}", None
+        return self._vehicle_call("Change speed", self.gl.vehicle.set_climb_speed, v_mps)
+
+    def _dp_target(self, req: Request):
+        dp, tau = req.params[0], req.params[1]
+        if not math.isfinite(dp) or dp < 0:
+            return M.MAV_RESULT_DENIED, f"dP target denied: {dp:g} Pa invalid", None
+        if not math.isfinite(tau) or tau < 0:
+            return M.MAV_RESULT_DENIED, f"dP target denied: time constant {tau:g} s invalid", None
+        return self._vehicle_call("dP target", self.gl.vehicle.set_dp_target, dp, tau)
+
+    def _set_interval(self, req: Request):
+        msg_id = req.params[0]
+        if not math.isfinite(msg_id):
+            return M.MAV_RESULT_DENIED, "", None
+        result, reason = self.gl.streams.set_interval(int(msg_id), req.params[1])
+        return result, (f"Set interval: {reason}" if reason else ""), None
+
+    def _get_interval(self, req: Request):
+        msg_id = int(req.params[0]) if math.isfinite(req.params[0]) else -1
+        if msg_id < 0:
+            return M.MAV_RESULT_DENIED, "", None
+        interval = self.gl.streams.interval_us(msg_id)
+        return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.send(self.gl.mav.message_interval_encode(msg_id, interval))
+
+    def _request_message(self, req: Request):
+        msg_id = int(req.params[0]) if math.isfinite(req.params[0]) else -1
+        if not self.gl.streams.known(msg_id) or msg_id == M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP and not self._has_film_map():
+            return M.MAV_RESULT_DENIED, "", None  # probes for messages we do not have: no STATUSTEXT spam
+        return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.streams.send_once(msg_id)
+
+    def _has_film_map(self) -> bool:
+        return bool(getattr(self.gl.vehicle.telemetry(), "film_map_ck", None))
+
+    def _capabilities(self, req: Request):
+        return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.send(self.gl.autopilot_version())

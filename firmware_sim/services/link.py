@@ -1,0 +1,206 @@
+"""GroundLink: one vehicle-side MAVLink ground link (issue #4).
+
+``GroundLink(url, vehicle, ...)`` opens ``url`` with
+:func:`mavlink_dialect.transport.open_link` (default in the CLI:
+``udpout:127.0.0.1:14550``). The firmware calls ``service(time_us)`` every
+scheduler tick with SIM time; it reads whatever the GCS sent, answers it, and
+sends the streams that are due (rates in sim time, see ``streams``).
+
+Identity: HEARTBEAT (MAV_TYPE_AIRSHIP, MAV_AUTOPILOT_GENERIC, custom_mode =
+AIRSHIP_PHASE), AUTOPILOT_VERSION on request (MAVLINK2, PARAM_FLOAT,
+PARAM_ENCODE_C_CAST, COMMAND_INT, MISSION_INT), TIMESYNC answers (tc1 = sim time
+in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
+STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
+and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
+
+``link_up``: a HEARTBEAT from a peer arrived within the last ``LINK_SIM_S`` of sim
+time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
+second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
+wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
+
+``clock`` (keyword, optional) provides ``monotonic_s()`` and ``unix_us()``; the
+default reads the wall clock (``services.clock.WallClock``). ``link`` (keyword,
+optional) injects an already open transport instead of a URL (tests, inproc).
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import struct
+from pathlib import Path
+
+from mavlink_dialect import mavlink
+from mavlink_dialect.transport import open_link
+
+from firmware_sim.services.clock import WallClock
+from firmware_sim.services.commands import CommandService
+from firmware_sim.services.missions import MissionService
+from firmware_sim.services.params import ParamService
+from firmware_sim.services.signing import STAT_KEYS, SigningGuard, check_key
+from firmware_sim.services.streams import Streams
+
+M = mavlink
+log = logging.getLogger(__name__)
+
+LINK_SIM_S = 5.0
+LINK_WALL_S = 3.0
+REACHED_POLL_US = 100_000
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+)
+SW_VERSION = (0, 1, 0)
+_FTP_OP_NAK = 129
+_FTP_OPEN_FILE_RO = 4
+_FTP_ERR_FAIL = 1
+_FTP_ERR_FILE_NOT_FOUND = 10
+_STATUSTEXT_LEN = 50
+_STAT_KEYS = (
+    "rx_msgs", "tx_msgs", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
+    "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
+    "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
+) + STAT_KEYS
+
+
+class GroundLink:
+    def __init__(self, url, vehicle, *, sysid: int = 1, compid: int = 1, signing_key: bytes | None = None,
+                 allow_unsigned_heartbeat: bool = False, param_file: Path | None = None,
+                 clock=None, link=None, hub=None):
+        self.vehicle = vehicle
+        self.sysid, self.compid = sysid, compid
+        self.clock = clock if clock is not None else WallClock()
+        self.stats: collections.Counter = collections.Counter({k: 0 for k in _STAT_KEYS})
+        if signing_key is not None:
+            signing_key = check_key(signing_key)  # fail before opening a socket
+        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub)
+        self.mav = self.link.mav
+        self.signing = None
+        if signing_key is not None:
+            self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
+                                        allow_unsigned_heartbeat=allow_unsigned_heartbeat)
+        self.time_us = 0
+        self._gcs_seen_sim_us: int | None = None
+        self._gcs_seen_wall_s: float | None = None
+        self._next_reached_poll_us = 0
+        self._statustext_id = 0
+        self.streams = Streams(self)
+        self.params = ParamService(self, param_file)
+        self.commands = CommandService(self)
+        self.missions = MissionService(self)
+        self._dispatch = {
+            "HEARTBEAT": self._on_heartbeat,
+            "PARAM_REQUEST_LIST": self.params.handle,
+            "PARAM_REQUEST_READ": self.params.handle,
+            "PARAM_SET": self.params.handle,
+            "COMMAND_LONG": self.commands.handle,
+            "COMMAND_INT": self.commands.handle,
+            "TIMESYNC": self._on_timesync,
+            "FILE_TRANSFER_PROTOCOL": self._on_ftp,
+            "SETUP_SIGNING": self._on_setup_signing,
+        }
+        for t in ("MISSION_COUNT", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST",
+                  "MISSION_REQUEST_INT", "MISSION_CLEAR_ALL", "MISSION_ACK", "MISSION_SET_CURRENT"):
+            self._dispatch[t] = self.missions.handle
+        vehicle.add_event_listener(self._on_vehicle_event)
+
+    # --- public -----------------------------------------------------------------------
+    @property
+    def link_up(self) -> bool:
+        if self._gcs_seen_sim_us is not None and self.time_us - self._gcs_seen_sim_us <= LINK_SIM_S * 1e6:
+            return True
+        return self._gcs_seen_wall_s is not None and self.clock.monotonic_s() - self._gcs_seen_wall_s <= LINK_WALL_S
+
+    @property
+    def time_boot_ms(self) -> int:
+        return (self.time_us // 1000) & 0xFFFFFFFF
+
+    def service(self, time_us: int) -> None:
+        self.time_us = int(time_us)
+        if self.signing is not None:
+            self.signing.tick(self.clock.unix_us())
+        for msg in self.link.recv():
+            self.stats["rx_msgs"] += 1
+            handler = self._dispatch.get(msg.get_type())
+            if handler is not None:
+                try:
+                    handler(msg)
+                except Exception:  # one malformed request must not take the link down
+                    log.exception("handling %s", msg.get_type())
+        self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+        self.params.service()
+        self.streams.service(self.time_us)
+        tel = None
+        if self.time_us >= self._next_reached_poll_us:
+            self._next_reached_poll_us = self.time_us + REACHED_POLL_US
+            tel = self.vehicle.telemetry()
+        self.missions.service(tel)
+
+    def close(self) -> None:
+        self.link.close()
+
+    # --- helpers for the services -----------------------------------------------------
+    def send(self, msg) -> None:
+        self.stats["tx_msgs"] += 1
+        self.link.send(msg)
+
+    def addressed_to_me(self, msg) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        return ts in (0, self.sysid) and tc in (0, self.compid)
+
+    def statustext(self, severity: int, text: str) -> None:
+        """STATUSTEXT; texts longer than 50 bytes go out in chunks (MAVLink 2 id/chunk_seq)."""
+        data = text.encode("utf-8", errors="replace")
+        self.stats["statustexts"] += 1
+        log.info("STATUSTEXT %d: %s", severity, text)
+        if len(data) <= _STATUSTEXT_LEN:
+            self.send(self.mav.statustext_encode(severity, data))
+            return
+        self._statustext_id = self._statustext_id % 0xFFFF + 1
+        chunks = [data[i:i + _STATUSTEXT_LEN] for i in range(0, len(data), _STATUSTEXT_LEN)]
+        for n, chunk in enumerate(chunks):
+            self.send(self.mav.statustext_encode(severity, chunk, self._statustext_id, n))
+
+    def autopilot_version(self):
+        major, minor, patch = SW_VERSION
+        sw = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+        custom = list(b"airship\0")
+        uid = (0xA1 << 56) | (self.sysid << 8) | self.compid
+        return self.mav.autopilot_version_encode(CAPABILITIES, sw, 0, 0, 0, custom, [0] * 8, [0] * 8, 0, 0, uid)
+
+    # --- handlers ---------------------------------------------------------------------
+    def _on_vehicle_event(self, severity: int, text: str) -> None:
+        self.statustext(severity, text)
+
+    def _on_heartbeat(self, msg) -> None:
+        if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid):
+            return  # our own echo on a shared bus
+        self.stats["gcs_heartbeats"] += 1
+        self._gcs_seen_sim_us = self.time_us
+        self._gcs_seen_wall_s = self.clock.monotonic_s()
+
+    def _on_timesync(self, msg) -> None:
+        if msg.tc1 == 0:  # a request; tc1 != 0 is an answer to someone else
+            self.send(self.mav.timesync_encode(self.time_us * 1000, msg.ts1))
+
+    def _on_ftp(self, msg) -> None:
+        if msg.target_system not in (0, self.sysid) or msg.target_component not in (0, self.compid):
+            return
+        payload = bytes(msg.payload)
+        if len(payload) < 12:
+            return
+        seq, session, opcode = struct.unpack_from("<HBB", payload)
+        err = _FTP_ERR_FILE_NOT_FOUND if opcode == _FTP_OPEN_FILE_RO else _FTP_ERR_FAIL
+        reply = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, _FTP_OP_NAK, 1, opcode, 0, 0, 0) + bytes([err])
+        reply += bytes(251 - len(reply))
+        self.stats["ftp_naks"] += 1
+        self.send(self.mav.file_transfer_protocol_encode(0, msg.get_srcSystem(), msg.get_srcComponent(), reply))
+
+    def _on_setup_signing(self, msg) -> None:
+        if self.addressed_to_me(msg):
+            self.statustext(M.MAV_SEVERITY_WARNING, "SETUP_SIGNING ignored: the key comes from --signing-key")

@@ -1,0 +1,209 @@
+"""Telemetry streams on sim-time intervals, MESSAGE_INTERVAL and one-shot requests.
+
+Every stream is an interval in simulated microseconds: a 10 Hz stream sends ten
+messages per simulated second at any speed-up. A stream never bursts to catch
+up: if a tick comes late, the message goes out once and the schedule restarts
+from now. HEARTBEAT additionally goes out after one wall second without one, so
+a GCS keeps the link while the simulation is stalled (for example waiting for a
+plant frame in lockstep).
+
+Message contents (issue #4 section 2):
+SYS_STATUS (sensor health), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
+vz = -climb), VFR_HUD (climb, throttle = thrust / THR_MAX), SCALED_PRESSURE
+(press_abs = P_atm, press_diff = dP, hPa), ALTITUDE, ENVELOPE_STATUS,
+FILM_TEMPERATURE_MAP, MISSION_CURRENT; SYSTEM_TIME on request or by interval.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+from mavlink_dialect import mavlink
+
+M = mavlink
+HZ = 1_000_000
+#: Sim-time default intervals (µs) from CONTRACTS.md; -1 = off until a GCS asks.
+DEFAULT_INTERVALS_US: dict[int, int] = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: HZ,
+    M.MAVLINK_MSG_ID_SYS_STATUS: HZ,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: HZ // 2,
+    M.MAVLINK_MSG_ID_VFR_HUD: HZ // 2,
+    M.MAVLINK_MSG_ID_SCALED_PRESSURE: HZ // 2,
+    M.MAVLINK_MSG_ID_ALTITUDE: HZ // 2,
+    M.MAVLINK_MSG_ID_ENVELOPE_STATUS: HZ // 2,
+    M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: 10 * HZ,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: HZ,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
+}
+#: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
+MIN_INTERVAL_US = 1000
+HEARTBEAT_WALL_FLOOR_S = 1.0
+
+_SYS_SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+)
+_FLYING = (M.AIRSHIP_PHASE_ASCENT, M.AIRSHIP_PHASE_DECELERATION, M.AIRSHIP_PHASE_HOLD)
+
+
+def system_status(phase: int) -> int:
+    if phase == M.AIRSHIP_PHASE_ABORT:
+        return M.MAV_STATE_EMERGENCY
+    if phase in _FLYING:
+        return M.MAV_STATE_ACTIVE
+    return M.MAV_STATE_STANDBY
+
+
+def _f(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
+class Streams:
+    """Owns the per-message intervals of one ground link."""
+
+    def __init__(self, gl):
+        self.gl = gl  # GroundLink: .mav, .send(), .vehicle, .clock, .time_us
+        self.intervals_us = dict(DEFAULT_INTERVALS_US)
+        self._next_due_us: dict[int, int] = {}
+        self._last_heartbeat_wall_s: float | None = None
+        self._builders: dict[int, Callable] = {
+            M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+            M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position_int,
+            M.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
+            M.MAVLINK_MSG_ID_SCALED_PRESSURE: self._scaled_pressure,
+            M.MAVLINK_MSG_ID_ALTITUDE: self._altitude,
+            M.MAVLINK_MSG_ID_ENVELOPE_STATUS: self._envelope_status,
+            M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: self._film_map,
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda tel: self.gl.autopilot_version(),
+        }
+
+    # --- scheduling -------------------------------------------------------------------
+    def service(self, time_us: int) -> None:
+        tel = None
+        for msg_id, interval in self.intervals_us.items():
+            if interval <= 0:
+                continue
+            due = self._next_due_us.get(msg_id)
+            if due is None or time_us >= due:
+                tel = tel or self.gl.vehicle.telemetry()
+                self._emit(msg_id, tel)
+                nxt = (due if due is not None else time_us) + interval
+                self._next_due_us[msg_id] = nxt if nxt > time_us else time_us + interval
+        last = self._last_heartbeat_wall_s
+        if last is not None and self.gl.clock.monotonic_s() - last >= HEARTBEAT_WALL_FLOOR_S:
+            self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, tel or self.gl.vehicle.telemetry())
+
+    def _emit(self, msg_id: int, tel) -> bool:
+        msg = self._builders[msg_id](tel)
+        if msg is None:
+            return False
+        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+            self._last_heartbeat_wall_s = self.gl.clock.monotonic_s()
+        self.gl.send(msg)
+        return True
+
+    # --- MESSAGE_INTERVAL protocol ----------------------------------------------------
+    def known(self, msg_id: int) -> bool:
+        return msg_id in self._builders
+
+    def set_interval(self, msg_id: int, interval_us: float) -> tuple[int, str]:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: -1 disables, 0 restores the default."""
+        if msg_id not in self._builders or msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return M.MAV_RESULT_DENIED, f"message {msg_id} cannot be streamed"
+        if not math.isfinite(interval_us):
+            return M.MAV_RESULT_DENIED, "interval is not a number"
+        interval = int(interval_us)
+        if interval == 0:
+            interval = DEFAULT_INTERVALS_US.get(msg_id, -1)
+        elif interval < 0:
+            if interval != -1:
+                return M.MAV_RESULT_DENIED, f"interval {interval} us invalid"
+        elif interval < MIN_INTERVAL_US:
+            return M.MAV_RESULT_DENIED, f"interval {interval} us below {MIN_INTERVAL_US} us"
+        self.intervals_us[msg_id] = interval
+        self._next_due_us.pop(msg_id, None)  # first message on the next tick
+        return M.MAV_RESULT_ACCEPTED, ""
+
+    def interval_us(self, msg_id: int) -> int:
+        """For MESSAGE_INTERVAL: the interval, -1 if off, 0 if the message is not available."""
+        if msg_id not in self._builders or msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return 0
+        return self.intervals_us.get(msg_id, -1)
+
+    def send_once(self, msg_id: int) -> bool:
+        """MAV_CMD_REQUEST_MESSAGE; False if this vehicle cannot produce msg_id."""
+        if msg_id not in self._builders:
+            return False
+        return self._emit(msg_id, self.gl.vehicle.telemetry())
+
+    # --- builders ---------------------------------------------------------------------
+    def _heartbeat(self, tel):
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if tel.armed else 0)
+        return self.gl.mav.heartbeat_encode(
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, int(tel.phase), system_status(tel.phase)
+        )
+
+    def _sys_status(self, tel):
+        health = _SYS_SENSORS if tel.sensors_healthy else 0
+        load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
+        return self.gl.mav.sys_status_encode(
+            _SYS_SENSORS, _SYS_SENSORS, health, load, 0xFFFF, -1, -1, 0,
+            self.gl.stats.get("rx_bad_frames", 0) & 0xFFFF, 0, 0, 0, 0,
+        )
+
+    def _global_position_int(self, tel):
+        lat = int(round(_f(tel.lat_deg) * 1e7)) if math.isfinite(_f(tel.lat_deg)) else 0
+        lon = int(round(_f(tel.lon_deg) * 1e7)) if math.isfinite(_f(tel.lon_deg)) else 0
+        alt_mm = int(round(_f(tel.altitude_m) * 1000)) if math.isfinite(_f(tel.altitude_m)) else 0
+        vz = int(round(-_f(tel.climb_mps) * 100)) if math.isfinite(_f(tel.climb_mps)) else 0
+        return self.gl.mav.global_position_int_encode(
+            self.gl.time_boot_ms, lat, lon, alt_mm, alt_mm, 0, 0, max(-32768, min(32767, vz)), 0xFFFF
+        )
+
+    def _vfr_hud(self, tel):
+        tmax = _f(tel.thrust_max_n)
+        throttle = int(round(100 * _f(tel.thrust_n) / tmax)) if tmax and math.isfinite(tmax) and tmax > 0 else 0
+        return self.gl.mav.vfr_hud_encode(0.0, 0.0, 0, max(0, min(100, throttle)), _f(tel.altitude_m), _f(tel.climb_mps))
+
+    def _scaled_pressure(self, tel):
+        t_c = _f(tel.t_atm_k) - 273.15
+        t_cdeg = int(round(t_c * 100)) if math.isfinite(t_c) else 0
+        return self.gl.mav.scaled_pressure_encode(
+            self.gl.time_boot_ms, _f(tel.p_atm_pa) / 100.0, _f(tel.dp_pa) / 100.0, max(-32768, min(32767, t_cdeg))
+        )
+
+    def _altitude(self, tel):
+        h = _f(tel.altitude_m)
+        nan = float("nan")
+        return self.gl.mav.altitude_encode(self.gl.time_us, h, h, h, h, nan, nan)
+
+    def _envelope_status(self, tel):
+        return self.gl.mav.envelope_status_encode(
+            self.gl.time_boot_ms, _f(tel.dp_pa), _f(tel.dp_ref_pa), _f(tel.p_in_pa), _f(tel.p_atm_pa),
+            _f(tel.t_air_k), _f(tel.t_he_k), _f(tel.t_atm_k), _f(tel.film_t_min_k), _f(tel.film_t_mean_k),
+            _f(tel.film_t_max_k), _f(tel.m_air_kg), _f(tel.m_air_rate_kgps), _f(tel.valve_opening),
+            _f(tel.thrust_n), _f(tel.climb_mps), _f(tel.climb_ref_mps), _f(tel.altitude_m),
+            int(tel.alarms) & 0xFFFF, int(tel.phase),
+        )
+
+    def _film_map(self, tel):
+        ck = getattr(tel, "film_map_ck", None)
+        if not ck:
+            return None
+        cells = [max(0, min(0xFFFF, int(v))) for v in ck][:96]
+        cells += [0] * (96 - len(cells))
+        return self.gl.mav.film_temperature_map_encode(
+            self.gl.time_boot_ms, int(tel.film_map_rows), int(tel.film_map_cols), cells
+        )
+
+    def _mission_current(self, tel):
+        return self.gl.missions.mission_current_msg(tel)
+
+    def _system_time(self, tel):
+        return self.gl.mav.system_time_encode(self.gl.clock.unix_us(), self.gl.time_boot_ms)
