@@ -7,7 +7,9 @@ DENIED in ASCENT). So the last state-changing command of each source
 ``(sysid, compid)`` is remembered with its parameters, confirmation and result:
 a request that repeats it - same command and parameters, same confirmation within
 ``DUP_WINDOW_S`` or a higher confirmation within ``RETRY_WINDOW_S`` (monotonic
-clock) - is answered with the cached result and not executed again. Queries
+clock) - is answered with the cached result and not executed again. Only ACCEPTED
+results are cached: a refused command changed nothing, so evaluating its repeat
+again is both safe and up to date (the user may have fixed the cause). Queries
 (REQUEST_MESSAGE, GET/SET_MESSAGE_INTERVAL, capabilities) have no side effects
 and are simply executed again. Either way every request gets one ACK.
 
@@ -23,6 +25,7 @@ import logging
 import math
 from typing import Callable
 
+from firmware_sim.services.params import float32_decimal
 from mavlink_dialect import mavlink
 
 M = mavlink
@@ -87,6 +90,7 @@ class CommandService:
         else:
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
             confirmation, frame = msg.confirmation, 0
+        params = tuple(float32_decimal(p) if math.isfinite(p) else p for p in params)
         req = Request(msg.command, params, confirmation, msg.get_srcSystem(), msg.get_srcComponent(), is_int, frame)
         self.gl.stats["commands"] += 1
         handler = self._handlers.get(req.command)
@@ -110,7 +114,10 @@ class CommandService:
             log.exception("command %d failed", req.command)
             result, reason, after = M.MAV_RESULT_FAILED, "internal error", None
         if side_effects:
-            self._last[source] = _Cached(req, result, now_s)
+            if result == M.MAV_RESULT_ACCEPTED:
+                self._last[source] = _Cached(req, result, now_s)
+            else:
+                self._last.pop(source, None)
         if result != M.MAV_RESULT_ACCEPTED:
             self.gl.stats["commands_rejected"] += 1
             if reason:

@@ -48,6 +48,7 @@ import logging
 import math
 
 from firmware_sim.mission import AscentProfile, AscentSegment
+from firmware_sim.services.params import float32_decimal
 from mavlink_dialect import mavlink
 
 M = mavlink
@@ -81,7 +82,8 @@ class Item:
             x, y = int(round(m.x * 1e7)), int(round(m.y * 1e7))
         else:
             x, y = m.x, m.y
-        return cls(m.frame, m.command, m.param1, m.param2, m.param3, m.param4, x, y, m.z)
+        f = [float32_decimal(v) if math.isfinite(v) else v for v in (m.param1, m.param2, m.param3, m.param4, m.z)]
+        return cls(m.frame, m.command, f[0], f[1], f[2], f[3], x, y, f[4])
 
 
 class MissionError(Exception):

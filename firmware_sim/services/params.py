@@ -25,6 +25,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import struct
 from pathlib import Path
 
 from mavlink_dialect import mavlink
@@ -37,6 +38,17 @@ _INT_TYPES = {
     M.MAV_PARAM_TYPE_UINT8, M.MAV_PARAM_TYPE_INT8, M.MAV_PARAM_TYPE_UINT16, M.MAV_PARAM_TYPE_INT16,
     M.MAV_PARAM_TYPE_UINT32, M.MAV_PARAM_TYPE_INT32,
 }
+
+
+def float32_decimal(x: float) -> float:
+    """The shortest decimal that is the same float32: a GCS typing 0.02 sends
+    0.0199999996; storing (and saving) 0.02 is what the user meant."""
+    packed = struct.pack("<f", x)
+    for digits in range(1, 10):
+        y = float(f"{x:.{digits}g}")
+        if struct.pack("<f", y) == packed:
+            return y
+    return x
 
 
 class ParamService:
@@ -93,6 +105,8 @@ class ParamService:
             self.gl.send(self.value_msg(index))
 
     def handle(self, msg) -> None:
+        if not self.gl.addressed_to_me(msg):
+            return
         t = msg.get_type()
         if t == "PARAM_REQUEST_LIST":
             self._pending = list(range(len(self._defs())))
@@ -125,6 +139,8 @@ class ParamService:
             return
         d = self._defs()[index]
         value = float(msg.param_value)
+        if math.isfinite(value):
+            value = float32_decimal(value)
         reason = ""
         if msg.param_type != M.MAV_PARAM_TYPE_REAL32 and not (d.type == "int" and msg.param_type in _INT_TYPES):
             reason = f"wrong type {msg.param_type} for {d.type} param"
