@@ -104,6 +104,8 @@ class TelemetryLogger:
         self._mesh: hullmod.HullMesh | None = None
         self._next_flush_s = 0.0
         self.messages = 0
+        #: Optional () -> (quality, lost), sampled at each flush (set by the Session).
+        self.link_source = None
         self._log_styles()
 
     def _log_styles(self) -> None:
@@ -162,6 +164,8 @@ class TelemetryLogger:
         )
 
     def flush(self) -> None:
+        if self.link_source is not None:
+            self.link_sample(*self.link_source())
         if self._es_rows:
             a = np.asarray(self._es_rows, dtype=np.float64)
             self._es_rows = []
@@ -218,6 +222,7 @@ class TelemetryLogger:
     def close(self) -> None:
         self.flush()
         self.rec.flush()
+        self.rec.disconnect()  # finishes the .rrd (footer) / ends the stream
 
 
 def _severity_level(sev: int) -> str:

@@ -1,0 +1,169 @@
+"""``airship-gcs`` / ``python -m gcs``: console (default), run, fly, replay, report (issue #5).
+
+Exit codes: 0 ok, 1 the flight/script failed, 2 bad input (URL, file, option).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from gcs.client import VehicleClient
+from gcs.clock import WallClock
+from gcs.hull import HullGeometry
+from gcs.power import PropellerModel
+from gcs.rerun_log import RerunError, TelemetryLogger, open_recording, parse_rerun_option
+from gcs.session import Session
+from gcs.trajectory import ProfileError
+from mavlink_dialect.transport import LinkError, open_link
+
+log = logging.getLogger("gcs")
+
+DEFAULT_URL = "udpin:127.0.0.1:14550"
+
+
+def _common(p: argparse.ArgumentParser, *, link: bool = True, rerun_default: str = "off") -> None:
+    if link:
+        p.add_argument("--connect", default=DEFAULT_URL, metavar="URL",
+                       help=f"link URL (udpin:/udpout:/serial:), default {DEFAULT_URL}")
+        p.add_argument("--sysid", type=int, default=255, help="GCS system id (default 255)")
+        p.add_argument("--compid", type=int, default=190, help="GCS component id (default 190, MISSIONPLANNER)")
+        p.add_argument("--target-system", type=int, default=0, help="vehicle system id (0 = first heard)")
+        p.add_argument("--signing-key", type=Path, help="32-byte key file: sign everything sent")
+        p.add_argument("--tlog", type=Path, help="record every frame to this .tlog")
+    p.add_argument("--rerun", nargs="+", metavar="MODE",
+                   help=f"spawn | connect URL | serve | save FILE.rrd | off (default {rerun_default})")
+    g = p.add_argument_group("hull and propeller (gcs does not read the plant's scenario)")
+    g.add_argument("--hull-b", type=float, default=3.75, help="minor semi-axis b (m), paper 3.75")
+    g.add_argument("--hull-a1", type=float, default=8.33, help="nose semi-axis a1 (m), paper 8.33")
+    g.add_argument("--hull-a2", type=float, default=16.66, help="tail semi-axis a2 (m), paper 16.66")
+    g.add_argument("--film-range", type=float, nargs=2, default=(190.0, 330.0), metavar=("LO_K", "HI_K"),
+                   help="colour range of the film temperature (K)")
+    g.add_argument("--rotor-diameter", type=float, default=2.5, help="propeller diameter (m) for the power model")
+    g.add_argument("--rotors", type=int, default=2, help="number of vertical propellers")
+    g.add_argument("--figure-of-merit", type=float, default=0.7, help="propeller figure of merit")
+    p.add_argument("-v", "--verbose", action="store_true")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="airship-gcs", description="Ground station for the airship SITL")
+    sub = ap.add_subparsers(dest="cmd")
+    c = sub.add_parser("console", help="interactive console (default)")
+    _common(c)
+    c.add_argument("--history", type=Path, default=Path.home() / ".airship-gcs-history")
+    r = sub.add_parser("run", help="run a script of console commands")
+    _common(r)
+    r.add_argument("script", type=Path)
+    f = sub.add_parser("fly", help="start the SITL and fly a scripted full ascent")
+    _common(f, link=False, rerun_default="save DIR/flight.rrd")
+    f.add_argument("--scenario", type=Path, help="plant scenario file passed to the SITL")
+    f.add_argument("--profile", default="paper", help="ascent profile: TOML/CSV file or built-in name (default paper)")
+    f.add_argument("--out", type=Path, default=Path("flight-out"), help="output folder")
+    f.add_argument("--envelope-rate", type=float, default=10.0, help="ENVELOPE_STATUS rate (Hz, sim time)")
+    f.add_argument("--timeout", type=float, default=900.0, help="wall-clock limit for the flight (s)")
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
+    f.add_argument("--no-report", action="store_true", help="skip DIR/report/")
+    f.add_argument("--sitl-arg", action="append", default=[], help="extra argument for the SITL (repeatable)")
+    rp = sub.add_parser("replay", help="send a recorded .tlog to Rerun")
+    _common(rp, link=False, rerun_default="spawn")
+    rp.add_argument("tlog", type=Path)
+    rep = sub.add_parser("report", help="paper figures 6-16 and headline numbers from a .tlog")
+    rep.add_argument("tlog", type=Path)
+    rep.add_argument("--out", type=Path, default=Path("report"))
+    rep.add_argument("--ceiling", type=float, help="ceiling (m) the flight had to reach (default: max altitude)")
+    rep.add_argument("--rotor-diameter", type=float, default=2.5)
+    rep.add_argument("--rotors", type=int, default=2)
+    rep.add_argument("--figure-of-merit", type=float, default=0.7)
+    return ap
+
+
+def _geometry(a) -> HullGeometry:
+    return HullGeometry(a.hull_b, a.hull_a1, a.hull_a2)
+
+
+def _propeller(a) -> PropellerModel:
+    return PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit)
+
+
+def make_logger(a, default_save: Path | None):
+    mode, target = parse_rerun_option(a.rerun, default_save)
+    rec = open_recording(mode, target)
+    if rec is None:
+        return None
+    return TelemetryLogger(rec, hull_geometry=_geometry(a), propeller=_propeller(a), film_range_k=tuple(a.film_range))
+
+
+def _open_session(a) -> Session:
+    link = open_link(a.connect, source_system=a.sysid, source_component=a.compid)
+    client = VehicleClient(link, WallClock(), target_system=a.target_system, target_component=1 if a.target_system else 0)
+    s = Session(client, signing_key_path=a.signing_key)
+    if a.tlog:
+        s.start_tlog(a.tlog)
+    logger = make_logger(a, None)
+    if logger is not None:
+        s.attach_rerun(logger)
+    return s
+
+
+def _run_link_command(a) -> int:
+    from gcs.commands import execute
+
+    s = _open_session(a)
+    try:
+        if a.signing_key:
+            s.client.wait_heartbeat(30)
+            res = execute(s, f"signing setup {a.signing_key}")
+            print(res.text)
+        if a.cmd == "run":
+            from gcs.script import run_script
+
+            return run_script(s, a.script)
+        from gcs.console import run_console
+
+        return run_console(s, a.history)
+    finally:
+        s.close()
+        s.client.link.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = build_parser()
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["console", *argv]
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if getattr(a, "verbose", False) else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        if a.cmd in ("console", "run"):
+            return _run_link_command(a)
+        if a.cmd == "fly":
+            from gcs.fly import fly
+
+            return fly(a)
+        if a.cmd == "replay":
+            from gcs.replay import replay
+
+            logger = make_logger(a, None)
+            if logger is None:
+                print("replay: --rerun off leaves nothing to do", file=sys.stderr)
+                return 2
+            n = replay(a.tlog, logger)
+            print(f"replayed {n} messages from {a.tlog}")
+            return 0
+        if a.cmd == "report":
+            from gcs.report import write_report
+
+            s = write_report(a.tlog, a.out, ceiling_m=a.ceiling,
+                             propeller=PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit))
+            print(json.dumps({k: s.get(k) for k in ("ok", "failures", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa",
+                                                    "thrust_max_n", "thermal_regime")}, default=float))
+            return 0
+        ap.print_help()
+        return 2
+    except (LinkError, RerunError, ProfileError, FileNotFoundError, IsADirectoryError) as exc:
+        print(f"airship-gcs: {exc}", file=sys.stderr)
+        return 2

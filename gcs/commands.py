@@ -1,0 +1,303 @@
+"""The one command table shared by the interactive console and scripts (issue #5 §1-2).
+
+Each command takes the Session and its arguments and returns an Outcome; it
+waits for the vehicle's acknowledgement itself. ``wait FIELD OP VALUE`` pumps
+telemetry until the condition holds (any field of gcs.telemetry, phase names
+allowed), with ``timeout=`` in wall seconds and ``sim_timeout=`` in simulated seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from gcs import mission, trajectory
+from gcs.client import ClientError
+from gcs.session import Session
+from gcs.telemetry import FIELD_NAMES, PHASE_VALUES, alarm_text
+from mavlink_dialect import mavlink
+
+
+@dataclass(frozen=True)
+class Outcome:
+    ok: bool
+    text: str
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    usage: str
+    help: str
+    run: Callable[[Session, list[str]], Outcome]
+    words: tuple[str, ...] = ()  # completion for the first argument
+
+
+def _cmd_result(r) -> Outcome:
+    return Outcome(r.ok, f"{r.name}" + (f" (after {r.attempts} tries)" if r.attempts > 1 else ""))
+
+
+def _float(s: str, what: str) -> float:
+    try:
+        return float(s)
+    except ValueError:
+        raise ClientError(f"{what}: not a number: {s!r}") from None
+
+
+def status_text(s: Session) -> str:
+    tel = s.client.telemetry
+    g = tel.get
+    lines = [
+        f"phase {tel.phase_name}  armed {'yes' if g('armed') == 1 else 'no'}  alarms {alarm_text(int(g('alarms') or 0) if not math.isnan(g('alarms')) else 0)}",
+        f"t {g('time'):.1f} s  altitude {g('altitude'):.1f} m  climb {g('climb'):.3f} m/s (ref {g('climb_ref'):.3f})",
+        f"dP {g('dp'):.1f} Pa (ref {g('dp_ref'):.1f})  P_in {g('p_in'):.0f} Pa  P_atm {g('p_atm'):.0f} Pa",
+        f"T_air {g('t_air'):.2f} K  T_He {g('t_he'):.2f} K  T_atm {g('t_atm'):.2f} K",
+        f"air {g('air_mass'):.2f} kg ({g('air_mass_rate'):.4f} kg/s)  valve {g('valve'):.3f}  thrust {g('thrust'):.1f} N",
+        f"link {100 * s.client.link_quality:.2f} %  received {s.client.seq.received}  lost {s.client.seq.lost}",
+    ]
+    return "\n".join(lines)
+
+
+def _status(s, a):
+    return Outcome(True, status_text(s))
+
+
+def _arm(s, a):
+    return _cmd_result(s.client.arm(True))
+
+
+def _disarm(s, a):
+    return _cmd_result(s.client.arm(False))
+
+
+def _ascend(s, a):
+    return _cmd_result(s.client.takeoff(_float(a[0], "ceiling") if a else None))
+
+
+def _hold(s, a):
+    return _cmd_result(s.client.hold())
+
+
+def _abort(s, a):
+    return _cmd_result(s.client.abort())
+
+
+def _speed(s, a):
+    if not a:
+        return Outcome(False, "usage: speed V")
+    return _cmd_result(s.client.set_climb_speed(_float(a[0], "speed")))
+
+
+def _dp_target(s, a):
+    if not a:
+        return Outcome(False, "usage: dp-target PA [TAU_S]")
+    return _cmd_result(s.client.set_dp_target(_float(a[0], "dP"), _float(a[1], "tau") if len(a) > 1 else 0.0))
+
+
+def _interval(s, a):
+    if len(a) != 2:
+        return Outcome(False, "usage: interval MESSAGE HZ")
+    name = a[0].upper()
+    msg_id = int(name) if name.isdigit() else getattr(mavlink, f"MAVLINK_MSG_ID_{name}", None)
+    if msg_id is None:
+        return Outcome(False, f"unknown message {a[0]}")
+    return _cmd_result(s.client.set_message_interval(msg_id, _float(a[1], "rate")))
+
+
+def _param(s, a):
+    c = s.client
+    sub = a[0] if a else "list"
+    if sub == "list":
+        ps = c.param_list()
+        pat = a[1].upper() if len(a) > 1 else ""
+        rows = [f"{p.name:<16} {p.value:g}" for p in sorted(ps.values(), key=lambda p: p.index) if pat in p.name]
+        return Outcome(True, "\n".join(rows) + f"\n{len(ps)} parameters")
+    if sub == "get" and len(a) == 2:
+        p = c.param_get(a[1].upper())
+        return Outcome(True, f"{p.name} = {p.value:g}")
+    if sub == "set" and len(a) == 3:
+        ok, p = c.param_set(a[1].upper(), _float(a[2], a[1]))
+        return Outcome(ok, f"{p.name} = {p.value:g}" + ("" if ok else " (rejected, unchanged)"))
+    if sub == "save" and len(a) == 2:
+        ps = c.param_list()
+        lines = [f"{p.name} {p.value:.9g}" for p in sorted(ps.values(), key=lambda p: p.index)]
+        Path(a[1]).write_text("\n".join(lines) + "\n")
+        return Outcome(True, f"saved {len(lines)} parameters to {a[1]}")
+    if sub == "load" and len(a) == 2:
+        bad = []
+        n = 0
+        for line in Path(a[1]).read_text().splitlines():
+            parts = line.split("#", 1)[0].replace(",", " ").split()
+            if len(parts) < 2:
+                continue
+            ok, _ = c.param_set(parts[0].upper(), _float(parts[1], parts[0]))
+            n += 1
+            if not ok:
+                bad.append(parts[0])
+        return Outcome(not bad, f"set {n - len(bad)} of {n}" + (f"; rejected: {', '.join(bad)}" if bad else ""))
+    return Outcome(False, "usage: param list [PATTERN] | get NAME | set NAME VALUE | save FILE | load FILE")
+
+
+def _mission(s, a):
+    sub = a[0] if a else ""
+    if sub == "upload" and len(a) == 2:
+        prof = trajectory.load_profile(a[1])
+        mission.upload(s.client, trajectory.to_mission(prof))
+        segs = ", ".join(f"{x.climb_mps:g} m/s to {x.top_altitude_m:g} m" for x in prof.segments)
+        return Outcome(True, f"uploaded {prof.name}: {segs}")
+    if sub == "download":
+        prof = trajectory.from_mission(mission.download(s.client))
+        if len(a) > 1:
+            Path(a[1]).write_text(trajectory.to_toml(prof))
+        segs = ", ".join(f"{x.climb_mps:g} m/s to {x.top_altitude_m:g} m" for x in prof.segments) or "(empty)"
+        return Outcome(True, segs)
+    if sub == "clear":
+        mission.clear(s.client)
+        return Outcome(True, "mission cleared")
+    return Outcome(False, "usage: mission upload FILE|NAME | download [FILE] | clear")
+
+
+def _signing(s, a):
+    from gcs.client import load_signing_key
+
+    if not a or a[0] != "setup":
+        return Outcome(False, "usage: signing setup [KEYFILE]")
+    path = Path(a[1]) if len(a) > 1 else s.signing_key_path
+    if path is None:
+        return Outcome(False, "signing setup needs a KEYFILE (or --signing-key)")
+    created = not path.exists()
+    if created:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(os.urandom(32))
+        path.chmod(0o600)
+    s.client.setup_signing(load_signing_key(path))
+    return Outcome(True, f"signing on with {'new ' if created else ''}key {path}")
+
+
+def _log(s, a):
+    if a and a[0] == "start":
+        path = Path(a[1]) if len(a) > 1 else Path("gcs.tlog")
+        s.start_tlog(path)
+        return Outcome(True, f"logging to {path}")
+    if a and a[0] == "stop":
+        p = s.stop_tlog()
+        return Outcome(p is not None, f"closed {p}" if p else "no log open")
+    return Outcome(False, "usage: log start [FILE] | stop")
+
+
+_COND = re.compile(r"^([a-z_]+)\s*(>=|<=|==|!=|=|>|<)\s*(\S+)$")
+_OPS = {
+    ">=": lambda x, y: x >= y, "<=": lambda x, y: x <= y, ">": lambda x, y: x > y, "<": lambda x, y: x < y,
+    "==": lambda x, y: x == y, "=": lambda x, y: x == y, "!=": lambda x, y: x != y,
+}
+
+
+def parse_condition(expr: str) -> tuple[str, Callable[[float, float], bool], float]:
+    m = _COND.match(expr.strip().lower())
+    if not m:
+        raise ClientError(f"bad condition {expr!r}: expected FIELD OP VALUE, e.g. altitude>=20000")
+    name, op, value = m.groups()
+    if name not in FIELD_NAMES:
+        raise ClientError(f"unknown field {name!r}; fields: {', '.join(FIELD_NAMES)}")
+    if name == "phase" and value.upper() in PHASE_VALUES:
+        v = float(PHASE_VALUES[value.upper()])
+    else:
+        v = _float(value, name)
+    return name, _OPS[op], v
+
+
+def field_value(s: Session, name: str) -> float:
+    c = s.client
+    if name == "link_quality":
+        return c.seq.quality
+    if name == "lost":
+        return float(c.seq.lost)
+    if name == "received":
+        return float(c.seq.received)
+    return c.telemetry.get(name)
+
+
+def _wait(s, a):
+    opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a if x.startswith(("timeout=", "sim_timeout=")))}
+    expr = " ".join(x for x in a if not x.startswith(("timeout=", "sim_timeout=")))
+    name, op, target = parse_condition(expr)
+    clock = s.client.clock
+    deadline = clock.monotonic_s() + opts.get("timeout", 3600.0)
+    t0 = s.client.telemetry.get("time")
+    sim_limit = opts.get("sim_timeout", math.inf)
+    while True:
+        value = field_value(s, name)
+        if not math.isnan(value) and op(value, target):
+            return Outcome(True, f"{expr}: {name} = {value:g}")
+        err = s.health_check()
+        if err:
+            return Outcome(False, f"{expr}: {err}")
+        if clock.monotonic_s() > deadline:
+            return Outcome(False, f"{expr}: timed out ({name} = {value:g})")
+        t = s.client.telemetry.get("time")
+        if not math.isnan(t) and not math.isnan(t0) and t - t0 > sim_limit:
+            return Outcome(False, f"{expr}: simulated timeout ({name} = {value:g})")
+        if math.isnan(t0):
+            t0 = t
+        s.client.pump(0.02)
+
+
+def _sleep(s, a):
+    s.client.wait_message(lambda m: False, _float(a[0], "seconds") if a else 1.0)
+    return Outcome(True, "")
+
+
+def _help(s, a):
+    return Outcome(True, "\n".join(f"{c.usage:<44} {c.help}" for c in COMMANDS))
+
+
+def _quit(s, a):
+    s.quit_requested = True
+    return Outcome(True, "bye")
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("status", "status", "vehicle state and link quality", _status),
+    Command("arm", "arm", "arm (pre-arm checks on the vehicle)", _arm),
+    Command("disarm", "disarm", "disarm (denied in flight)", _disarm),
+    Command("ascend", "ascend [CEILING_M]", "start the ascent (NAV_TAKEOFF)", _ascend),
+    Command("hold", "hold", "hold altitude (NAV_LOITER_UNLIM)", _hold),
+    Command("speed", "speed V", "set the climb speed v_r (m/s)", _speed),
+    Command("dp-target", "dp-target PA [TAU_S]", "set the dP target (0 = eq 34 reference)", _dp_target),
+    Command("abort", "abort", "abort: thrust off, ECS keeps dP", _abort),
+    Command("interval", "interval MESSAGE HZ", "set a message rate (0 off, -1 default)", _interval),
+    Command("param", "param list|get|set|save|load ...", "parameters", _param, ("list", "get", "set", "save", "load")),
+    Command("mission", "mission upload FILE|download [FILE]|clear", "ascent profile as a mission", _mission,
+            ("upload", "download", "clear")),
+    Command("signing", "signing setup [KEYFILE]", "MAVLink 2 signing with a 32-byte key", _signing, ("setup",)),
+    Command("log", "log start [FILE]|stop", "tlog of every frame sent and received", _log, ("start", "stop")),
+    Command("wait", "wait FIELD OP VALUE [timeout=S] [sim_timeout=S]", "wait for a telemetry condition", _wait,
+            FIELD_NAMES),
+    Command("sleep", "sleep S", "pump telemetry for S wall seconds", _sleep),
+    Command("help", "help", "this list", _help),
+    Command("quit", "quit", "leave", _quit),
+)
+_BY_NAME = {c.name: c for c in COMMANDS}
+
+
+def execute(s: Session, line: str) -> Outcome:
+    """Run one console/script line; errors become a failed Outcome, never an exception."""
+    line = line.split("#", 1)[0].strip()
+    if not line:
+        return Outcome(True, "")
+    try:
+        words = shlex.split(line)
+    except ValueError as exc:
+        return Outcome(False, f"parse error: {exc}")
+    cmd = _BY_NAME.get(words[0].lower())
+    if cmd is None:
+        return Outcome(False, f"unknown command {words[0]!r} (try help)")
+    try:
+        return cmd.run(s, words[1:])
+    except (ClientError, trajectory.ProfileError, OSError) as exc:
+        return Outcome(False, str(exc))

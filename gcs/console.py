@@ -1,0 +1,83 @@
+"""Interactive console (prompt_toolkit): history, completion, live status toolbar (issue #5 §1).
+
+Single-threaded: an asyncio task pumps the link between keystrokes, and a
+command that waits pumps the link itself, so telemetry and the loggers never stall.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from pathlib import Path
+
+from prompt_toolkit import PromptSession
+from prompt_toolkit.completion import Completer, Completion
+from prompt_toolkit.history import FileHistory, InMemoryHistory
+from prompt_toolkit.patch_stdout import patch_stdout
+
+from gcs.commands import COMMANDS, execute
+from gcs.session import Session
+
+
+class CommandCompleter(Completer):
+    def get_completions(self, document, complete_event):
+        words = document.text_before_cursor.split()
+        if document.text_before_cursor.endswith(" "):
+            words.append("")
+        if len(words) <= 1:
+            prefix = words[0] if words else ""
+            for c in COMMANDS:
+                if c.name.startswith(prefix):
+                    yield Completion(c.name, -len(prefix), display_meta=c.help)
+        elif len(words) == 2:
+            cmd = next((c for c in COMMANDS if c.name == words[0]), None)
+            for w in cmd.words if cmd else ():
+                if w.startswith(words[1]):
+                    yield Completion(w, -len(words[1]))
+
+
+def toolbar_text(s: Session) -> str:
+    g = s.client.telemetry.get
+    dp, ref = g("dp"), g("dp_ref")
+    dd = dp - ref if not (math.isnan(dp) or math.isnan(ref)) else math.nan
+    return (
+        f" {s.client.telemetry.phase_name:<12} alt {g('altitude'):8.1f} m  climb {g('climb'):+6.3f} m/s  "
+        f"dP {dp:6.1f} Pa ({dd:+5.1f} vs ref)  link {100 * s.client.link_quality:6.2f} %  lost {s.client.seq.lost}"
+    )
+
+
+async def _pump_forever(s: Session) -> None:
+    while True:
+        s.client.pump(0.0)
+        await asyncio.sleep(0.02)
+
+
+async def _run(s: Session, history_path: Path | None) -> int:
+    history = FileHistory(str(history_path)) if history_path else InMemoryHistory()
+    ps = PromptSession(
+        history=history,
+        completer=CommandCompleter(),
+        bottom_toolbar=lambda: toolbar_text(s),
+        refresh_interval=0.5,
+    )
+    pump = asyncio.create_task(_pump_forever(s))
+    try:
+        with patch_stdout():
+            s.client.listeners.append(
+                lambda m: s.out(f"[{m.severity}] {m.text}") if m.get_type() == "STATUSTEXT" else None
+            )
+            while not s.quit_requested:
+                try:
+                    line = await ps.prompt_async("airship> ")
+                except (EOFError, KeyboardInterrupt):
+                    break
+                res = execute(s, line)
+                if res.text:
+                    s.out(res.text if res.ok else f"FAILED: {res.text}")
+    finally:
+        pump.cancel()
+    return 0
+
+
+def run_console(s: Session, history_path: Path | None = None) -> int:
+    return asyncio.run(_run(s, history_path))

@@ -1,0 +1,216 @@
+"""``airship-gcs fly``: start the SITL as a child process and fly a scripted full ascent (issue #5 §6).
+
+Like sim_vehicle.py beside MAVProxy: the GCS binds ``udpin:127.0.0.1:0`` first,
+starts ``python -m firmware_sim --lockstep --manual --until-done --gcs
+udpout:127.0.0.1:PORT``, and flies the ascent as a console script (one command
+table): 10 Hz ENVELOPE_STATUS, upload the profile, arm, ascend, wait for HOLD.
+Outputs DIR/flight.tlog, DIR/flight.rrd, DIR/report/, DIR/sitl.log. The child is
+always ended. Exit 1 if the ceiling is not reached, dP leaves its band
+(report.summarize), or the SITL dies before the end.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shlex
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from gcs import trajectory
+from gcs.client import ClientError, VehicleClient
+from gcs.clock import WallClock
+from gcs.commands import execute
+from gcs.flightdata import load_flight
+from gcs.report import summarize, write_report
+from gcs.script import run_lines
+from gcs.session import Session
+from mavlink_dialect.transport import open_link
+
+log = logging.getLogger(__name__)
+
+
+def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
+    cmd = [
+        sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--until-done",
+        "--gcs", f"udpout:127.0.0.1:{port}", "--param-file", str(out / "params.parm"),
+    ]
+    if scenario is not None:
+        cmd += ["--scenario", str(scenario)]
+    return cmd + list(extra)
+
+
+def estimate_ascent_s(profile: trajectory.Profile) -> float:
+    prev, total = 0.0, 0.0
+    for s in profile.segments:
+        total += (s.top_altitude_m - prev) / s.climb_mps
+        prev = s.top_altitude_m
+    return total * 1.1
+
+
+class SitlProcess:
+    """The SITL child in its own process group, so ending it ends its helpers too."""
+
+    def __init__(self, cmd: list[str], log_path: Path):
+        self.log_file = open(log_path, "wb")
+        env = dict(os.environ)
+        env.setdefault("PYTHONPATH", str(Path(__file__).resolve().parent.parent))
+        self.proc = subprocess.Popen(cmd, stdout=self.log_file, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+        self.log_path = log_path
+
+    def died(self) -> str | None:
+        rc = self.proc.poll()
+        if rc is None:
+            return None
+        tail = self.log_path.read_text(errors="replace").strip().splitlines()[-1:] if self.log_path.exists() else []
+        return f"SITL exited with code {rc}" + (f": {tail[0]}" if tail else "")
+
+    def stop(self, grace_s: float = 5.0) -> int | None:
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGTERM)
+                self.proc.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5)
+            except ProcessLookupError:
+                pass
+        self.log_file.close()
+        return self.proc.returncode
+
+
+class _Progress:
+    """tqdm bar in simulated seconds since the ascent started."""
+
+    def __init__(self, client: VehicleClient, total_s: float, enabled: bool):
+        self.client = client
+        self.bar = None
+        self._next = 0.0
+        self._t0 = math.nan
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=round(total_s), unit="sim s", dynamic_ncols=True, file=sys.stderr)
+
+    def tick(self, now_s: float) -> None:
+        if self.bar is None or now_s < self._next:
+            return
+        self._next = now_s + 0.2
+        tel = self.client.telemetry
+        t = tel.get("time")
+        if tel.phase_name in ("ASCENT", "DECELERATION", "HOLD") and math.isnan(self._t0):
+            self._t0 = t
+        if not math.isnan(self._t0):
+            self.bar.n = min(int(t - self._t0), self.bar.total)
+        self.bar.set_postfix_str(f"{tel.phase_name} {tel.get('altitude'):.0f} m dP {tel.get('dp'):.0f} Pa "
+                                 f"lost {self.client.seq.lost}", refresh=False)
+        self.bar.refresh()
+
+    def write(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def fly(a) -> int:
+    from gcs.cli import make_logger
+
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    profile = trajectory.load_profile(a.profile)
+    (out / "profile.toml").write_text(trajectory.to_toml(profile))
+    clock = WallClock()
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
+    port = link.address[1]
+    sitl = SitlProcess(sitl_command(port, out, a.scenario, a.sitl_arg), out / "sitl.log")
+    client = VehicleClient(link, clock)
+    s = Session(client)
+    progress = _Progress(client, estimate_ascent_s(profile), not a.no_progress)
+    s.out = progress.write
+    s.health_check = lambda: sitl.died() or (
+        "vehicle in ABORT" if client.telemetry.phase_name == "ABORT" else None)
+    failure = None
+    t_start = clock.monotonic_s()
+    try:
+        s.start_tlog(out / "flight.tlog")
+        logger = make_logger(a, out / "flight.rrd")
+        if logger is not None:
+            s.attach_rerun(logger)
+        client.tick_listeners.append(progress.tick)
+        failure = _fly_script(s, profile, a, sitl)
+        # --until-done: the SITL ends itself once HOLD has settled; keep logging until it does.
+        if failure is None:
+            deadline = clock.monotonic_s() + 120
+            while sitl.proc.poll() is None and clock.monotonic_s() < deadline:
+                client.pump(0.05)
+            client.pump(0.2)
+            if sitl.proc.returncode not in (0, None):
+                failure = sitl.died()
+    except ClientError as exc:
+        failure = str(exc)
+    finally:
+        wall_s = clock.monotonic_s() - t_start
+        progress.close()
+        s.close()
+        link.close()
+        rc_sitl = sitl.stop()
+    fd = load_flight(out / "flight.tlog")
+    if a.no_report:
+        summary = summarize(fd, ceiling_m=profile.ceiling_m)
+    else:
+        summary = write_report(out / "flight.tlog", out / "report", ceiling_m=profile.ceiling_m, flight=fd)
+    sim_s = float(fd.t_s[-1]) if len(fd) else 0.0
+    summary.update(wall_s=wall_s, sim_s=sim_s, real_time_factor=sim_s / wall_s if wall_s > 0 else None,
+                   live_link=client.seq.report(), sitl_exit_code=rc_sitl)
+    if failure:
+        summary["ok"] = False
+        summary["failures"] = [failure] + summary.get("failures", [])
+    (out / "fly.json").write_text(json.dumps(summary, indent=2, default=float))
+    lost = client.seq.lost
+    print(f"flight {'OK' if summary['ok'] else 'FAILED'}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
+          f"(RTF {summary['real_time_factor'] or 0:.0f}); telemetry received {client.seq.received}, lost {lost}")
+    for f in summary.get("failures", []):
+        print(f"  - {f}")
+    if lost:
+        print(f"  warning: {lost} telemetry frames lost (sequence gaps)")
+    return 0 if summary["ok"] else 1
+
+
+def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -> str | None:
+    c = s.client
+    deadline_hb = c.clock.monotonic_s() + 60
+    while c.target_system == 0:
+        err = sitl.died()
+        if err:
+            return err
+        if c.clock.monotonic_s() > deadline_hb:
+            return "no heartbeat from the SITL within 60 s"
+        c.pump(0.05)
+    lines = [
+        f"interval ENVELOPE_STATUS {a.envelope_rate:g}",
+        "wait dp>0 timeout=30",  # sensors are flowing
+        f"mission upload {shlex.quote(str(a.profile))}",
+    ]
+    if run_lines(s, lines):
+        return "setup failed (see above)"
+    # Pre-arm checks may need a few sensor frames: retry arm briefly.
+    for _ in range(20):
+        res = execute(s, "arm")
+        if res.ok:
+            break
+        c.wait_message(lambda m: False, 0.25)
+    else:
+        return f"arm refused: {res.text}"
+    s.out("> arm\nACCEPTED")
+    if run_lines(s, [f"ascend {profile.ceiling_m:g}", f"wait phase==HOLD timeout={a.timeout:g}"]):
+        return "ascent did not reach HOLD"
+    return None

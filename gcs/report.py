@@ -1,0 +1,204 @@
+"""``airship-gcs report FILE.tlog --out DIR``: the paper's figures 6-16 and headline numbers.
+
+Headline numbers sit beside the paper's claims (§5.2): ceiling 20 km within 8 h;
+dP within the 340-420 Pa band after the first 10 minutes (300-600 Pa before);
+thrust within its 0-1000 N range; "supercool" T_air < T_He < T_atm. "After the
+first 10 minutes" is measured from the start of the ascent (first ASCENT phase).
+Power uses gcs.power.PropellerModel (stated in the summary).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from gcs.blueprint import BAND_PATHS, FIGURES
+from gcs.flightdata import FlightData, load_flight
+from gcs.power import PropellerModel
+from gcs.telemetry import PHASE_NAMES, alarm_text
+from mavlink_dialect import mavlink
+
+log = logging.getLogger(__name__)
+
+SETTLE_S = 600.0
+TARGET_BAND = (340.0, 420.0)
+SAFE_BAND = (300.0, 600.0)
+PAPER_CLAIMS = {
+    "time_to_ceiling_h": "< 8 h to 20 km (Fig 6)",
+    "dp_band": "dP kept in the safe range; reference 500 -> 350 Pa (eq 34, Fig 9)",
+    "thrust": "0-1000 N actuator (Fig 13)",
+    "thermal": "supercool: T_air < T_He < T_atm throughout (Figs 15-16)",
+}
+
+
+def _first(mask: np.ndarray) -> int | None:
+    idx = np.flatnonzero(mask)
+    return int(idx[0]) if idx.size else None
+
+
+def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: PropellerModel = PropellerModel()) -> dict:
+    es, t = fd.es, fd.t_s
+    if len(t) == 0:
+        return {"ok": False, "failures": ["no ENVELOPE_STATUS in the log"]}
+    phase = es["phase"].astype(int)
+    i_asc = _first(phase == mavlink.AIRSHIP_PHASE_ASCENT)
+    i_hold = _first((phase == mavlink.AIRSHIP_PHASE_HOLD) & (np.arange(len(t)) > (i_asc or 0)))
+    t0 = t[i_asc] if i_asc is not None else t[0]
+    alt = es["altitude_m"]
+    ceiling = ceiling_m if ceiling_m else float(alt.max())
+    flying = t >= t0
+    settled = t >= t0 + SETTLE_S
+    early = flying & ~settled
+    dp = es["dp_pa"]
+    dt = np.diff(t, append=t[-1])
+
+    def rng(mask, a):
+        return (float(a[mask].min()), float(a[mask].max())) if mask.any() else (math.nan, math.nan)
+
+    dp_set = rng(settled, dp)
+    dp_early = rng(early, dp)
+    out_set = settled & ((dp < TARGET_BAND[0]) | (dp > TARGET_BAND[1]))
+    out_early = early & ((dp < SAFE_BAND[0]) | (dp > SAFE_BAND[1]))
+    verr = es["climb_mps"] - es["climb_ref_mps"]
+    asc = settled & (phase != mavlink.AIRSHIP_PHASE_HOLD)
+    power = propeller.power_w(es["thrust_n"], es["climb_mps"], es["p_atm_pa"], es["t_atm_k"])
+    d_he = es["t_he_k"] - es["t_atm_k"]
+    d_air = es["t_air_k"] - es["t_atm_k"]
+    supercool = flying & (es["t_air_k"] < es["t_he_k"]) & (es["t_he_k"] < es["t_atm_k"])
+    superheat = flying & (es["t_he_k"] > es["t_atm_k"])
+    frac_cool = float(supercool.sum() / max(flying.sum(), 1))
+    frac_heat = float(superheat.sum() / max(flying.sum(), 1))
+    thermal = "supercool" if frac_cool > 0.5 else "superheat" if frac_heat > 0.5 else "mixed"
+    alarms = int(np.bitwise_or.reduce(es["alarms"].astype(int))) if len(t) else 0
+    temps = {}
+    for km in (1, 7, 11, 19):
+        i = _first(flying & (alt >= km * 1000))
+        temps[f"{km}km"] = None if i is None else {
+            "t_air_k": float(es["t_air_k"][i]), "t_he_k": float(es["t_he_k"][i]), "t_atm_k": float(es["t_atm_k"][i])}
+    reached = i_hold is not None and alt[i_hold] >= 0.99 * ceiling
+    ttc = float(t[i_hold] - t0) if reached else None
+    failures = []
+    if not reached:
+        failures.append(f"ceiling {ceiling:g} m not reached (max altitude {alt.max():.0f} m)")
+    if out_set.any():
+        failures.append(f"dP outside {TARGET_BAND[0]:g}-{TARGET_BAND[1]:g} Pa for {float(dt[out_set].sum()):.1f} s after the first 10 min")
+    if out_early.any():
+        failures.append(f"dP outside {SAFE_BAND[0]:g}-{SAFE_BAND[1]:g} Pa for {float(dt[out_early].sum()):.1f} s in the first 10 min")
+    ballonet = _first(flying & ((es["alarms"].astype(int) & mavlink.AIRSHIP_ALARM_BALLONET_EMPTY) != 0))
+    return {
+        "ok": not failures,
+        "failures": failures,
+        "samples": len(t),
+        "ceiling_m": ceiling,
+        "max_altitude_m": float(alt.max()),
+        "time_to_ceiling_s": ttc,
+        "time_to_ceiling_h": None if ttc is None else ttc / 3600,
+        "ascent_start_s": float(t0),
+        "dp_min_pa": dp_set[0], "dp_max_pa": dp_set[1],
+        "dp_first10min_min_pa": dp_early[0], "dp_first10min_max_pa": dp_early[1],
+        "dp_out_of_band_s": float(dt[out_set].sum()),
+        "v_error_rms_mps": float(np.sqrt(np.mean(verr[asc] ** 2))) if asc.any() else math.nan,
+        "v_error_max_mps": float(np.abs(verr[asc]).max()) if asc.any() else math.nan,
+        "thrust_max_n": float(es["thrust_n"].max()),
+        "power_max_w": float(power.max()),
+        "energy_kwh": float(np.sum(power * dt) / 3.6e6),
+        "air_exhausted_kg": float(es["m_air_kg"][flying][0] - es["m_air_kg"][flying].min()) if flying.any() else 0.0,
+        "thermal_regime": thermal,
+        "supercool_fraction": frac_cool,
+        "superheat_fraction": frac_heat,
+        "t_he_minus_atm_k": [float(d_he[flying].min()), float(d_he[flying].max())],
+        "t_air_minus_atm_k": [float(d_air[flying].min()), float(d_air[flying].max())],
+        "temperatures": temps,
+        "alarms_seen": alarm_text(alarms),
+        "ballonet_empty_at_m": None if ballonet is None else float(alt[ballonet]),
+        "final_phase": PHASE_NAMES.get(int(phase[-1]), str(phase[-1])),
+        "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality},
+        "power_model": {"model": "actuator disk, axial climb: P = T (v + v_i) / FM", **asdict(propeller)},
+        "paper_claims": PAPER_CLAIMS,
+    }
+
+
+def _plot_figures(fd: FlightData, out: Path, propeller: PropellerModel) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    es, th = fd.es, fd.t_s / 3600
+    series = {
+        "/flight/altitude": es["altitude_m"], "/flight/climb": es["climb_mps"], "/flight/climb_ref": es["climb_ref_mps"],
+        "/envelope/p_in": es["p_in_pa"], "/envelope/p_atm": es["p_atm_pa"], "/envelope/dp": es["dp_pa"],
+        "/envelope/dp_ref": es["dp_ref_pa"], "/envelope/air_mass": es["m_air_kg"],
+        "/envelope/air_mass_rate": es["m_air_rate_kgps"], "/actuators/valve": es["valve_opening"],
+        "/actuators/thrust": es["thrust_n"],
+        "/actuators/power": propeller.power_w(es["thrust_n"], es["climb_mps"], es["p_atm_pa"], es["t_atm_k"]),
+        "/thermal/t_air": es["t_air_k"], "/thermal/t_he": es["t_he_k"], "/thermal/t_atm": es["t_atm_k"],
+        "/thermal/diff/air_minus_atm": es["t_air_k"] - es["t_atm_k"],
+        "/thermal/diff/he_minus_atm": es["t_he_k"] - es["t_atm_k"],
+        "/thermal/diff/air_minus_he": es["t_air_k"] - es["t_he_k"],
+    }
+    paths = []
+    for key, title, ents in FIGURES:
+        fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+        for e in ents:
+            if e in BAND_PATHS:
+                ax.axhline(BAND_PATHS[e], ls="--", lw=0.8, color="grey" if "safe" in e else "orange", label=e.rsplit("/", 1)[-1])
+            else:
+                ax.plot(th, series[e], lw=1.0, label=e.rsplit("/", 1)[-1])
+        ax.set_title(title)
+        ax.set_xlabel("simulated time (h)")
+        ax.grid(alpha=0.3)
+        if len(ents) > 1:
+            ax.legend(fontsize=8)
+        p = out / f"{key}.png"
+        fig.tight_layout()
+        fig.savefig(p)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def _markdown(s: dict) -> str:
+    def f(v, fmt="{:.1f}"):
+        return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
+
+    rows = [
+        ("Time to ceiling", f(s.get("time_to_ceiling_h"), "{:.2f} h"), PAPER_CLAIMS["time_to_ceiling_h"]),
+        ("dP after 10 min", f"{f(s['dp_min_pa'])}-{f(s['dp_max_pa'])} Pa (out of 340-420 for {f(s['dp_out_of_band_s'])} s)",
+         PAPER_CLAIMS["dp_band"]),
+        ("dP first 10 min", f"{f(s['dp_first10min_min_pa'])}-{f(s['dp_first10min_max_pa'])} Pa (safe 300-600)", ""),
+        ("Peak thrust", f(s["thrust_max_n"], "{:.1f} N"), PAPER_CLAIMS["thrust"]),
+        ("Peak power", f(s["power_max_w"], "{:.0f} W"), "Fig 14 (model not stated in the paper)"),
+        ("Thermal regime", f"{s['thermal_regime']} (supercool {100 * s['supercool_fraction']:.0f} % of the flight, "
+         f"T_He-T_atm {s['t_he_minus_atm_k'][0]:+.1f}..{s['t_he_minus_atm_k'][1]:+.1f} K)", PAPER_CLAIMS["thermal"]),
+        ("Climb error after 10 min", f"rms {f(s['v_error_rms_mps'], '{:.3f}')} m/s, max {f(s['v_error_max_mps'], '{:.3f}')} m/s", ""),
+        ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10"),
+        ("Alarms", s["alarms_seen"], ""),
+        ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost", ""),
+    ]
+    out = ["# Flight report", "", f"Result: **{'OK' if s['ok'] else 'FAILED'}**", ""]
+    out += [f"- {x}" for x in s["failures"]]
+    out += ["", "| quantity | this flight | paper |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    pm = s["power_model"]
+    out += ["", f"Power model: {pm['model']}, {pm['n_rotors']} rotors of {pm['diameter_m']} m, FM {pm['figure_of_merit']}.", ""]
+    out += [f"![{k}]({k}.png)" for k, _, _ in FIGURES]
+    return "\n".join(out) + "\n"
+
+
+def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
+                 propeller: PropellerModel = PropellerModel(), flight: FlightData | None = None) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fd = flight if flight is not None else load_flight(tlog_path)
+    s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)
+    if len(fd):
+        _plot_figures(fd, out, propeller)
+        (out / "summary.md").write_text(_markdown(s))
+    (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
+    return s
