@@ -1,0 +1,8 @@
+"""airship-sitl plant: coupled stratospheric-airship ascent physics (paper + ERRATA)."""
+from plant.plant import Plant
+from plant.scenario import (DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, Scenario, ScenarioError,
+                            load_scenario)
+from plant.state import ActuatorInput, SensorFrame, TrueState
+
+__all__ = ["Plant", "ActuatorInput", "TrueState", "SensorFrame", "Scenario", "load_scenario",
+           "ScenarioError", "DEFAULT_SCENARIO_PATH", "PAPER_SCENARIO_PATH"]

@@ -1,0 +1,90 @@
+"""Heat-transfer correlations for the film (eq 24 k_atm, k_in and eq 30 k_air, k_He).
+
+Correlations (all evaluated with an equivalent-sphere diameter D = (6V/pi)^(1/3)):
+
+* outside forced, ``whitaker``: S. Whitaker (1972), AIChE J. 18(2) 361-371, sphere:
+  Nu = 2 + (0.4 Re^1/2 + 0.06 Re^2/3) Pr^0.4 (viscosity-ratio factor taken as 1).
+  Air speed is |climb| + wind.  Validated to Re = 7.6e4; used beyond it.
+* outside natural, ``churchill1983``: S.W. Churchill (1983), in Heat Exchanger
+  Design Handbook 2.5.7, sphere: Nu = 2 + 0.589 Ra^1/4 / (1 + (0.469/Pr)^(9/16))^(4/9).
+* outside mixed: Churchill's cubic blending Nu = (Nu_forced^3 + Nu_natural^3)^(1/3).
+* inside natural, ``carlson_horn``: L.A. Carlson and W.J. Horn (1983), J. Aircraft
+  20(6) 500-507, balloon gas to film: Nu = 0.13 (Gr Pr)^(1/3); the length cancels.
+
+Functions accept floats or numpy arrays.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+G_MPS2 = 9.80665
+MIN_DT_K = 0.05  # natural convection vanishes with dT; the floor keeps h finite and smooth
+
+OUTER_FORCED = ("whitaker",)
+OUTER_NATURAL = ("churchill1983",)
+INNER_NATURAL = ("carlson_horn",)
+
+
+def air_viscosity_pas(t_k):
+    """Sutherland's law, US76 constants."""
+    return 1.458e-6 * t_k ** 1.5 / (t_k + 110.4)
+
+
+def air_conductivity_wmk(t_k):
+    """US76 eq 53."""
+    return 2.64638e-3 * t_k ** 1.5 / (t_k + 245.4 * 10.0 ** (-12.0 / t_k))
+
+
+def helium_viscosity_pas(t_k):
+    """Power-law fit to helium data (1.87e-5 Pa s at 273 K, exponent 0.68), 150-400 K."""
+    return 1.87e-5 * (t_k / 273.15) ** 0.68
+
+
+def helium_conductivity_wmk(t_k):
+    """Power-law fit to helium data (0.1513 W/m/K at 300 K, exponent 0.70), 150-400 K."""
+    return 0.1513 * (t_k / 300.0) ** 0.70
+
+
+def whitaker_nu(re, pr):
+    return 2.0 + (0.4 * np.sqrt(re) + 0.06 * re ** (2.0 / 3.0)) * pr ** 0.4
+
+
+def churchill_sphere_nu(ra, pr):
+    return 2.0 + 0.589 * ra ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
+
+
+def outer_coefficient_wm2k(dt_k, t_film_mean_k, t_atm_k, p_atm_pa, speed_mps, diameter_m,
+                           r_air_jkgk=287.0, cp_air_jkgk=1005.0):
+    """Outside k_atm of eq 24 per panel: Whitaker forced + Churchill natural, cubic blending.
+
+    Properties at the scalar film temperature (mean film + atmosphere)/2; only the
+    natural-convection driving difference ``dt_k`` (film - atmosphere) is per panel.
+    """
+    t_f = 0.5 * (t_film_mean_k + t_atm_k)
+    mu = air_viscosity_pas(t_f)
+    k = air_conductivity_wmk(t_f)
+    rho = p_atm_pa / (r_air_jkgk * t_atm_k)
+    pr = cp_air_jkgk * mu / k
+    nu_f = whitaker_nu(rho * speed_mps * diameter_m / mu, pr)
+    # Churchill: Nu_n = 2 + c Ra^1/4 with Ra = g dT D^3 Pr / (T_f nu^2); factor the dT part out.
+    ra_per_k = G_MPS2 / t_f * diameter_m ** 3 * pr * (rho / mu) ** 2
+    c = 0.589 * ra_per_k ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
+    nu_n = 2.0 + c * np.sqrt(np.sqrt(np.maximum(np.abs(dt_k), MIN_DT_K)))
+    return np.cbrt(nu_f ** 3 + nu_n ** 3) * (k / diameter_m)
+
+
+def inner_coefficient_wm2k(dt_k, t_film_mean_k, t_gas_k, p_in_pa, r_gas_jkgk, cp_gas_jkgk, helium: bool):
+    """Inside k_in (eq 24) and k_air / k_He (eq 30) per panel: Carlson-Horn natural convection.
+
+    Nu = 0.13 (Gr Pr)^(1/3) with Gr = g beta dT L^3 / nu^2, so h = Nu k / L does not
+    depend on L; ``dt_k`` is film (or diaphragm) minus gas temperature.
+    """
+    t_f = 0.5 * (t_film_mean_k + t_gas_k)
+    if helium:
+        mu, k = helium_viscosity_pas(t_f), helium_conductivity_wmk(t_f)
+    else:
+        mu, k = air_viscosity_pas(t_f), air_conductivity_wmk(t_f)
+    rho = p_in_pa / (r_gas_jkgk * t_gas_k)
+    pr = cp_gas_jkgk * mu / k
+    c = 0.13 * k * (G_MPS2 / t_f * pr * (rho / mu) ** 2) ** (1.0 / 3.0)
+    return c * np.cbrt(np.maximum(np.abs(dt_k), MIN_DT_K))

@@ -1,0 +1,66 @@
+"""Gas: helium cell and ballonet air as two control volumes (corrected eq 29-32).
+
+The hull volume V is fixed (a pressurised envelope), P_in is common to both
+gases (eq 3) and each obeys the ideal-gas law, so
+    P_in V = m_air R_air T_air + m_He R_He T_He        (eq 31, integrated)
+    V_air = m_air R_air T_air / P_in,  V_He = V - V_air.
+The plant integrates T_air, T_He and m_air and obtains P_in from this relation,
+which keeps P_in consistent with the ideal-gas law to rounding.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Tuple
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GasProperties:
+    r_air_jkgk: float = 287.0
+    r_he_jkgk: float = 2078.0
+    cp_air_jkgk: float = 1011.0
+    cp_he_jkgk: float = 5225.0
+
+
+def internal_pressure_pa(m_air_kg: float, t_air_k: float, m_he_kg: float, t_he_k: float,
+                         volume_m3: float, gas: GasProperties) -> float:
+    """Eq 31 integrated at constant V: P_in = (m_air R_air T_air + m_He R_He T_He) / V."""
+    return (m_air_kg * gas.r_air_jkgk * t_air_k + m_he_kg * gas.r_he_jkgk * t_he_k) / volume_m3
+
+
+def gas_rates(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: float,
+              m_air_kg: float, m_he_kg: float, v_air_m3: float, v_he_m3: float,
+              volume_m3: float, r_air: float, r_he: float, cp_air: float, cp_he: float
+              ) -> Tuple[float, float, float]:
+    """(dT_air/dt, dT_He/dt, dP_in/dt) from the corrected eq 29-31 (ERRATA).
+
+    Linear system in (Ta', Th', P'):
+      cp_air m_air Ta' - V_air P'                        = Q_air            (eq 29, corrected)
+      cp_He  m_He  Th' - V_He  P'                        = Q_He             (eq 29)
+      m_air R_air Ta' + m_He R_He Th' - V P'             = -mdot R_air T_air (eq 31, corrected)
+    Eliminating Ta' and Th' from the first two rows gives
+      P' (cp_He R_air V_air + cp_air R_He V_He - cp_He cp_air V)
+         = -(cp_He R_air Q_air + cp_air R_He Q_He + cp_He cp_air R_air T_air mdot),
+    which is eq 32; tests compare it with a numeric solve and the ERRATA closed forms.
+    Plain floats on purpose: this runs twice per 0.1 s step.
+    """
+    d = cp_he * r_air * v_air_m3 + cp_air * r_he * v_he_m3 - cp_he * cp_air * volume_m3
+    p_dot = -(cp_he * r_air * q_air_w + cp_air * r_he * q_he_w
+              + cp_he * cp_air * r_air * t_air_k * mdot_air_kgps) / d
+    ta_dot = (q_air_w + v_air_m3 * p_dot) / (cp_air * m_air_kg)
+    th_dot = (q_he_w + v_he_m3 * p_dot) / (cp_he * m_he_kg)
+    return ta_dot, th_dot, p_dot
+
+
+def gas_rates_linear_system(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: float,
+                            m_air_kg: float, m_he_kg: float, v_air_m3: float, v_he_m3: float,
+                            volume_m3: float, gas: GasProperties) -> np.ndarray:
+    """Reference: solve the 3x3 system of eq 29-31 (corrected) numerically."""
+    a = np.array([
+        [gas.cp_air_jkgk * m_air_kg, 0.0, -v_air_m3],
+        [0.0, gas.cp_he_jkgk * m_he_kg, -v_he_m3],
+        [m_air_kg * gas.r_air_jkgk, m_he_kg * gas.r_he_jkgk, -volume_m3],
+    ])
+    rhs = np.array([q_air_w, q_he_w, -mdot_air_kgps * gas.r_air_jkgk * t_air_k])
+    return np.linalg.solve(a, rhs)

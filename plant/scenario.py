@@ -1,0 +1,396 @@
+"""Scenario: a validated TOML description of one flight, with derived budget quantities.
+
+Every key carries its SI unit in its name.  Loading rejects unknown keys,
+missing values, wrong types and out-of-range values with ONE line naming the
+file, the key, the value and the allowed range.  Derived quantities are
+computed, never hard-coded: V (eq 2), m_He (eq 9, unless ``masses.helium_kg``
+is given) and m_air(0) (eq 10).
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Dict, Optional, Union
+
+from plant import atmosphere, convection
+from plant.gas import GasProperties
+from plant.state import SENSOR_NAMES
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
+PAPER_SCENARIO_PATH = SCENARIO_DIR / "paper.toml"
+
+_REQ = object()  # marks a required key
+
+
+class ScenarioError(ValueError):
+    """A scenario file failed validation (one-line message)."""
+
+
+# section -> key -> (type, low, high, default); for str keys low is the allowed tuple.
+_SCHEMA: Dict[str, Dict[str, tuple]] = {
+    "site": {
+        "latitude_deg": (float, -90.0, 90.0, _REQ),
+        "longitude_deg": (float, -180.0, 180.0, _REQ),
+        "altitude_m": (float, -500.0, 5000.0, 0.0),
+        "launch_time": (datetime, None, None, _REQ),
+    },
+    "hull": {
+        "b_m": (float, 0.1, 200.0, _REQ),
+        "a1_m": (float, 0.1, 500.0, _REQ),
+        "a2_m": (float, 0.1, 500.0, _REQ),
+        "heading_deg": (float, 0.0, 360.0, 0.0),
+    },
+    "masses": {
+        "structure_kg": (float, 0.0, 1e6, _REQ),
+        "helium_kg": (float, 1e-3, 1e5, None),
+        "design_altitude_m": (float, 0.0, 40_000.0, _REQ),
+        "design_dp_pa": (float, 0.0, 5000.0, _REQ),
+    },
+    "gas": {
+        "r_air_jkgk": (float, 200.0, 400.0, _REQ),
+        "r_he_jkgk": (float, 1500.0, 2500.0, _REQ),
+        "cp_air_jkgk": (float, 500.0, 2000.0, _REQ),
+        "cp_he_jkgk": (float, 3000.0, 8000.0, _REQ),
+    },
+    "film": {
+        "solar_absorptivity": (float, 0.0, 1.0, _REQ),
+        "emissivity_inner": (float, 0.01, 1.0, _REQ),
+        "emissivity_outer": (float, 0.0, 1.0, _REQ),
+        "areal_density_kgm2": (float, 0.001, 5.0, _REQ),
+        "specific_heat_jkgk": (float, 100.0, 5000.0, _REQ),
+    },
+    "heat_transfer": {
+        "outer_forced": (str, convection.OUTER_FORCED, None, _REQ),
+        "outer_natural": (str, convection.OUTER_NATURAL, None, _REQ),
+        "inner_natural": (str, convection.INNER_NATURAL, None, _REQ),
+        "wind_speed_mps": (float, 0.0, 100.0, 0.0),
+    },
+    "sun": {
+        "solar_constant_wm2": (float, 1000.0, 1500.0, 1367.0),
+        "eccentricity": (float, 0.0, 0.1, 0.01671),
+        "transmittance": (float, 0.01, 1.0, _REQ),
+        "albedo": (float, 0.0, 1.0, _REQ),
+        "delta_t_s": (float, -100.0, 200.0, 69.0),
+        "update_step_s": (float, 0.1, 3600.0, 30.0),
+    },
+    "valve": {
+        "diameter_m": (float, 0.001, 5.0, _REQ),
+        "flow_coefficient": (float, 0.01, 1.0, _REQ),
+    },
+    "thrust": {
+        "min_n": (float, 0.0, 1e6, _REQ),
+        "max_n": (float, 0.0, 1e6, _REQ),
+    },
+    "atmosphere": {"model": (str, atmosphere.MODELS, None, _REQ)},
+    "membrane": {
+        "rows": (int, 2, 200, _REQ),
+        "cols": (int, 3, 400, _REQ),
+        "thermal_step_s": (float, 0.01, 60.0, _REQ),
+    },
+    "initial": {
+        "dp_pa": (float, 0.0, 5000.0, _REQ),
+        "climb_mps": (float, -20.0, 20.0, 0.0),
+        "gas_superheat_k": (float, -50.0, 50.0, 0.0),
+        "film_superheat_k": (float, -50.0, 50.0, 0.0),
+    },
+    "dynamics": {"gravity_mps2": (float, 9.0, 10.5, 9.80665)},
+}
+_SENSOR_KEYS = {
+    "noise_std": (float, 0.0, 1e6, 0.0),
+    "bias": (float, -1e6, 1e6, 0.0),
+    "quantum": (float, 0.0, 1e6, 0.0),
+}
+_TOP_KEYS = {"name": (str, None, None, _REQ), "description": (str, None, None, "")}
+
+
+@dataclass(frozen=True)
+class Site:
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float
+    launch_time: datetime  # timezone-aware, as written
+    launch_time_utc: datetime
+
+
+@dataclass(frozen=True)
+class Hull:
+    b_m: float
+    a1_m: float
+    a2_m: float
+    heading_deg: float
+    volume_m3: float  # eq 2
+    area_m2: float
+    length_m: float
+
+
+@dataclass(frozen=True)
+class Masses:
+    structure_kg: float  # m_s
+    helium_kg: float  # m_He used (given, or eq 9)
+    helium_eq9_kg: float  # eq 9 value, for reference
+    helium_given: bool
+    design_altitude_m: float  # h_f of eq 5-9
+    design_dp_pa: float  # dP at h_f in eq 5
+    air_initial_kg: float  # eq 10
+    total_initial_kg: float  # eq 1 at t = 0
+
+
+@dataclass(frozen=True)
+class Film:
+    solar_absorptivity: float
+    emissivity_inner: float
+    emissivity_outer: float
+    areal_density_kgm2: float  # rho_s d_s (ERRATA 5.1)
+    specific_heat_jkgk: float
+    mass_kg: float  # areal density x hull area (part of m_s)
+
+
+@dataclass(frozen=True)
+class HeatTransfer:
+    outer_forced: str
+    outer_natural: str
+    inner_natural: str
+    wind_speed_mps: float
+
+
+@dataclass(frozen=True)
+class SunConfig:
+    solar_constant_wm2: float
+    eccentricity: float
+    transmittance: float
+    albedo: float
+    delta_t_s: float
+    update_step_s: float
+
+
+@dataclass(frozen=True)
+class Valve:
+    diameter_m: float
+    flow_coefficient: float
+    area_m2: float  # ERRATA eq 33: pi d^2 / 4
+
+
+@dataclass(frozen=True)
+class Thrust:
+    min_n: float
+    max_n: float
+
+
+@dataclass(frozen=True)
+class AtmosphereConfig:
+    model: str
+
+
+@dataclass(frozen=True)
+class Membrane:
+    rows: int
+    cols: int
+    thermal_step_s: float
+
+
+@dataclass(frozen=True)
+class Initial:
+    dp_pa: float
+    climb_mps: float
+    gas_superheat_k: float
+    film_superheat_k: float
+    altitude_m: float
+    p_atm_pa: float
+    t_atm_k: float
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    gravity_mps2: float
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    noise_std: float = 0.0  # in the sensor's own SI unit (named in the sensor key)
+    bias: float = 0.0
+    quantum: float = 0.0  # quantisation step; 0 = none
+
+    @property
+    def ideal(self) -> bool:
+        return self.noise_std == 0.0 and self.bias == 0.0 and self.quantum == 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    path: Optional[str]
+    site: Site
+    hull: Hull
+    masses: Masses
+    gas: GasProperties
+    film: Film
+    heat_transfer: HeatTransfer
+    sun: SunConfig
+    valve: Valve
+    thrust: Thrust
+    atmosphere: AtmosphereConfig
+    membrane: Membrane
+    initial: Initial
+    dynamics: Dynamics
+    sensors: Dict[str, SensorSpec] = field(default_factory=dict)
+    volume_m3: float = 0.0  # eq 2 (copy of hull.volume_m3)
+    helium_kg: float = 0.0  # copy of masses.helium_kg
+    air_initial_kg: float = 0.0  # eq 10 (copy)
+
+
+def _fail(path: str, msg: str) -> ScenarioError:
+    return ScenarioError(f"{path}: {msg}".replace("\n", " "))
+
+
+def _range_text(spec: tuple) -> str:
+    typ, lo, hi, _ = spec
+    if typ is str:
+        return "one of " + "|".join(lo) if lo else "any string"
+    if typ is datetime:
+        return "an ISO-8601 date-time with UTC offset"
+    return f"{typ.__name__} in [{lo:g}, {hi:g}]"
+
+
+def _check(path: str, key: str, value: Any, spec: tuple) -> Any:
+    typ, lo, hi, _ = spec
+    if typ is datetime:
+        if isinstance(value, str):
+            try:
+                value = datetime.fromisoformat(value)
+            except ValueError:
+                raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}") from None
+        if not isinstance(value, datetime) or value.tzinfo is None:
+            raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}")
+        return value
+    if typ is str:
+        if not isinstance(value, str) or (lo is not None and value not in lo):
+            raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}")
+        return value
+    ok_type = isinstance(value, int) if typ is int else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type:
+        raise _fail(path, f"{key} = {value!r} has the wrong type ({type(value).__name__}); "
+                          f"allowed {_range_text(spec)}")
+    if not (lo <= value <= hi) or (typ is float and not math.isfinite(value)):
+        raise _fail(path, f"{key} = {value!r} is out of range; allowed {_range_text(spec)}")
+    return typ(value)
+
+
+def _section(path: str, name: str, raw: Any, schema: Dict[str, tuple]) -> Dict[str, Any]:
+    prefix = f"{name}." if name else ""
+    if not isinstance(raw, dict):
+        raise _fail(path, f"{name} = {raw!r} must be a table; allowed keys {', '.join(schema)}")
+    for key, value in raw.items():
+        if key not in schema:
+            raise _fail(path, f"unknown key {prefix}{key} = {value!r}; allowed keys {', '.join(schema)}")
+    out = {}
+    for key, spec in schema.items():
+        if key in raw:
+            out[key] = _check(path, prefix + key, raw[key], spec)
+        elif spec[3] is _REQ:
+            raise _fail(path, f"missing key {prefix}{key} (value: none); allowed {_range_text(spec)}")
+        else:
+            out[key] = spec[3]
+    return out
+
+
+def helium_mass_eq9_kg(structure_kg: float, volume_m3: float, rho_atm_f: float, p_atm_f: float,
+                       t_atm_f: float, dp_f: float, gas: GasProperties) -> float:
+    """Eq 5-9 solved for m_He: m_s = rho_atm V - rho_air (V - m_He/rho_He) - m_He.
+
+    With rho_air/rho_He = R_He/R_air (eq 5, same P and T) this is linear in m_He.
+    """
+    rho_air_f = (p_atm_f + dp_f) / (gas.r_air_jkgk * t_atm_f)  # eq 5
+    return (structure_kg - (rho_atm_f - rho_air_f) * volume_m3) / (gas.r_he_jkgk / gas.r_air_jkgk - 1.0)
+
+
+def air_mass_eq10_kg(helium_kg: float, volume_m3: float, p_atm_0: float, dp_0: float,
+                     t_gas_0: float, gas: GasProperties) -> float:
+    """Eq 10: m_air(0) = rho_air(0) (V - m_He / rho_He(0)) with P = P_atm(0) + dP(0)."""
+    p_in = p_atm_0 + dp_0
+    rho_air = p_in / (gas.r_air_jkgk * t_gas_0)
+    rho_he = p_in / (gas.r_he_jkgk * t_gas_0)
+    return rho_air * (volume_m3 - helium_kg / rho_he)
+
+
+def load_scenario(path: Union[str, Path, None] = None) -> Scenario:
+    """Load and validate a scenario TOML file (None -> plant/scenarios/default.toml)."""
+    p = Path(path) if path is not None else DEFAULT_SCENARIO_PATH
+    ps = str(p)
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise _fail(ps, "file not found (value: none); allowed an existing TOML file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _fail(ps, f"cannot read ({exc}); allowed a readable UTF-8 TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(ps, f"TOML syntax error ({exc}); allowed valid TOML") from None
+    return scenario_from_dict(raw, ps)
+
+
+def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
+    allowed = list(_TOP_KEYS) + list(_SCHEMA) + ["sensors"]
+    for key, value in raw.items():
+        if key not in allowed:
+            raise _fail(path, f"unknown key {key} = {value!r}; allowed keys {', '.join(allowed)}")
+    top = _section(path, "", {k: v for k, v in raw.items() if k in _TOP_KEYS}, _TOP_KEYS)
+    s = {name: _section(path, name, raw.get(name, {}), spec) for name, spec in _SCHEMA.items()}
+    sensors_raw = raw.get("sensors", {})
+    if not isinstance(sensors_raw, dict):
+        raise _fail(path, f"sensors = {sensors_raw!r} must be a table; allowed keys {', '.join(SENSOR_NAMES)}")
+    sensors = {}
+    for name, spec in sensors_raw.items():
+        if name not in SENSOR_NAMES:
+            raise _fail(path, f"unknown key sensors.{name} = {spec!r}; allowed keys {', '.join(SENSOR_NAMES)}")
+        sensors[name] = SensorSpec(**_section(path, f"sensors.{name}", spec, _SENSOR_KEYS))
+    return _build(path, top, s, sensors)
+
+
+def _build(path: str, top: dict, s: dict, sensors: dict) -> Scenario:
+    from plant.hull import HullGeometry
+
+    if s["thrust"]["min_n"] > s["thrust"]["max_n"]:
+        raise _fail(path, f"thrust.min_n = {s['thrust']['min_n']!r} exceeds thrust.max_n; "
+                          f"allowed min_n <= max_n = {s['thrust']['max_n']:g}")
+    geo = HullGeometry(s["hull"]["b_m"], s["hull"]["a1_m"], s["hull"]["a2_m"])
+    hull = Hull(**s["hull"], volume_m3=geo.volume_m3, area_m2=geo.area_m2, length_m=geo.length_m)
+    gas = GasProperties(**s["gas"])
+    atm = atmosphere.model_function(s["atmosphere"]["model"])
+    m = s["masses"]
+    p_f, t_f, rho_f = atm(m["design_altitude_m"])
+    he_eq9 = helium_mass_eq9_kg(m["structure_kg"], hull.volume_m3, rho_f, p_f, t_f, m["design_dp_pa"], gas)
+    he = m["helium_kg"] if m["helium_kg"] is not None else he_eq9
+    if he <= 0.0:
+        raise _fail(path, f"masses.helium_kg = {he:.6g} (from eq 9) is not positive; "
+                          "allowed a structure mass the hull can lift")
+    ini = s["initial"]
+    h0 = s["site"]["altitude_m"]
+    p0, t0, _ = atm(h0)
+    t_gas0 = t0 + ini["gas_superheat_k"]
+    air0 = air_mass_eq10_kg(he, hull.volume_m3, p0, ini["dp_pa"], t_gas0, gas)
+    if air0 <= 0.0:
+        raise _fail(path, f"masses.helium_kg = {he:.6g} fills the hull at launch (eq 10 gives "
+                          f"m_air(0) = {air0:.4g} kg); allowed m_He < (P0+dP0) V / (R_He T0)")
+    masses = Masses(m["structure_kg"], he, he_eq9, m["helium_kg"] is not None, m["design_altitude_m"],
+                    m["design_dp_pa"], air0, air0 + he + m["structure_kg"])
+    site_raw = s["site"]
+    site = Site(site_raw["latitude_deg"], site_raw["longitude_deg"], h0, site_raw["launch_time"],
+                site_raw["launch_time"].astimezone(timezone.utc))
+    from plant.valve import valve_area_m2
+
+    film = Film(**s["film"], mass_kg=s["film"]["areal_density_kgm2"] * hull.area_m2)
+    return Scenario(
+        name=top["name"], description=top["description"], path=path, site=site, hull=hull,
+        masses=masses, gas=gas, film=film, heat_transfer=HeatTransfer(**s["heat_transfer"]),
+        sun=SunConfig(**s["sun"]),
+        valve=Valve(**s["valve"], area_m2=valve_area_m2(s["valve"]["diameter_m"])),
+        thrust=Thrust(**s["thrust"]), atmosphere=AtmosphereConfig(**s["atmosphere"]),
+        membrane=Membrane(**s["membrane"]),
+        initial=Initial(**ini, altitude_m=h0, p_atm_pa=p0, t_atm_k=t0),
+        dynamics=Dynamics(**s["dynamics"]), sensors=sensors,
+        volume_m3=hull.volume_m3, helium_kg=he, air_initial_kg=air0,
+    )
