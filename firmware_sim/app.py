@@ -1,0 +1,285 @@
+"""The SITL application: vehicle + HIL link + scheduler + ground links, one run.
+
+Per plant frame (lockstep): the frame's time_usec sets the :class:`LockstepClock`;
+in real-time mode (or ``--lockstep --manual`` while IDLE/ARMED) the loop first
+waits until the :class:`WallClock` reaches that time × speedup; the scheduler
+runs the due tasks (control at CTRL_RATE_HZ, optional recording); every ground
+link is serviced with the sim time; the actuator answer goes back to the plant.
+With the in-process plant (:mod:`firmware_sim.inproc_plant`) the plant is
+stepped right after the answer, over the same messages as an external plant.
+
+Loop overruns = scheduler ticks missed + frames handled more than one control
+period later than real time × speedup.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from firmware_sim import phases
+from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.hil_link import HilLink
+from firmware_sim.params import default_table
+from firmware_sim.scheduler import Scheduler
+from firmware_sim.summary import FlightRecorder
+from firmware_sim.vehicle import Vehicle
+
+log = logging.getLogger(__name__)
+
+
+class SitlError(Exception):
+    """Bad input or unreachable peer; one line for the user (exit code 2)."""
+
+
+@dataclass
+class SitlConfig:
+    scenario: Path | None = None
+    seed: int = 0
+    hil_url: str | None = None  # None = in-process plant
+    lockstep: bool = True
+    speedup: float = 1.0
+    until_done: bool = True
+    max_sim_s: float | None = 12 * 3600.0
+    control_rate_hz: float | None = None
+    plant_dt_s: float | None = None  # in-process plant frame period; default min(0.1, 1/rate)
+    manual: bool = False
+    gcs_urls: list[str] = field(default_factory=list)
+    sysid: int = 1
+    compid: int = 1
+    signing_key: bytes | None = None
+    allow_unsigned_heartbeat: bool = False
+    param_file: Path | None = None
+    hil_timeout_s: float = 10.0
+    record_hz: float = 0.0  # >0: keep vehicle.telemetry() snapshots at this sim rate (tests)
+    param_overrides: dict = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    summary: dict
+    sim_s: float
+    wall_s: float
+    hil_stats: dict
+    phase: int
+    alarms: int
+    alarms_ever: int
+    events: list
+    records: list
+    mission_done: bool
+    plant_lost: bool = False
+
+
+class Sitl:
+    def __init__(self, cfg: SitlConfig):
+        self.cfg = cfg
+        self.params = default_table()
+        self._apply_vehicle_config()
+        for name, value in cfg.param_overrides.items():
+            self._set_param(name, value)
+        if cfg.control_rate_hz is not None:
+            self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
+        self.vehicle = Vehicle(self.params)
+        self.events: list[tuple[float, int, str]] = []
+        self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
+        self.clock = LockstepClock()
+        self.wall = WallClock(cfg.speedup)
+        self.recorder = FlightRecorder(self.vehicle)
+        self.records: list = []
+        self.sched = Scheduler()
+        self.control_task = self.sched.add("control", self.params.get("CTRL_RATE_HZ"), self._control)
+        if cfg.record_hz > 0:
+            self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
+        self.params.add_listener(self._on_param)
+        self.pace_overruns = 0
+        self.plant_lost = False
+        self.auto_started = False
+        self.stop = False
+        self._open_links()
+
+    # ------------------------------------------------------------- setup
+    def _set_param(self, name: str, value) -> None:
+        if name not in self.params.names():
+            raise SitlError(f"unknown parameter {name}")
+        ok, why = self.params.set(name, value)
+        if not ok:
+            raise SitlError(why)
+
+    def _apply_vehicle_config(self) -> None:
+        """Vehicle constants from the scenario file, as a ground crew loads them (never plant state)."""
+        if self.cfg.scenario is None:
+            return
+        from firmware_sim.inproc_plant import ConfigError, vehicle_config
+
+        try:
+            values = vehicle_config(self.cfg.scenario)
+        except ConfigError as exc:
+            raise SitlError(str(exc)) from None
+        for name, value in values.items():
+            self._set_param(name, value)
+
+    def _open_links(self) -> None:
+        from mavlink_dialect.transport import InprocHub, LinkError, open_link
+
+        cfg = self.cfg
+        self.plant = None
+        try:
+            if cfg.hil_url is None:
+                from firmware_sim.inproc_plant import ConfigError, InprocPlant
+
+                hub = InprocHub()
+                link = open_link("inproc:hil", source_system=cfg.sysid, source_component=cfg.compid, hub=hub)
+                rate = self.params.get("CTRL_RATE_HZ")
+                dt = cfg.plant_dt_s or min(0.1, 1.0 / rate)
+                try:
+                    self.plant = InprocPlant(cfg.scenario, cfg.seed, hub, "hil", dt_s=dt)
+                except ConfigError as exc:
+                    link.close()
+                    raise SitlError(str(exc)) from None
+            else:
+                link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid)
+        except LinkError as exc:
+            raise SitlError(str(exc)) from None
+        self.link = link
+        self.hil = HilLink(link, self.vehicle, self._on_frame, self._on_reset,
+                           sensor_timeout_us=int(self.params.get("SENS_TIMEOUT_S") * 1e6))
+        self.ground = []
+        if cfg.gcs_urls:
+            from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
+
+            for url in cfg.gcs_urls:
+                try:
+                    self.ground.append(GroundLink(
+                        url, self.vehicle, sysid=cfg.sysid, compid=cfg.compid, signing_key=cfg.signing_key,
+                        allow_unsigned_heartbeat=cfg.allow_unsigned_heartbeat, param_file=cfg.param_file))
+                except LinkError as exc:
+                    self.close()
+                    raise SitlError(str(exc)) from None
+
+    def _on_param(self, name: str, value: float) -> None:
+        if name == "CTRL_RATE_HZ":
+            self.control_task.period_us = int(round(1e6 / value))
+        elif name == "SENS_TIMEOUT_S":
+            self.hil.sensor_timeout_us = int(value * 1e6)
+
+    def close(self) -> None:
+        for g in getattr(self, "ground", []):
+            g.close()
+        self.link.close()
+        if self.plant is not None:
+            self.plant.close()
+
+    # ------------------------------------------------------------- per frame
+    def _control(self, now_us: int) -> None:
+        v = self.vehicle
+        if not self.cfg.manual and not self.auto_started:
+            if v.phase == phases.IDLE:
+                v.arm()
+            if v.phase == phases.ARMED:
+                ok, why = v.takeoff(None)
+                self.auto_started = ok
+                if not ok:
+                    log.warning("automatic takeoff refused: %s", why)
+        v.control_tick(now_us)
+        self.recorder.update(v.ecs.period_s)
+        if self.cfg.until_done and v.mission_done:
+            self.stop = True
+
+    def _paced(self) -> bool:
+        if not self.cfg.lockstep:
+            return True
+        return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
+
+    def _on_frame(self, t_us: int) -> None:
+        self.clock.set(t_us)
+        if self._paced():
+            wall = self.wall
+            if not wall.anchored:
+                wall.anchor(t_us)
+            elif wall.lag_us(t_us) > self.control_task.period_us:
+                self.pace_overruns += 1
+                wall.anchor(t_us)  # do not try to catch up a backlog
+            while not wall.sleep_until(t_us):
+                for g in self.ground:
+                    g.service(self.clock.now_us)
+        else:
+            self.wall.anchored = False
+        self.sched.run_due(t_us)
+        self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
+        for g in self.ground:
+            g.service(t_us)
+        self.hil.send_actuators(t_us)
+        if self.cfg.max_sim_s is not None and t_us >= self.cfg.max_sim_s * 1e6:
+            self.stop = True
+
+    def _on_reset(self) -> None:
+        self.sched.reset()
+        self.vehicle.on_plant_reset()
+        self.auto_started = False
+
+    # ------------------------------------------------------------- run
+    def run(self) -> RunResult:
+        try:
+            if self.plant is not None:
+                self._run_inproc()
+            else:
+                self._run_external()
+        finally:
+            self.close()
+        return self._result()
+
+    def _run_inproc(self) -> None:
+        hil, link, plant = self.hil, self.link, self.plant
+        hil.send_heartbeat()  # the firmware speaks first, as with an external plant
+        plant.service()
+        recv, handle, service = link.recv, hil.handle, plant.service
+        while not self.stop:
+            msgs = recv()
+            if not msgs:
+                raise SitlError("in-process plant stopped answering")
+            handle(msgs)  # -> _on_frame: control, ground links, actuator answer
+            service()  # the plant steps on the answer and sends the next frame
+
+    def _run_external(self) -> None:
+        hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
+        last_rx = wall.monotonic_s()
+        last_hb = -1e9
+        while not self.stop:
+            msgs = link.recv(timeout_s=0.02)
+            now = wall.monotonic_s()
+            if msgs:
+                if hil.handle(msgs):
+                    last_rx = now
+                continue
+            if hil.stats["frames"] == 0:
+                if now - last_hb >= 0.5:
+                    hil.send_heartbeat()
+                    last_hb = now
+                if now - last_rx > cfg.hil_timeout_s:
+                    raise SitlError(f"no plant frames on {cfg.hil_url} within {cfg.hil_timeout_s:g} s")
+                for g in self.ground:
+                    g.service(self.clock.now_us)
+                continue
+            for g in self.ground:
+                g.service(self.clock.now_us)
+            if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
+                self.vehicle.set_sensor_timeout(True)
+            if now - last_rx > cfg.hil_timeout_s:
+                log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
+                self.plant_lost = True
+                return
+
+    def _result(self) -> RunResult:
+        wall_s = self.wall.elapsed_s()
+        sim_s = max(self.clock.now_us, 0) * 1e-6
+        overruns = self.sched.overruns + self.pace_overruns
+        v = self.vehicle
+        return RunResult(summary=self.recorder.summary(wall_s, sim_s, overruns), sim_s=sim_s, wall_s=wall_s,
+                         hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
+                         alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
+                         mission_done=v.mission_done, plant_lost=self.plant_lost)
+
+
+def run_sitl(cfg: SitlConfig) -> RunResult:
+    return Sitl(cfg).run()

@@ -1,0 +1,122 @@
+"""``airship-sitl`` / ``python -m firmware_sim``: the onboard computer in the loop.
+
+In-process plant by default; ``--hil URL`` flies against an external plant
+(``airship-plant hil ...``). Exit codes: 0 run finished (whatever the mission's
+outcome: the summary and the alarms say what happened), 1 the plant went silent
+mid-run, 2 bad input (unknown URL scheme, unreachable peer, bad scenario or
+parameter) with one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from pathlib import Path
+
+from firmware_sim.alarms import describe
+
+log = logging.getLogger("airship-sitl")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="airship-sitl", description=__doc__.splitlines()[0])
+    p.add_argument("--hil", metavar="URL", default=None,
+                   help="external plant link (udpout:HOST:PORT, udpin:HOST:PORT, serial:DEV[:BAUD]); default in-process")
+    p.add_argument("--lockstep", action="store_true", help="run as fast as possible (deterministic)")
+    p.add_argument("--speedup", type=float, default=1.0, help="real-time factor when not in lockstep (default 1)")
+    p.add_argument("--scenario", type=Path, default=None, help="scenario TOML (default: plant's default scenario)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the in-process plant")
+    p.add_argument("--until-done", action="store_true", help="exit when the mission is done (HOLD settled or ABORT)")
+    p.add_argument("--max-sim-s", type=float, default=None, help="stop after this much simulated time")
+    p.add_argument("--summary", type=Path, default=None, help="write the flight summary JSON here")
+    p.add_argument("--control-rate-hz", type=float, default=None, help="control task rate (param CTRL_RATE_HZ, default 10)")
+    p.add_argument("--plant-dt-s", type=float, default=None, help="in-process plant frame period (default min(0.1, 1/rate))")
+    p.add_argument("--hil-timeout-s", type=float, default=10.0, help="give up when the external plant is silent this long")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter (repeatable)")
+    g = p.add_argument_group("ground link (firmware_sim.services)")
+    g.add_argument("--gcs", action="append", default=None, metavar="URL",
+                   help="ground-station link, repeatable (default udpout:127.0.0.1:14550; 'none' for no link)")
+    g.add_argument("--sysid", type=int, default=1)
+    g.add_argument("--compid", type=int, default=1)
+    g.add_argument("--signing-key", type=Path, default=None, help="MAVLink 2 signing key file (32 bytes)")
+    g.add_argument("--allow-unsigned-heartbeat", action="store_true")
+    g.add_argument("--param-file", default="airship-sitl.parm", help="parameter persistence file ('none' disables)")
+    g.add_argument("--manual", action="store_true", help="wait for the GCS to arm and take off")
+    p.add_argument("-v", "--verbose", action="count", default=0)
+    return p
+
+
+def _fail(msg: str) -> int:
+    print(f"airship-sitl: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
+                        format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    from firmware_sim.app import SitlConfig, SitlError, run_sitl
+
+    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+        return _fail(f"--speedup must be > 0 (got {args.speedup})")
+    overrides = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        if not sep:
+            return _fail(f"--set expects NAME=VALUE (got {item!r})")
+        overrides[name.strip()] = value.strip()
+    gcs = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550"]
+    gcs = [] if any(u.lower() == "none" for u in gcs) else gcs
+    key = None
+    if args.signing_key is not None:
+        try:
+            key = args.signing_key.read_bytes().strip()
+        except OSError as exc:
+            return _fail(f"--signing-key: {exc.strerror or exc}")
+    param_file = None if str(args.param_file).lower() == "none" else Path(args.param_file)
+    cfg = SitlConfig(scenario=args.scenario, seed=args.seed, hil_url=args.hil, lockstep=args.lockstep,
+                     speedup=args.speedup, until_done=args.until_done, max_sim_s=args.max_sim_s,
+                     control_rate_hz=args.control_rate_hz, plant_dt_s=args.plant_dt_s, manual=args.manual,
+                     gcs_urls=gcs, sysid=args.sysid, compid=args.compid, signing_key=key,
+                     allow_unsigned_heartbeat=args.allow_unsigned_heartbeat, param_file=param_file,
+                     hil_timeout_s=args.hil_timeout_s, param_overrides=overrides)
+    if args.until_done and args.max_sim_s is None:
+        cfg.max_sim_s = 12 * 3600.0  # a mission that never settles still ends
+    try:
+        result = run_sitl(cfg)
+    except SitlError as exc:
+        return _fail(str(exc).splitlines()[0])
+    except KeyboardInterrupt:
+        return 130
+    if args.summary is not None:
+        args.summary.write_text(json.dumps(result.summary, indent=2) + "\n")
+    _print_human(result)
+    return 1 if getattr(result, "plant_lost", False) else 0
+
+
+def _print_human(r) -> None:
+    from firmware_sim.phases import NAMES
+
+    s = r.summary
+    ttc = s["time_to_ceiling_s"]
+    fmt = lambda x, f="{:.1f}": "n/a" if x is None else f.format(x)  # noqa: E731
+    lines = [
+        f"airship-sitl: {r.sim_s:.0f} s simulated in {r.wall_s:.1f} s wall (x{fmt(s['real_time_factor'], '{:.0f}')}), "
+        f"phase {NAMES[r.phase]}, mission {'done' if r.mission_done else 'not done'}",
+        f"  time to ceiling {fmt(ttc)} s; dP after 10 min {fmt(s['dp_min_pa'])}..{fmt(s['dp_max_pa'])} Pa, "
+        f"out of band {s['dp_out_of_band_s']:.1f} s; climb error rms {fmt(s['v_error_rms_mps'], '{:.4f}')} "
+        f"max {fmt(s['v_error_max_mps'], '{:.4f}')} m/s; thrust max {s['thrust_max_n']:.1f} N",
+        f"  air exhausted {s['air_exhausted_kg']:.1f} kg; ballonet empty at "
+        f"{fmt(s['ballonet_empty_at_m'], '{:.0f} m') if s['ballonet_empty_at_m'] is not None else 'never'}; "
+        f"alarms now: {describe(r.alarms)}; ever: {describe(r.alarms_ever)}; loop overruns {s['loop_overruns']}; "
+        f"HIL frames {r.hil_stats['frames']} lost {r.hil_stats['lost']} dup {r.hil_stats['duplicates']} "
+        f"resets {r.hil_stats['resets']}",
+    ]
+    print("\n".join(lines), file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Environment control system: ΔP by exhausting ballonet air (paper §4.2.1).
+
+Per control period T (eq 38-45, with the ERRATA corrections to 43-45):
+
+    e(k)  = ΔP(k) - r_ΔP(k)                                     (38)
+    u'(k) = k_p e(k) + k_d (e(k) - e(k-1)) / T                   (39, 40)
+    T_f   = k_d / k_p / N                                        (41)
+    u(k)  = T_f/(T_f+T) u(k-1) + T/(T_f+T) u'(k)                 (43, corrected: backward Euler of 42)
+    ṁ_air = -max(u, 0) if e > 0 else 0                           (44, corrected sign)
+    f_air = |ṁ_air| / (C_air S_air √(2 P_in ΔP / (R_air T_air))), clipped to [0, 1]   (45, corrected)
+
+u is the commanded exhaust flow in kg/s (positive = out). Valve saturation:
+the fully open valve passes at most ṁ_max = C_air S_air √(2 P_in ΔP/(R_air T_air))
+(eq 33, S_air = π d²/4); anti-windup clamps the filter state u to [0, ṁ_max]
+so that it never integrates demand the valve cannot deliver (nor negative
+flow, which an exhaust-only valve cannot make), and recovery after a
+saturated stretch is immediate. ``saturated`` reports when u' asked for more
+than ṁ_max.
+"""
+
+from __future__ import annotations
+
+import math
+
+R_AIR = 287.0  # J/(kg K), paper §5.1
+
+
+class PressureController:
+    __slots__ = ("kp", "kd", "n", "period_s", "valve_area_m2", "valve_cd",
+                 "u", "e_prev", "has_prev", "valve", "mdot", "saturated", "mdot_max", "c1", "c2")
+
+    def __init__(self, kp: float, kd: float, n: float, period_s: float, valve_diam_m: float, valve_cd: float):
+        self.configure(kp, kd, n, period_s, valve_diam_m, valve_cd)
+        self.reset()
+
+    def configure(self, kp, kd, n, period_s, valve_diam_m, valve_cd) -> None:
+        self.kp, self.kd, self.n, self.period_s = kp, kd, n, period_s
+        self.valve_area_m2 = math.pi * valve_diam_m * valve_diam_m / 4.0  # eq 33 corrected
+        self.valve_cd = valve_cd
+        tf = kd / kp / n if kp > 0.0 else 0.0  # eq 41
+        self.c1 = tf / (tf + period_s)  # eq 43 corrected
+        self.c2 = period_s / (tf + period_s)
+
+    def reset(self) -> None:
+        self.u = 0.0
+        self.e_prev = 0.0
+        self.has_prev = False
+        self.valve = 0.0
+        self.mdot = 0.0
+        self.mdot_max = 0.0
+        self.saturated = False
+
+    def step(self, dp_pa: float, dp_ref_pa: float, p_in_pa: float, t_air_k: float) -> float:
+        """One control period; returns the valve opening f_air in [0, 1]."""
+        e = dp_pa - dp_ref_pa
+        de = (e - self.e_prev) if self.has_prev else 0.0  # no derivative kick on the first sample
+        self.e_prev, self.has_prev = e, True
+        u_prime = self.kp * e + self.kd * de / self.period_s
+        u = self.c1 * self.u + self.c2 * u_prime
+        if dp_pa > 0.0 and p_in_pa > 0.0 and t_air_k > 0.0:
+            mdot_max = self.valve_cd * self.valve_area_m2 * math.sqrt(2.0 * p_in_pa * dp_pa / (R_AIR * t_air_k))
+        else:
+            mdot_max = 0.0  # no outward flow without overpressure (eq 33 corrected)
+        self.mdot_max = mdot_max
+        self.saturated = e > 0.0 and u > mdot_max
+        if u > mdot_max:  # anti-windup: the state never exceeds what the valve can pass
+            u = mdot_max
+        elif u < 0.0:
+            u = 0.0
+        self.u = u
+        if e > 0.0 and mdot_max > 0.0:  # eq 44-45
+            self.mdot = -u
+            f = u / mdot_max
+            self.valve = 1.0 if f > 1.0 else f
+        else:
+            self.mdot = 0.0
+            self.valve = 0.0
+        return self.valve

@@ -1,0 +1,34 @@
+"""Flight control system: climb rate by vertical thrust, pole placement (paper §4.2.2).
+
+    e_v = v - r_v                                  (46)
+    ė_v = (B - D + T)/M - ṙ_v                      (47, 48)
+    ė_v = -K1 e_v  (K1 > 0)                        (49, 50)
+    T   = sat(M (-K1 e_v + ṙ_v) - (B - D), T_min, T_max)   (51, corrected per ERRATA:
+          applied for every e_v, saturated to the actuator range instead of switched off)
+
+M and B - D come from :mod:`firmware_sim.estimator` (sensor data only).
+``demand_n`` keeps the unsaturated value so that the alarms can see how far
+outside the range the law wanted to go.
+"""
+
+from __future__ import annotations
+
+
+class ClimbController:
+    __slots__ = ("k1", "t_min_n", "t_max_n", "thrust_n", "demand_n")
+
+    def __init__(self, k1: float, t_min_n: float, t_max_n: float):
+        self.k1, self.t_min_n, self.t_max_n = k1, t_min_n, t_max_n
+        self.thrust_n = t_min_n
+        self.demand_n = 0.0
+
+    def step(self, v_mps: float, r_v_mps: float, rdot_v_mps2: float, mass_kg: float, bd_n: float) -> float:
+        e_v = v_mps - r_v_mps  # eq 46
+        t = mass_kg * (-self.k1 * e_v + rdot_v_mps2) - bd_n  # eq 51
+        self.demand_n = t
+        if t < self.t_min_n:
+            t = self.t_min_n
+        elif t > self.t_max_n:
+            t = self.t_max_n
+        self.thrust_n = t
+        return t

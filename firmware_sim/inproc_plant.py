@@ -1,0 +1,66 @@
+"""In-process stand-in for an external plant: the ONLY place firmware_sim touches ``plant``.
+
+The default ``airship-sitl`` run needs a plant but no second process. This module
+imports ``plant`` lazily and runs ``plant/hil.py``'s :class:`HilBridge` over an
+``inproc:`` link pair, so the in-process path exchanges exactly the messages an
+external plant would (HIL_SENSOR, HIL_GPS, ENVELOPE_SENSORS, FILM_TEMPERATURE_MAP
+in; HIL_ACTUATOR_CONTROLS out), passed as objects without serialising.
+
+:func:`vehicle_config` reads the vehicle constants a ground crew would load into
+the flight computer (thrust range, valve, masses, hull volume) from a scenario
+file. It reads configuration, never the plant's state.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class ConfigError(ValueError):
+    """The scenario could not be loaded (one line)."""
+
+
+def _load(path: Path | None):
+    from plant import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(path)
+    except (ScenarioError, OSError) as exc:
+        raise ConfigError(str(exc).splitlines()[0] if str(exc) else repr(exc)) from None
+
+
+def vehicle_config(path: Path | None) -> dict[str, float]:
+    """Parameter values (firmware_sim.params names) that describe the scenario's vehicle."""
+    s = _load(path)
+    return {
+        "THR_MIN_N": s.thrust.min_n,
+        "THR_MAX_N": s.thrust.max_n,
+        "VALVE_DIAM_M": s.valve.diameter_m,
+        "VALVE_CD": s.valve.flow_coefficient,
+        "M_HE_KG": s.masses.helium_kg,
+        "M_S_KG": s.masses.structure_kg,
+        "HULL_VOL_M3": s.volume_m3,
+    }
+
+
+class InprocPlant:
+    """A plant + HilBridge on the far end of ``inproc:NAME`` of ``hub``."""
+
+    def __init__(self, scenario_path: Path | None, seed: int, hub, name: str, dt_s: float = 0.1,
+                 film_every_s: float = 10.0):
+        from mavlink_dialect.transport import open_link
+        from plant.hil import bridge_for_scenario
+
+        self.scenario = _load(scenario_path)
+        self.link = open_link(f"inproc:{name}", source_system=1, source_component=200, hub=hub)
+        self.bridge = bridge_for_scenario(self.scenario, self.link, seed=seed, dt_s=dt_s, film_every_s=film_every_s)
+        self._recv = self.link.recv
+        self._handle = self.bridge.handle
+
+    def service(self) -> int:
+        """Handle the firmware's pending messages (steps the plant on an actuator answer)."""
+        msgs = self._recv()
+        return self._handle(msgs) if msgs else 0
+
+    def close(self) -> None:
+        self.link.close()

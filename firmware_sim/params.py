@@ -1,0 +1,182 @@
+"""The firmware's parameter table: every gain, limit and vehicle constant.
+
+Each entry has a name of at most 16 characters (the MAVLink PARAM_VALUE id
+length), units, min, max, default, a description and a type. The table is what
+the ground link serves over the parameter protocol (issue #4) and what
+``.parm`` files persist ("NAME VALUE" lines, as QGC/MAVProxy write them).
+
+The vehicle-configuration defaults (THR_*, VALVE_*, M_HE_KG, M_S_KG,
+HULL_VOL_M3) equal plant/scenarios/default.toml; a test keeps them in sync.
+Tuned controller gains are stated here with their reasons (issue #3 section 6).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ParamDef:
+    name: str
+    units: str
+    min: float
+    max: float
+    default: float
+    description: str
+    type: str = "float"  # "float" | "int"
+
+    def __post_init__(self):
+        if not 0 < len(self.name) <= 16:
+            raise ValueError(f"parameter name {self.name!r} must be 1..16 characters")
+        if self.type not in ("float", "int"):
+            raise ValueError(f"{self.name}: type must be 'float' or 'int'")
+        if not self.min <= self.default <= self.max:
+            raise ValueError(f"{self.name}: default {self.default} outside [{self.min}, {self.max}]")
+
+
+class ParamTable:
+    """Ordered, validated parameter values with change listeners."""
+
+    def __init__(self, defs: Iterable[ParamDef]):
+        self.defs: list[ParamDef] = list(defs)
+        self._by_name = {d.name: d for d in self.defs}
+        if len(self._by_name) != len(self.defs):
+            raise ValueError("duplicate parameter names")
+        self._index = {d.name: i for i, d in enumerate(self.defs)}
+        self._values = {d.name: float(d.default) for d in self.defs}
+        self._listeners: list[Callable[[str, float], None]] = []
+
+    def names(self) -> list[str]:
+        return [d.name for d in self.defs]
+
+    def index(self, name: str) -> int:
+        return self._index[name]
+
+    def definition(self, name: str) -> ParamDef:
+        return self._by_name[name]
+
+    def get(self, name: str) -> float:
+        return self._values[name]
+
+    def values(self) -> dict[str, float]:
+        return dict(self._values)
+
+    def add_listener(self, fn: Callable[[str, float], None]) -> None:
+        self._listeners.append(fn)
+
+    def check(self, name: str, value) -> tuple[bool, str]:
+        d = self._by_name.get(name)
+        if d is None:
+            return False, f"unknown parameter {name}"
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            return False, f"{name}: {value!r} is not a number"
+        if not math.isfinite(v):
+            return False, f"{name}: {value!r} is not finite"
+        if d.type == "int" and v != int(v):
+            return False, f"{name}: {value!r} is not an integer"
+        if not d.min <= v <= d.max:
+            return False, f"{name}: {v:g} outside [{d.min:g}, {d.max:g}] {d.units}".rstrip()
+        return True, ""
+
+    def set(self, name: str, value) -> tuple[bool, str]:
+        ok, reason = self.check(name, value)
+        if not ok:
+            return False, reason
+        v = float(value)
+        if self._values[name] != v:
+            self._values[name] = v
+            for fn in self._listeners:
+                fn(name, v)
+        return True, ""
+
+    def save(self, path: Path | str) -> None:
+        lines = []
+        for d in self.defs:
+            v = self._values[d.name]
+            lines.append(f"{d.name} {int(v) if d.type == 'int' else repr(v)}")
+        Path(path).write_text("\n".join(lines) + "\n")
+
+    def load(self, path: Path | str) -> list[str]:
+        """Apply a .parm file; returns the problems found (each also logged)."""
+        problems = []
+        for n, raw in enumerate(Path(path).read_text().splitlines(), 1):
+            line = raw.split("#", 1)[0].strip()
+            if not line:
+                continue
+            parts = line.replace(",", " ").split()
+            if len(parts) < 2:
+                problems.append(f"{path}:{n}: expected 'NAME VALUE'")
+                continue
+            name, value = parts[0], parts[1]
+            if name not in self._by_name:
+                problems.append(f"{path}:{n}: unknown parameter {name} ignored")
+                continue
+            ok, reason = self.set(name, value)
+            if not ok:
+                problems.append(f"{path}:{n}: {reason}")
+        for p in problems:
+            log.warning("%s", p)
+        return problems
+
+
+def P(name, units, lo, hi, default, description, type="float") -> ParamDef:
+    return ParamDef(name, units, float(lo), float(hi), float(default), description, type)
+
+
+#: The firmware's parameters. Order is the PARAM_VALUE index order.
+PARAM_DEFS: tuple[ParamDef, ...] = (
+    # --- vehicle configuration (must equal the flown scenario; default = default.toml)
+    P("THR_MIN_N", "N", 0, 1e6, 0, "Vertical thrust actuator minimum (paper 3.5: 0 N)."),
+    P("THR_MAX_N", "N", 1, 1e6, 1000, "Vertical thrust actuator maximum (paper 3.5: 1000 N); HIL_ACTUATOR_CONTROLS.controls[1] = thrust / THR_MAX_N."),
+    P("VALVE_DIAM_M", "m", 0.001, 5, 0.16, "Exhaust valve diameter d_air (eq 33, S_air = pi d^2 / 4)."),
+    P("VALVE_CD", "", 0.01, 1, 0.6, "Exhaust valve flow coefficient C_air (eq 33)."),
+    P("M_HE_KG", "kg", 0.001, 100000, 8.5, "Helium mass m_He (eq 1)."),
+    P("M_S_KG", "kg", 0, 1000000, 52.0, "Structure and payload mass m_s (eq 1)."),
+    P("HULL_VOL_M3", "m^3", 1, 1e7, 736.0162538738336, "Hull volume V (eq 2)."),
+    # --- control loop
+    P("CTRL_RATE_HZ", "Hz", 0.5, 100, 10, "Rate of the ECS/FCS control task (sample period T of eq 39-43)."),
+    # --- ECS: incomplete-differential PD, eq 38-45 (corrected 43-45)
+    P("ECS_KP", "kg/s/Pa", 0, 1, 0.01, "ECS proportional gain k_p (eq 40): exhaust flow per Pa of dP error."),
+    P("ECS_KD", "kg/Pa", 0, 1, 0.002, "ECS derivative gain k_d (eq 40)."),
+    P("ECS_N", "", 2, 20, 10, "ECS filter ratio N (eq 41, T_f = k_d / k_p / N, paper range 2-20)."),
+    # --- FCS: pole placement, eq 46-51 (corrected, saturated)
+    P("FCS_K1", "1/s", 0.001, 5, 0.1, "FCS closed-loop pole K1 (eq 49): climb-rate error decays as e^(-K1 t)."),
+    P("FCS_BD_TAU_S", "s", 0, 120, 2.0, "Time constant of the low-pass filter on the B-D estimate (M a_meas - T_applied)."),
+    # --- dP reference (eq 34) and commanded target
+    P("DP_REF_PA", "Pa", 100, 1000, 350, "Final dP of the eq 34 reference (paper: 350 Pa)."),
+    P("DP_TGT_TAU_S", "s", 0.1, 3600, 60, "Default time constant of a commanded dP target transition."),
+    P("DP_BAND_MIN", "Pa", 0, 2000, 300, "Lower edge of the safe dP band (paper: 300 Pa); below it DP_OUT_OF_BAND."),
+    P("DP_BAND_MAX", "Pa", 0, 3000, 600, "Upper edge of the safe dP band (paper: 600 Pa); above it DP_OUT_OF_BAND."),
+    # --- climb reference (eq 35-37 generalised) and mission limits
+    P("ASC_CEIL_M", "m", 10, 40000, 20000, "Default ceiling when takeoff gives none (paper: 20 km)."),
+    P("ASC_CEIL_MAX_M", "m", 10, 40000, 25000, "Highest ceiling or waypoint accepted."),
+    P("ASC_VMIN_MPS", "m/s", 0.01, 10, 0.1, "Lowest climb speed accepted for a segment."),
+    P("ASC_VMAX_MPS", "m/s", 0.01, 10, 3.0, "Highest climb speed accepted for a segment."),
+    P("ASC_A_START", "1/s", 1e-4, 1, 0.01, "Rate a of the first segment's (1-e^(-a t))^2 rise from rest (eq 35)."),
+    P("ASC_A_CHANGE", "1/s", 1e-4, 1, 0.005, "Rate a of a speed change between segments (eq 36)."),
+    P("ASC_A_DECEL", "1/s", 1e-4, 1, 0.01, "Rate a of the final deceleration (eq 37); h_d = 1.5 v / a."),
+    # --- hold
+    P("HOLD_KH", "1/s", 0, 1, 0.01, "Altitude-hold gain: climb reference = -HOLD_KH (h - h_hold)."),
+    P("HOLD_VMAX_MPS", "m/s", 0.01, 5, 0.3, "Largest climb reference in hold."),
+    P("HOLD_TOL_M", "m", 0.1, 1000, 10, "Ceiling counts as reached within this distance."),
+    P("HOLD_SETTLE_S", "s", 0, 3600, 60, "Hold at the ceiling counts as settled after this long within tolerance."),
+    # --- alarms
+    P("ALM_DELAY_S", "s", 0, 600, 10, "A saturation or tracking alarm is raised after persisting this long."),
+    P("ALM_THR_MARG_N", "N", 0, 1000, 20, "Thrust demand beyond the range by more than this counts as saturated."),
+    P("ALM_VERR_MPS", "m/s", 0.01, 10, 0.3, "Climb error above this with thrust saturated counts as runaway."),
+    P("BAL_EMPTY_M3", "m^3", 0, 1000, 0.5, "Ballonet volume at or below this reads as empty."),
+    P("SENS_TIMEOUT_S", "s", 0.1, 60, 2.0, "Sensor frames older than this (sim time) are stale: SENSOR_TIMEOUT."),
+    P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet during the ascent aborts the mission.", "int"),
+)
+
+
+def default_table() -> ParamTable:
+    return ParamTable(PARAM_DEFS)

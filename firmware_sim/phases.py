@@ -1,0 +1,51 @@
+"""Mission phases as an explicit state machine (issue #3 section 3).
+
+Values are the dialect's AIRSHIP_PHASE enum. Only the transitions listed in
+:data:`TRANSITIONS` exist; :meth:`PhaseMachine.go` refuses any other, so a
+command can never put the vehicle into a phase it cannot reach.
+
+    IDLE --arm--> ARMED --takeoff--> ASCENT --(top - h_d)--> DECELERATION --(ceiling)--> HOLD
+    ARMED --disarm--> IDLE;  ASCENT/DECELERATION --hold--> HOLD --takeoff--> ASCENT (resume)
+    ARMED/ASCENT/DECELERATION/HOLD --abort or empty ballonet--> ABORT
+    HOLD/ABORT --disarm (on the ground)--> IDLE
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = range(6)
+NAMES = ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD", "ABORT")
+FLYING = frozenset((ASCENT, DECELERATION, HOLD))
+#: phases in which the FCS commands thrust
+THRUST_ACTIVE = FLYING
+#: phases in which the ECS holds ΔP
+ECS_ACTIVE = frozenset((ARMED, ASCENT, DECELERATION, HOLD, ABORT))
+
+TRANSITIONS: dict[int, frozenset[int]] = {
+    IDLE: frozenset((ARMED,)),
+    ARMED: frozenset((IDLE, ASCENT, ABORT)),
+    ASCENT: frozenset((DECELERATION, HOLD, ABORT)),
+    DECELERATION: frozenset((HOLD, ABORT)),
+    HOLD: frozenset((ASCENT, ABORT, IDLE)),
+    ABORT: frozenset((IDLE,)),
+}
+
+
+class PhaseMachine:
+    def __init__(self, on_change: Callable[[int, int, str], None] | None = None):
+        self.phase = IDLE
+        self.on_change = on_change
+
+    def can(self, new: int) -> bool:
+        return new in TRANSITIONS[self.phase]
+
+    def go(self, new: int, why: str = "") -> tuple[bool, str]:
+        if new == self.phase:
+            return True, ""
+        if not self.can(new):
+            return False, f"{NAMES[self.phase]} -> {NAMES[new]} not allowed"
+        old, self.phase = self.phase, new
+        if self.on_change is not None:
+            self.on_change(old, new, why)
+        return True, ""

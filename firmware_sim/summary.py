@@ -1,0 +1,94 @@
+"""Flight summary (``--summary FILE.json``, issue #3 section 5), from the firmware's own view.
+
+Fields, exactly: time_to_ceiling_s (takeoff to first arrival within HOLD_TOL_M of
+the ceiling, null if never); dp_min_pa / dp_max_pa (after the first 10 minutes of
+flight); dp_out_of_band_s (flight time with ΔP outside [DP_BAND_MIN, DP_BAND_MAX]);
+v_error_rms_mps / v_error_max_mps (rms and largest |v - r_v| after the first 10
+minutes, while the FCS flies the reference); thrust_max_n; air_exhausted_kg (the
+estimated m_air at takeoff minus the latest estimate); ballonet_empty_at_m (null if
+it never empties); t_air_k / t_he_k / t_atm_k, each a map "1km", "7km", "11km",
+"19km" -> K at the first crossing (null if not reached); wall_s; real_time_factor;
+loop_overruns. Everything comes from sensor frames and the firmware's estimates.
+"""
+
+from __future__ import annotations
+
+import math
+
+from firmware_sim import phases
+
+SETTLE_S = 600.0
+ALTITUDES = ((1000.0, "1km"), (7000.0, "7km"), (11000.0, "11km"), (19000.0, "19km"))
+FIELDS = ("time_to_ceiling_s", "dp_min_pa", "dp_max_pa", "dp_out_of_band_s", "v_error_rms_mps", "v_error_max_mps",
+          "thrust_max_n", "air_exhausted_kg", "ballonet_empty_at_m", "t_air_k", "t_he_k", "t_atm_k", "wall_s",
+          "real_time_factor", "loop_overruns")
+
+
+class FlightRecorder:
+    """Per-control-tick accumulation on plain floats (cheap)."""
+
+    def __init__(self, vehicle):
+        self.v = vehicle
+        self.dp_min = math.inf
+        self.dp_max = -math.inf
+        self.out_of_band_s = 0.0
+        self.e2_sum = 0.0
+        self.e_n = 0
+        self.e_max = 0.0
+        self.thrust_max = 0.0
+        self.m_air_takeoff: float | None = None
+        self.temps: dict[str, tuple | None] = {name: None for _, name in ALTITUDES}
+        self._next_alt = 0
+
+    def update(self, period_s: float) -> None:
+        v = self.v
+        t0 = v.t_takeoff_s
+        if t0 is None:
+            return
+        if self.m_air_takeoff is None:
+            self.m_air_takeoff = v.est.m_air_kg
+        p = v.alarms
+        dp = v.s_dp
+        if not p.band_lo <= dp <= p.band_hi:
+            self.out_of_band_s += period_s
+        if v.thrust_n > self.thrust_max:
+            self.thrust_max = v.thrust_n
+        if self._next_alt < len(ALTITUDES) and v.s_alt >= ALTITUDES[self._next_alt][0]:
+            self.temps[ALTITUDES[self._next_alt][1]] = (v.s_t_air, v.s_t_he, v.s_t_atm)
+            self._next_alt += 1
+        if v.sim_time_s - t0 >= SETTLE_S:
+            if dp < self.dp_min:
+                self.dp_min = dp
+            if dp > self.dp_max:
+                self.dp_max = dp
+            if v.machine.phase in phases.THRUST_ACTIVE:
+                e = v.s_climb - v.r_v
+                self.e2_sum += e * e
+                self.e_n += 1
+                if abs(e) > self.e_max:
+                    self.e_max = abs(e)
+
+    def summary(self, wall_s: float, sim_s: float, loop_overruns: int) -> dict:
+        v = self.v
+        fin = lambda x: x if math.isfinite(x) else None  # noqa: E731
+        ttc = None
+        if v.ceiling_reached_s is not None and v.t_takeoff_s is not None:
+            ttc = v.ceiling_reached_s - v.t_takeoff_s
+        temp = lambda i: {k: (None if t is None else t[i]) for k, t in self.temps.items()}  # noqa: E731
+        return {
+            "time_to_ceiling_s": ttc,
+            "dp_min_pa": fin(self.dp_min),
+            "dp_max_pa": fin(self.dp_max),
+            "dp_out_of_band_s": self.out_of_band_s,
+            "v_error_rms_mps": math.sqrt(self.e2_sum / self.e_n) if self.e_n else None,
+            "v_error_max_mps": self.e_max if self.e_n else None,
+            "thrust_max_n": self.thrust_max,
+            "air_exhausted_kg": (self.m_air_takeoff - v.est.m_air_kg) if self.m_air_takeoff is not None else 0.0,
+            "ballonet_empty_at_m": v.alarms.ballonet_empty_at_m,
+            "t_air_k": temp(0),
+            "t_he_k": temp(1),
+            "t_atm_k": temp(2),
+            "wall_s": wall_s,
+            "real_time_factor": sim_s / wall_s if wall_s > 0 else None,
+            "loop_overruns": loop_overruns,
+        }

@@ -1,0 +1,228 @@
+"""Plant-side HIL adapter: the plant behind the MAVLink boundary (issue #3 section 2).
+
+:class:`HilBridge` turns each plant frame into messages and steps the plant only
+when the flight computer has answered that frame (PX4-style lockstep). The
+mapping is documented in ``firmware_sim/hil_link.py``; per frame k (time_usec =
+k × dt in µs):
+
+* HIL_SENSOR: abs_pressure = P_atm [hPa], diff_pressure = ΔP [hPa], temperature =
+  T_atm [degC], zacc = -(9.80665 + a_up) [FRD specific force], pressure_alt (ISA);
+* HIL_GPS: alt [mm], vd = -climb [cm/s], lat/lon of the launch site [1e-7 deg], fix 3;
+* every ``film_every`` frames FILM_TEMPERATURE_MAP (rows × cols ≤ 8 × 12, cK);
+* ENVELOPE_SENSORS (frame_seq = k; it completes the frame).
+
+The answer HIL_ACTUATOR_CONTROLS(time_usec of frame k) gives valve opening =
+controls[0] and thrust = controls[1] × thrust.max_n; the plant then steps dt and
+sends frame k + 1. An answer for any other time_usec is ignored.
+
+``airship-plant hil URL`` (:func:`add_arguments`, :func:`run`) serves one flight
+on a link: it waits for the firmware's first message (a HEARTBEAT tells a
+``udpin`` plant where to send), re-sends the current frame when no answer comes
+within ``--resend-s`` (the firmware answers duplicates again without re-running
+control), and exits once the firmware has been silent for ``--idle-timeout-s``
+or ``--duration-s`` of simulated time has passed. Time-outs are counted in
+select() waits, so nothing here reads the wall clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+G0 = 9.80665
+_FIELDS = 0x7 | (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)  # acc xyz, abs/diff pressure, p-alt, temperature
+
+
+class HilBridge:
+    """Plant <-> link adapter. ``plant`` follows the plant API of CONTRACTS.md."""
+
+    def __init__(self, plant, link, *, dt_s: float = 0.1, film_every: int = 100, film_rows: int = 8,
+                 film_cols: int = 12, lat_deg: float = 0.0, lon_deg: float = 0.0, thrust_max_n: float = 1000.0,
+                 actuator_type=None):
+        from mavlink_dialect import mavlink
+        from plant.state import ActuatorInput
+
+        self.mav = mavlink
+        self._act = actuator_type or ActuatorInput
+        self.plant, self.link = plant, link
+        self.dt_s = dt_s
+        self.dt_us = int(round(dt_s * 1e6))
+        self.film_every = max(0, int(film_every))
+        self.film_rows, self.film_cols = min(8, film_rows), min(12, film_cols)
+        self.lat_e7, self.lon_e7 = int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7))
+        self.thrust_max_n = thrust_max_n
+        self.frame_seq = 0
+        self.time_us = 0
+        self.started = False
+        self.flags = 0
+        self.steps = 0
+        self.resends = 0
+        self._hs = mavlink.MAVLink_hil_sensor_message
+        self._gps = mavlink.MAVLink_hil_gps_message
+        self._env = mavlink.MAVLink_envelope_sensors_message
+        self._film = mavlink.MAVLink_film_temperature_map_message
+        self._actc = mavlink.MAVLink_hil_actuator_controls_message
+        self._hb = mavlink.MAVLink_heartbeat_message
+        self._last_frame: list = []
+        self._empty_flag = mavlink.ENVELOPE_SENSOR_FLAGS_BALLONET_EMPTY
+
+    def start(self) -> None:
+        """Send frame 0 (after the firmware has spoken)."""
+        self.started = True
+        self.send_frame()
+
+    def reset(self, plant) -> None:
+        """Start a new flight on the same link: frame_seq restarts at 0 with the RESET flag."""
+        self.plant = plant
+        self.frame_seq, self.time_us = 0, 0
+        self.flags = self.mav.ENVELOPE_SENSOR_FLAGS_RESET
+        if self.started:
+            self.send_frame()
+
+    def send_frame(self) -> None:
+        s = self.plant.sensors()
+        t = self.time_us
+        send = self.link.send
+        p_atm = s.p_atm_pa
+        p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
+        msgs = [
+            self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0),
+            self._gps(t, 3, self.lat_e7, self.lon_e7, int(round(s.gps_altitude_m * 1000.0)), 100, 100, 0, 0, 0,
+                      int(round(-s.gps_climb_mps * 100.0)), 65535, 10, 0, 0),
+        ]
+        if self.film_every and self.frame_seq % self.film_every == 0:
+            msgs.append(self._film_map(t))
+        flags = self.flags
+        if s.ballonet_volume_m3 <= 0.0:
+            flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
+        msgs.append(self._env(t, self.frame_seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
+                              s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags))
+        for m in msgs:
+            send(m)
+        self._last_frame = msgs
+
+    def resend(self) -> None:
+        """Send the current frame again (its answer was lost)."""
+        self.resends += 1
+        for m in self._last_frame:
+            self.link.send(m)
+
+    def _film_map(self, t_us: int):
+        grid = self.plant.film_temperature_map(rows=self.film_rows, cols=self.film_cols)
+        rows, cols = grid.shape
+        ck = [0] * 96
+        flat = grid.ravel()
+        for i in range(rows * cols):
+            ck[i] = max(0, min(65535, int(round(float(flat[i]) * 100.0))))
+        return self._film(t_us // 1000, rows, cols, ck)
+
+    def handle(self, msgs: list) -> int:
+        """Consume firmware messages; returns how many plant steps were taken."""
+        n = 0
+        for m in msgs:
+            cls = m.__class__
+            if cls is self._actc:
+                if self.started and m.time_usec == self.time_us:
+                    c = m.controls
+                    valve = c[0]
+                    thr = c[1]
+                    valve = 0.0 if not valve > 0.0 else (1.0 if valve > 1.0 else valve)  # NaN -> closed
+                    thr = 0.0 if not thr > 0.0 else (1.0 if thr > 1.0 else thr)
+                    self.plant.step(self.dt_s, self._act(valve, thr * self.thrust_max_n))
+                    self.steps += 1
+                    self.frame_seq += 1
+                    self.time_us += self.dt_us
+                    self.flags = 0
+                    self.send_frame()
+                    n += 1
+            elif cls is self._hb and not self.started:
+                self.start()
+        return n
+
+
+def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0) -> HilBridge:
+    from plant import Plant
+
+    plant = Plant(scenario, seed=seed)
+    return HilBridge(plant, link, dt_s=dt_s, film_every=int(round(film_every_s / dt_s)) if film_every_s > 0 else 0,
+                     lat_deg=scenario.site.latitude_deg, lon_deg=scenario.site.longitude_deg,
+                     thrust_max_n=scenario.thrust.max_n)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("url", help="link URL: udpin:HOST:PORT | udpout:HOST:PORT | serial:DEVICE[:BAUD]")
+    parser.add_argument("--scenario", type=Path, default=None, help="scenario TOML (default: the default scenario)")
+    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+    parser.add_argument("--dt-s", type=float, default=0.1, help="plant frame period (simulated s)")
+    parser.add_argument("--film-every-s", type=float, default=10.0, help="FILM_TEMPERATURE_MAP period, 0 = never")
+    parser.add_argument("--port-file", type=Path, default=None, help="write the bound UDP port here (for udpin:...:0)")
+    parser.add_argument("--duration-s", type=float, default=None, help="stop after this much simulated time")
+    parser.add_argument("--wait-timeout-s", type=float, default=60.0, help="give up if the firmware never speaks")
+    parser.add_argument("--idle-timeout-s", type=float, default=5.0, help="exit once the firmware is silent this long")
+    parser.add_argument("--resend-s", type=float, default=0.5, help="re-send an unanswered frame after this long")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mavlink_dialect.transport import LinkError, open_link
+    from plant import ScenarioError, load_scenario
+
+    if not args.dt_s > 0 or not math.isfinite(args.dt_s):
+        print(f"airship-plant hil: --dt-s must be > 0 (got {args.dt_s})", file=sys.stderr)
+        return 2
+    try:
+        scenario = load_scenario(args.scenario)
+    except (ScenarioError, OSError) as exc:
+        print(f"airship-plant hil: {exc}", file=sys.stderr)
+        return 2
+    try:
+        link = open_link(args.url, source_system=1, source_component=200)
+    except LinkError as exc:
+        print(f"airship-plant hil: {exc}", file=sys.stderr)
+        return 2
+    try:
+        if args.port_file is not None:
+            addr = getattr(link, "address", None)
+            tmp = args.port_file.with_suffix(".tmp")
+            tmp.write_text(f"{addr[1] if addr else 0}\n")
+            tmp.replace(args.port_file)  # atomic: a reader never sees a half-written port
+        bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
+        return _serve(bridge, link, args)
+    finally:
+        link.close()
+
+
+def _serve(bridge: HilBridge, link, args) -> int:
+    poll_s = 0.02
+    silent_s = 0.0
+    unanswered_s = 0.0
+    limit_us = None if args.duration_s is None else int(args.duration_s * 1e6)
+    while True:
+        msgs = link.recv(timeout_s=poll_s)
+        if msgs:
+            silent_s = 0.0
+            if bridge.handle(msgs):
+                unanswered_s = 0.0
+                if limit_us is not None and bridge.time_us >= limit_us:
+                    log.info("duration reached after %d steps", bridge.steps)
+                    return 0
+            continue
+        silent_s += poll_s
+        if not bridge.started:
+            if silent_s >= args.wait_timeout_s:
+                print(f"airship-plant hil: no firmware on {args.url} within {args.wait_timeout_s:g} s", file=sys.stderr)
+                return 2
+            continue
+        if silent_s >= args.idle_timeout_s:
+            log.info("firmware silent for %.1f s: done after %d steps (%d re-sends)",
+                     silent_s, bridge.steps, bridge.resends)
+            return 0
+        unanswered_s += poll_s
+        if unanswered_s >= args.resend_s:
+            unanswered_s = 0.0
+            bridge.resend()
