@@ -1,0 +1,44 @@
+"""Issue #4 section 7: MAVProxy (installed --no-deps, console only) against the real
+airship-sitl process: detects the vehicle, fetches all parameters (after the MAVFTP NAK),
+sets one, arms, and shows ENVELOPE_STATUS with --dialect airship."""
+
+import sys
+
+import pytest
+
+from firmware_sim.params import PARAM_DEFS
+from sitl_proc import MAVPROXY_LAUNCHER, Console, free_udp_port, sitl
+
+pytest.importorskip("MAVProxy")
+
+
+def _until(mp, command, pattern, tries=10):
+    for attempt in range(tries):
+        mp.send(command)
+        try:
+            return mp.expect(pattern, 1.0)
+        except AssertionError:
+            if attempt == tries - 1:
+                raise
+
+
+def test_mavproxy_session(tmp_path):
+    port = free_udp_port()
+    mp = Console([sys.executable, "-u", "-c", MAVPROXY_LAUNCHER, "--master", f"udpin:127.0.0.1:{port}",
+                  "--dialect", "airship", "--no-state", "--source-system", "255"], cwd=tmp_path)
+    try:
+        mp.expect(r"Waiting for heartbeat", 20)
+        with sitl(tmp_path, port):
+            mp.expect(r"Detected vehicle 1:1", 20)
+            mp.send("param fetch")
+            n = int(mp.expect(r"Received (\d+) parameters", 20).group(1))
+            assert n == len(PARAM_DEFS)
+            mp.send("param set ECS_KP 0.02")
+            _until(mp, "param show ECS_KP", r"ECS_KP\s+0\.0(2\b|19999)")  # the set is asynchronous
+            mp.send("arm throttle")
+            mp.expect(r"COMPONENT_ARM_DISARM: ACCEPTED", 10)
+            line = _until(mp, "status ENVELOPE_STATUS", r"ENVELOPE_STATUS \{.*phase : 1\}").string  # ARMED
+            assert "dp_pa" in line and "climb_ref_mps" in line
+            assert "ECS_KP 0.02" in (tmp_path / "airship-sitl.parm").read_text()
+    finally:
+        mp.close()
