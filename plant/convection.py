@@ -7,6 +7,10 @@ Correlations (all evaluated with an equivalent-sphere diameter D = (6V/pi)^(1/3)
   Air speed is |climb| + wind.  Validated to Re = 7.6e4; used beyond it.
 * outside natural, ``churchill1983``: S.W. Churchill (1983), in Heat Exchanger
   Design Handbook 2.5.7, sphere: Nu = 2 + 0.589 Ra^1/4 / (1 + (0.469/Pr)^(9/16))^(4/9).
+* outside natural, ``farley2005``: R.E. Farley (2005), AIAA 2005-7412 (after Carlson
+  and Horn 1983), Nu = 2 + 0.6 Ra^1/4 (laminar) or 0.1 Ra^0.34 (Ra > 1.5e8), taken
+  here as the larger of the two so it is continuous.  An airship hull has
+  Ra ~ 1e12, beyond Churchill's validated range (Ra <= 1e11), hence the default.
 * outside mixed: Churchill's cubic blending Nu = (Nu_forced^3 + Nu_natural^3)^(1/3).
 * inside natural, ``carlson_horn``: L.A. Carlson and W.J. Horn (1983), J. Aircraft
   20(6) 500-507, balloon gas to film: Nu = 0.13 (Gr Pr)^(1/3); the length cancels.
@@ -20,8 +24,8 @@ import numpy as np
 G_MPS2 = 9.80665
 MIN_DT_K = 0.05  # natural convection vanishes with dT; the floor keeps h finite and smooth
 
-OUTER_FORCED = ("whitaker",)
-OUTER_NATURAL = ("churchill1983",)
+OUTER_FORCED = ("whitaker", "adiabatic")  # "adiabatic": no outside convection (tests, what-if)
+OUTER_NATURAL = ("farley2005", "churchill1983", "adiabatic")
 INNER_NATURAL = ("carlson_horn",)
 
 
@@ -54,7 +58,7 @@ def churchill_sphere_nu(ra, pr):
 
 
 def outer_coefficient_wm2k(dt_k, t_film_mean_k, t_atm_k, p_atm_pa, speed_mps, diameter_m,
-                           r_air_jkgk=287.0, cp_air_jkgk=1005.0):
+                           r_air_jkgk=287.0, cp_air_jkgk=1005.0, natural="farley2005", forced="whitaker"):
     """Outside k_atm of eq 24 per panel: Whitaker forced + Churchill natural, cubic blending.
 
     Properties at the scalar film temperature (mean film + atmosphere)/2; only the
@@ -65,11 +69,19 @@ def outer_coefficient_wm2k(dt_k, t_film_mean_k, t_atm_k, p_atm_pa, speed_mps, di
     k = air_conductivity_wmk(t_f)
     rho = p_atm_pa / (r_air_jkgk * t_atm_k)
     pr = cp_air_jkgk * mu / k
-    nu_f = whitaker_nu(rho * speed_mps * diameter_m / mu, pr)
+    nu_f = 0.0 if forced == "adiabatic" else whitaker_nu(rho * speed_mps * diameter_m / mu, pr)
     # Churchill: Nu_n = 2 + c Ra^1/4 with Ra = g dT D^3 Pr / (T_f nu^2); factor the dT part out.
     ra_per_k = G_MPS2 / t_f * diameter_m ** 3 * pr * (rho / mu) ** 2
-    c = 0.589 * ra_per_k ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
-    nu_n = 2.0 + c * np.sqrt(np.sqrt(np.maximum(np.abs(dt_k), MIN_DT_K)))
+    dt = np.maximum(np.abs(dt_k), MIN_DT_K)
+    if natural == "churchill1983":
+        c = 0.589 * ra_per_k ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
+        nu_n = 2.0 + c * np.sqrt(np.sqrt(dt))
+    elif natural == "adiabatic":
+        nu_n = 0.0 * dt
+    elif natural == "farley2005":
+        nu_n = np.maximum(2.0 + 0.6 * ra_per_k ** 0.25 * np.sqrt(np.sqrt(dt)), 0.1 * (ra_per_k * dt) ** 0.34)
+    else:
+        raise ValueError(f"unknown outer natural-convection correlation {natural!r}")
     return np.cbrt(nu_f ** 3 + nu_n ** 3) * (k / diameter_m)
 
 

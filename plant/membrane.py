@@ -47,11 +47,14 @@ class MembraneModel:
     reflected_weight: np.ndarray  # eq 27: 0.5 + 0.5 cos(phi)
     equivalent_diameter_m: float  # (6V/pi)^(1/3), length scale of the correlations
     area_total_m2: float
+    outer_natural: str = "farley2005"  # correlation names, plant.convection
+    outer_forced: str = "whitaker"
 
 
 def build_membrane(geometry: HullGeometry, rows: int, cols: int, areal_density_kgm2: float,
                    specific_heat_jkgk: float, solar_absorptivity: float, emissivity_outer: float,
-                   emissivity_inner: float) -> MembraneModel:
+                   emissivity_inner: float, outer_natural: str = "farley2005",
+                   outer_forced: str = "whitaker") -> MembraneModel:
     mesh = build_mesh(geometry, rows, cols)
     nz = mesh.normal[:, 2]
     cos_phi = -nz  # gravity points along -z
@@ -62,7 +65,8 @@ def build_membrane(geometry: HullGeometry, rows: int, cols: int, areal_density_k
         emissivity_inner=emissivity_inner,
         diffuse_weight=0.5 - 0.5 * cos_phi, reflected_weight=0.5 + 0.5 * cos_phi,
         equivalent_diameter_m=(6.0 * geometry.volume_m3 / math.pi) ** (1.0 / 3.0),
-        area_total_m2=float(mesh.area_m2.sum()),
+        area_total_m2=float(mesh.area_m2.sum()), outer_natural=outer_natural,
+        outer_forced=outer_forced,
     )
 
 
@@ -137,7 +141,8 @@ def film_rates(model: MembraneModel, t_film: np.ndarray, coupling: InnerCoupling
     inside = coupling.g_air_wm2k * (t_air_k - t_film) + coupling.g_he_wm2k * (t_he_k - t_film) + interior
     t_mean = float(t_film @ area) / model.area_total_m2
     k_atm = convection.outer_coefficient_wm2k(t_film - t_atm_k, t_mean, t_atm_k, p_atm_pa, air_speed_mps,
-                                              model.equivalent_diameter_m)
+                                              model.equivalent_diameter_m, natural=model.outer_natural,
+                                              forced=model.outer_forced)
     eps2 = model.emissivity_outer
     outside = k_atm * (t_atm_k - t_film) + eps2 * (SIGMA_WM2K4 * t_atm_k ** 4 - eb) + solar_wm2  # eq 28
     lam = (k_atm + 4.0 * eps2 * SIGMA_WM2K4 * t2 * t_film) / model.heat_capacity_jm2k

@@ -40,7 +40,8 @@ class Plant:
         self._membrane = mem.build_membrane(
             mem.HullGeometry(sc.hull.b_m, sc.hull.a1_m, sc.hull.a2_m), sc.membrane.rows, sc.membrane.cols,
             sc.film.areal_density_kgm2, sc.film.specific_heat_jkgk, sc.film.solar_absorptivity,
-            sc.film.emissivity_outer, sc.film.emissivity_inner)
+            sc.film.emissivity_outer, sc.film.emissivity_inner, sc.heat_transfer.outer_natural,
+            sc.heat_transfer.outer_forced)
         g = sc.gas
         self._p = FastParams(
             atmosphere=self._atm, volume_m3=sc.volume_m3, ref_area_m2=sc.volume_m3 ** (2.0 / 3.0),
