@@ -88,6 +88,7 @@ class GroundLink:
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
         self._statustext_id = 0
+        self._tel = None
         self.streams = Streams(self)
         self.params = ParamService(self, param_file)
         self.commands = CommandService(self)
@@ -121,6 +122,7 @@ class GroundLink:
 
     def service(self, time_us: int) -> None:
         self.time_us = int(time_us)
+        self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
         for msg in self.link.recv():
@@ -137,8 +139,15 @@ class GroundLink:
         tel = None
         if self.time_us >= self._next_reached_poll_us:
             self._next_reached_poll_us = self.time_us + REACHED_POLL_US
-            tel = self.vehicle.telemetry()
+            tel = self.telemetry()
         self.missions.service(tel)
+        self._tel = None
+
+    def telemetry(self):
+        """vehicle.telemetry(), built at most once per service call."""
+        if self._tel is None:
+            self._tel = self.vehicle.telemetry()
+        return self._tel
 
     def close(self) -> None:
         self.link.close()

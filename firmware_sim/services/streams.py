@@ -68,6 +68,7 @@ class Streams:
         self.gl = gl  # GroundLink: .mav, .send(), .vehicle, .clock, .time_us
         self.intervals_us = dict(DEFAULT_INTERVALS_US)
         self._next_due_us: dict[int, int] = {}
+        self._earliest_due_us = 0  # skip the scan until the first stream is due
         self._last_heartbeat_wall_s: float | None = None
         self._builders: dict[int, Callable] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
@@ -85,19 +86,23 @@ class Streams:
 
     # --- scheduling -------------------------------------------------------------------
     def service(self, time_us: int) -> None:
-        tel = None
-        for msg_id, interval in self.intervals_us.items():
-            if interval <= 0:
-                continue
-            due = self._next_due_us.get(msg_id)
-            if due is None or time_us >= due:
-                tel = tel or self.gl.vehicle.telemetry()
-                self._emit(msg_id, tel)
-                nxt = (due if due is not None else time_us) + interval
-                self._next_due_us[msg_id] = nxt if nxt > time_us else time_us + interval
+        if time_us >= self._earliest_due_us:
+            tel = None
+            earliest = None
+            for msg_id, interval in self.intervals_us.items():
+                if interval <= 0:
+                    continue
+                due = self._next_due_us.get(msg_id)
+                if due is None or time_us >= due:
+                    tel = tel or self.gl.telemetry()
+                    self._emit(msg_id, tel)
+                    nxt = (due if due is not None else time_us) + interval
+                    due = self._next_due_us[msg_id] = nxt if nxt > time_us else time_us + interval
+                earliest = due if earliest is None or due < earliest else earliest
+            self._earliest_due_us = earliest if earliest is not None else 2**62
         last = self._last_heartbeat_wall_s
         if last is not None and self.gl.clock.monotonic_s() - last >= HEARTBEAT_WALL_FLOOR_S:
-            self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, tel or self.gl.vehicle.telemetry())
+            self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, self.gl.telemetry())
 
     def _emit(self, msg_id: int, tel) -> bool:
         msg = self._builders[msg_id](tel)
@@ -128,6 +133,7 @@ class Streams:
             return M.MAV_RESULT_DENIED, f"interval {interval} us below {MIN_INTERVAL_US} us"
         self.intervals_us[msg_id] = interval
         self._next_due_us.pop(msg_id, None)  # first message on the next tick
+        self._earliest_due_us = 0
         return M.MAV_RESULT_ACCEPTED, ""
 
     def interval_us(self, msg_id: int) -> int:
@@ -140,7 +146,7 @@ class Streams:
         """MAV_CMD_REQUEST_MESSAGE; False if this vehicle cannot produce msg_id."""
         if msg_id not in self._builders:
             return False
-        return self._emit(msg_id, self.gl.vehicle.telemetry())
+        return self._emit(msg_id, self.gl.telemetry())
 
     # --- builders ---------------------------------------------------------------------
     def _heartbeat(self, tel):
