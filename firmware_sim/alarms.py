@@ -55,25 +55,37 @@ class AlarmMonitor:
 
     def update(self, t: float, v) -> None:
         flags = self.flags & SENSOR_TIMEOUT
-        if not self.ballonet_empty and ((v.s_flags & 1) or v.s_v_bal <= self.bal_empty_m3) and v.s_time_us >= 0:
-            self.ballonet_empty = True
-            self.ballonet_empty_at_m = v.s_alt
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
-        if not self.band_lo <= v.s_dp <= self.band_hi:
+        elif ((v.s_flags & 1) or v.s_v_bal <= self.bal_empty_m3) and v.s_time_us >= 0:
+            self.ballonet_empty = True
+            self.ballonet_empty_at_m = v.s_alt
+            flags |= BALLONET_EMPTY
+        dp = v.s_dp
+        if dp < self.band_lo or dp > self.band_hi:
             flags |= DP_OUT_OF_BAND
         fcs = v.fcs
-        flying = v.machine.phase in phases.THRUST_ACTIVE
-        sat = flying and (fcs.demand_n > fcs.t_max_n + self.thr_marg or fcs.demand_n < fcs.t_min_n - self.thr_marg)
-        if self._persist(THRUST_SATURATED, sat, t):
-            flags |= THRUST_SATURATED
-        if self._persist(VALVE_SATURATED, v.ecs.saturated, t):
-            flags |= VALVE_SATURATED
-        e_v = v.s_climb - v.r_v
-        runaway = flying and ((e_v > self.verr and fcs.thrust_n <= fcs.t_min_n) or
-                              (e_v < -self.verr and fcs.thrust_n >= fcs.t_max_n))
-        if self._persist(CLIMB_RUNAWAY, runaway, t):
-            flags |= CLIMB_RUNAWAY
+        since = self._since
+        if v.machine.phase in phases.THRUST_ACTIVE:
+            d = fcs.demand_n
+            if d > fcs.t_max_n + self.thr_marg or d < fcs.t_min_n - self.thr_marg:
+                if self._persist(THRUST_SATURATED, True, t):
+                    flags |= THRUST_SATURATED
+            elif since[THRUST_SATURATED] is not None:
+                since[THRUST_SATURATED] = None
+            e_v = v.s_climb - v.r_v
+            if (e_v > self.verr and fcs.thrust_n <= fcs.t_min_n) or (e_v < -self.verr and fcs.thrust_n >= fcs.t_max_n):
+                if self._persist(CLIMB_RUNAWAY, True, t):
+                    flags |= CLIMB_RUNAWAY
+            elif since[CLIMB_RUNAWAY] is not None:
+                since[CLIMB_RUNAWAY] = None
+        else:
+            since[THRUST_SATURATED] = since[CLIMB_RUNAWAY] = None
+        if v.ecs.saturated:
+            if self._persist(VALVE_SATURATED, True, t):
+                flags |= VALVE_SATURATED
+        elif since[VALVE_SATURATED] is not None:
+            since[VALVE_SATURATED] = None
         if flags != self.flags:
             self._changed(self.flags, flags, v)
 

@@ -138,7 +138,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("THR_MAX_N", "N", 1, 1e6, 1000, "Vertical thrust actuator maximum (paper 3.5: 1000 N); HIL_ACTUATOR_CONTROLS.controls[1] = thrust / THR_MAX_N."),
     P("VALVE_DIAM_M", "m", 0.001, 5, 0.16, "Exhaust valve diameter d_air (eq 33, S_air = pi d^2 / 4)."),
     P("VALVE_CD", "", 0.01, 1, 0.6, "Exhaust valve flow coefficient C_air (eq 33)."),
-    P("M_HE_KG", "kg", 0.001, 100000, 8.5, "Helium mass m_He (eq 1)."),
+    P("M_HE_KG", "kg", 0.001, 100000, 4.4, "Helium mass m_He (eq 1)."),
     P("M_S_KG", "kg", 0, 1000000, 52.0, "Structure and payload mass m_s (eq 1)."),
     P("HULL_VOL_M3", "m^3", 1, 1e7, 736.0162538738336, "Hull volume V (eq 2)."),
     # --- control loop

@@ -103,6 +103,7 @@ class Vehicle:
         self.seq_reached = -1
         self._last_tick_us: int | None = None
         self._build_controllers()
+        self._cache_params()
         self.alarms = AlarmMonitor(self.params, self._emit)
         self.params.add_listener(self._on_param)
 
@@ -117,8 +118,15 @@ class Vehicle:
         self.dpref = DpReference(p("DP_REF_PA"))
         self.thrust_n = p("THR_MIN_N")
 
+    def _cache_params(self) -> None:
+        """Parameters read every tick, as plain attributes (a dict lookup per tick each is measurable)."""
+        p = self.params.get
+        self._hold_tol, self._hold_kh, self._hold_vmax = p("HOLD_TOL_M"), p("HOLD_KH"), p("HOLD_VMAX_MPS")
+        self._hold_settle, self._abort_on_bal = p("HOLD_SETTLE_S"), p("ABRT_ON_BAL") >= 1
+
     def _on_param(self, name: str, value: float) -> None:
         p = self.params.get
+        self._cache_params()
         if name.startswith("ECS_") or name in ("VALVE_DIAM_M", "VALVE_CD", "CTRL_RATE_HZ"):
             self.ecs.configure(p("ECS_KP"), p("ECS_KD"), p("ECS_N"), 1.0 / p("CTRL_RATE_HZ"), p("VALVE_DIAM_M"), p("VALVE_CD"))
         elif name in ("M_HE_KG", "M_S_KG", "FCS_BD_TAU_S"):
@@ -299,48 +307,48 @@ class Vehicle:
 
     def control_tick(self, now_us: int) -> None:
         """One control period: estimator, phase logic, references, ECS, FCS, alarms."""
-        p = self.params.get
-        period_s = self.ecs.period_s
         t = now_us * 1e-6
-        self.est.update(period_s, self.s_p_in, self.s_v_bal, self.s_t_air, self.s_accel, self.thrust_n)
-        ph = self.machine.phase
+        est, fcs, machine = self.est, self.fcs, self.machine
+        est.update(self.ecs.period_s, self.s_p_in, self.s_v_bal, self.s_t_air, self.s_accel, self.thrust_n)
+        ph = machine.phase
         if ph == phases.ASCENT or ph == phases.DECELERATION:
-            self.r_v = self.climb.update(t, self.s_alt)
-            self.rdot_v = self.climb.rdot
-            while self.climb.reached:
-                self._segment_reached(self.climb.reached.pop(0))
+            climb = self.climb
+            self.r_v = climb.update(t, self.s_alt)
+            self.rdot_v = climb.rdot
+            while climb.reached:
+                self._segment_reached(climb.reached.pop(0))
             top = self._profile.ceiling_m
-            if ph == phases.ASCENT and self.climb.decelerating:
-                self.machine.go(phases.DECELERATION, f"h_d = {self.climb.h_d_m:.0f} m below the ceiling")
-            elif ph == phases.DECELERATION and (top - self.s_alt <= p("HOLD_TOL_M") or self.r_v < 0.01):
+            if ph == phases.ASCENT and climb.decelerating:
+                machine.go(phases.DECELERATION, f"h_d = {climb.h_d_m:.0f} m below the ceiling")
+            elif ph == phases.DECELERATION and (top - self.s_alt <= self._hold_tol or self.r_v < 0.01):
                 self.hold_alt_m, self.hold_at_ceiling = top, True
-                self.machine.go(phases.HOLD, f"at the ceiling {top:.0f} m")
-        if self.machine.phase == phases.HOLD:
-            kh, vmax = p("HOLD_KH"), p("HOLD_VMAX_MPS")
+                machine.go(phases.HOLD, f"at the ceiling {top:.0f} m")
+            ph = machine.phase
+        if ph == phases.HOLD:
+            kh, vmax = self._hold_kh, self._hold_vmax
             r = -kh * (self.s_alt - self.hold_alt_m)
             self.r_v = vmax if r > vmax else (-vmax if r < -vmax else r)
             self.rdot_v = -kh * self.s_climb if -vmax < r < vmax else 0.0
             if self.hold_at_ceiling:
-                self._check_settled(t, p("HOLD_TOL_M"), p("HOLD_SETTLE_S"))
-        elif self.machine.phase not in (phases.ASCENT, phases.DECELERATION):
+                self._check_settled(t, self._hold_tol, self._hold_settle)
+        elif ph != phases.ASCENT and ph != phases.DECELERATION:
             self.r_v = self.rdot_v = 0.0
-        ph = self.machine.phase
-        self.r_dp = self.dpref.update(self._t_mission())
-        if ph in phases.ECS_ACTIVE:
+        self.r_dp = self.dpref.update(self.sim_time_s - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
+        if ph != phases.IDLE:  # phases.ECS_ACTIVE
             self.valve_opening = self.ecs.step(self.s_dp, self.r_dp, self.s_p_in, self.s_t_air)
         else:
             self.valve_opening = 0.0
             self.ecs.mdot = 0.0
             self.ecs.saturated = False
         if ph in phases.THRUST_ACTIVE:
-            self.thrust_n = self.fcs.step(self.s_climb, self.r_v, self.rdot_v, self.est.mass_kg, self.est.bd_n)
+            self.thrust_n = fcs.step(self.s_climb, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:
-            self.thrust_n = self.fcs.t_min_n
-            self.fcs.demand_n = self.fcs.t_min_n
+            self.thrust_n = fcs.demand_n = fcs.t_min_n
         self.alarms.update(t, self)
-        if self.alarms.ballonet_empty and ph in (phases.ASCENT, phases.DECELERATION) and p("ABRT_ON_BAL") >= 1:
-            self.machine.go(phases.ABORT, f"ballonet empty at {self.s_alt:.0f} m")
-        if self.machine.phase == phases.ABORT:
+        if ph == phases.ASCENT or ph == phases.DECELERATION:
+            if self.alarms.ballonet_empty and self._abort_on_bal:
+                machine.go(phases.ABORT, f"ballonet empty at {self.s_alt:.0f} m")
+        if machine.phase == phases.ABORT:
             self.mission_done = True
 
     def _segment_reached(self, index: int) -> None:

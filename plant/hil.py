@@ -90,22 +90,25 @@ class HilBridge:
         send = self.link.send
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
-        msgs = [
-            self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0),
-            self._gps(t, 3, self.lat_e7, self.lon_e7, int(round(s.gps_altitude_m * 1000.0)), 100, 100, 0, 0, 0,
-                      int(round(-s.gps_climb_mps * 100.0)), 65535, 10, 0, 0),
-        ]
-        if self.film_every and self.frame_seq % self.film_every == 0:
-            msgs.append(self._film_map(t))
+        hs = self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                      p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0)
+        gps = self._gps(t, 3, self.lat_e7, self.lon_e7, int(round(s.gps_altitude_m * 1000.0)), 100, 100, 0, 0, 0,
+                        int(round(-s.gps_climb_mps * 100.0)), 65535, 10, 0, 0)
         flags = self.flags
         if s.ballonet_volume_m3 <= 0.0:
             flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
-        msgs.append(self._env(t, self.frame_seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
-                              s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags))
-        for m in msgs:
-            send(m)
-        self._last_frame = msgs
+        env = self._env(t, self.frame_seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
+                        s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags)
+        send(hs)
+        send(gps)
+        if self.film_every and self.frame_seq % self.film_every == 0:
+            film = self._film_map(t)
+            send(film)
+            send(env)
+            self._last_frame = (hs, gps, film, env)
+        else:
+            send(env)
+            self._last_frame = (hs, gps, env)
 
     def resend(self) -> None:
         """Send the current frame again (its answer was lost)."""

@@ -1,0 +1,78 @@
+"""Issue #3 sections 3-4: the parameter table, its sync with the default scenario, the scheduler and clocks."""
+
+import pytest
+
+from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.params import PARAM_DEFS, ParamDef, ParamTable, default_table
+from firmware_sim.scheduler import Scheduler
+
+
+def test_every_param_is_documented_and_valid():
+    names = [d.name for d in PARAM_DEFS]
+    assert len(names) == len(set(names))
+    for d in PARAM_DEFS:
+        assert 0 < len(d.name) <= 16 and d.description and d.min <= d.default <= d.max
+        assert d.type in ("float", "int")
+    for name in ("ECS_KP", "ECS_KD", "ECS_N", "FCS_K1", "CTRL_RATE_HZ", "THR_MAX_N", "VALVE_DIAM_M", "VALVE_CD",
+                 "M_HE_KG", "M_S_KG", "HULL_VOL_M3", "ASC_CEIL_M", "ASC_VMIN_MPS", "ASC_VMAX_MPS", "ASC_CEIL_MAX_M"):
+        assert name in names
+    with pytest.raises(ValueError):
+        ParamDef("X" * 17, "", 0, 1, 0, "too long")
+
+
+def test_defaults_equal_the_default_scenario():
+    from plant import load_scenario
+
+    s = load_scenario(None)
+    t = default_table()
+    expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
+                "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.masses.helium_kg,
+                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3}
+    for name, value in expected.items():
+        assert t.get(name) == pytest.approx(value, rel=1e-9), name
+
+
+def test_set_validates_and_notifies(tmp_path):
+    t = default_table()
+    seen = []
+    t.add_listener(lambda n, v: seen.append((n, v)))
+    assert t.set("ECS_N", 25) == (False, "ECS_N: 25 outside [2, 20]")
+    assert t.get("ECS_N") == 10
+    assert not t.set("ABRT_ON_BAL", 0.5)[0] and not t.set("ECS_KP", "abc")[0] and not t.set("NOPE", 1)[0]
+    assert not t.set("ECS_KP", float("nan"))[0]
+    assert t.set("ECS_KP", 0.02) == (True, "") and seen == [("ECS_KP", 0.02)]
+    assert t.index("THR_MIN_N") == 0 and t.names()[t.index("FCS_K1")] == "FCS_K1"
+    path = tmp_path / "a.parm"
+    t.save(path)
+    u = default_table()
+    assert u.load(path) == [] and u.values() == t.values()
+    path.write_text("ECS_KP 5\nUNKNOWN 1\nFCS_K1 0.3\n")
+    problems = u.load(path)
+    assert len(problems) == 2 and u.get("ECS_KP") == 0.02 and u.get("FCS_K1") == 0.3
+
+
+def test_scheduler_fixed_rate_and_overruns():
+    s = Scheduler()
+    ran = []
+    task = s.add("ctl", 10.0, ran.append)
+    for k in range(0, 20):
+        s.run_due(k * 50_000 + (k % 3) - 1)  # 20 Hz frames, jittered by a µs
+    assert len(ran) == 10 and s.overruns == 0
+    s.run_due(2_000_000)  # a 1 s gap: 10 ticks missed
+    assert task.overruns == 10 and s.overruns == 10  # ticks due at 1.0 .. 1.9 s
+    s.reset()
+    s.run_due(0)
+    assert ran[-1] == 0
+
+
+def test_clocks():
+    c = LockstepClock()
+    c.set(1_500_000)
+    assert c.now_us == 1_500_000 and c.now_s() == 1.5
+    w = WallClock(speedup=1000.0)
+    w.anchor(0)
+    while not w.sleep_until(20_000):  # 20 ms of sim time = 20 µs of wall at x1000
+        pass
+    assert w.lag_us(20_000) >= 0
+    with pytest.raises(ValueError):
+        WallClock(0)

@@ -1,0 +1,135 @@
+"""Issue #3 section 3: mission phases as an explicit state machine, and the Vehicle API of CONTRACTS.md."""
+
+import math
+
+import pytest
+
+from firmware_sim import alarms, phases
+from firmware_sim.mission import AscentProfile, AscentSegment
+from firmware_sim.phases import ABORT, ARMED, ASCENT, DECELERATION, HOLD, IDLE, PhaseMachine
+from firmware_sim.vehicle import Vehicle
+
+
+def feed(v, t_s, alt=0.0, climb=0.0, dp=500.0, v_bal=600.0, accel=0.0):
+    v.s_time_us = int(t_s * 1e6)
+    v.s_p_atm, v.s_dp, v.s_p_in = 101325.0, dp, 101325.0 + dp
+    v.s_t_air = v.s_t_he = v.s_t_atm = 288.0
+    v.s_alt, v.s_climb, v.s_accel, v.s_v_bal = alt, climb, accel, v_bal
+
+
+def test_transition_table_is_explicit():
+    m = PhaseMachine()
+    assert not m.go(ASCENT)[0] and m.phase == IDLE
+    assert m.go(ARMED)[0] and m.go(ASCENT)[0] and m.go(DECELERATION)[0]
+    assert not m.go(ARMED)[0] and not m.go(IDLE)[0]
+    assert m.go(HOLD)[0] and m.go(ABORT)[0]
+    assert not m.go(ASCENT)[0]
+    assert m.go(IDLE)[0]
+    for src, dsts in phases.TRANSITIONS.items():
+        assert src not in dsts
+
+
+def test_arm_needs_healthy_sensors():
+    v = Vehicle()
+    ok, why = v.arm()
+    assert not ok and "sensor" in why
+    feed(v, 0.0, dp=float("nan"))
+    assert not v.arm()[0]
+    feed(v, 0.0)
+    assert v.arm() == (True, "") and v.phase == ARMED and v.armed
+
+
+def test_takeoff_hold_resume_abort_disarm():
+    v = Vehicle()
+    events = []
+    v.add_event_listener(lambda sev, text: events.append(text))
+    feed(v, 0.0)
+    assert not v.takeoff()[0]  # needs ARMED
+    v.arm()
+    assert not v.takeoff(30000.0)[0]  # above ASC_CEIL_MAX_M
+    assert v.takeoff(float("nan")) == (True, "")
+    assert v.profile.ceiling_m == 20000.0 and v.phase == ASCENT
+    assert not v.disarm()[0]
+    v.control_tick(0)
+    feed(v, 100.0, alt=50.0, climb=0.2)
+    v.control_tick(100_000_000)
+    assert v.r_v > 0
+    assert v.hold() == (True, "") and v.phase == HOLD and v.hold_alt_m == 50.0
+    assert v.takeoff(12000.0)[0] and v.phase == ASCENT and v.profile.ceiling_m == 12000.0
+    assert v.profile.segments == (AscentSegment(7000.0, 0.5), AscentSegment(12000.0, 1.0))
+    assert v.abort() == (True, "") and v.phase == ABORT
+    assert not v.disarm()[0]  # in the air
+    feed(v, 200.0, alt=0.5)
+    assert v.disarm() == (True, "") and v.phase == IDLE
+    assert any("ASCENT -> HOLD" in e for e in events) and any("ABORT" in e for e in events)
+
+
+def test_commands_validate_their_arguments():
+    v = Vehicle()
+    feed(v, 0.0)
+    assert not v.set_climb_speed(50.0)[0]
+    assert v.set_climb_speed(0.7)[0] and all(s.climb_mps == 0.7 for s in v.profile.segments)
+    assert not v.set_dp_target(900.0)[0] and not v.set_dp_target(400.0, -1)[0]
+    assert v.set_dp_target(400.0, 30.0)[0] and v.set_dp_target(0.0)[0]
+    assert not v.abort()[0]  # not armed
+    bad = AscentProfile((AscentSegment(5000, 0.5), AscentSegment(4000, 0.5)))
+    assert not v.set_profile(bad)[0]
+    good = AscentProfile((AscentSegment(5000, 0.5), AscentSegment(9000, 0.8)))
+    assert v.set_profile(good) == (True, "") and v.profile == good
+
+
+def test_full_phase_sequence_on_a_synthetic_climb():
+    """Kinematic stand-in: the vehicle follows r_v exactly; phases run to HOLD and the mission ends."""
+    v = Vehicle()
+    v.params.set("HOLD_SETTLE_S", 10)
+    feed(v, 0.0)
+    v.arm()
+    v.takeoff(3000.0)
+    assert v.profile.segments == (AscentSegment(3000.0, 0.5),)
+    seen = [v.phase]
+    h, t, dt = 0.0, 0.0, 0.1
+    while not v.mission_done and t < 20000:
+        feed(v, t, alt=h, climb=v.r_v, dp=360.0)
+        v.control_tick(int(round(t * 1e6)))
+        if v.phase != seen[-1]:
+            seen.append(v.phase)
+        h += v.r_v * dt
+        t += dt
+    assert seen == [ASCENT, DECELERATION, HOLD]
+    assert v.mission_done and abs(h - 3000.0) < v.params.get("HOLD_TOL_M")
+    tel = v.telemetry()
+    assert tel.phase == HOLD and tel.mission_seq_reached == 1 and tel.alarms == 0
+
+
+def test_empty_ballonet_alarm_aborts():
+    v = Vehicle()
+    feed(v, 0.0)
+    v.arm()
+    v.takeoff()
+    feed(v, 1.0, alt=18000.0, v_bal=0.0, dp=360.0)
+    v.control_tick(1_000_000)
+    assert v.alarms.flags & alarms.BALLONET_EMPTY and v.phase == ABORT and v.mission_done
+    assert v.alarms.ballonet_empty_at_m == 18000.0
+
+
+def test_dp_band_alarm_raises_and_clears():
+    v = Vehicle()
+    texts = []
+    v.add_event_listener(lambda sev, text: texts.append((sev, text)))
+    feed(v, 0.0, dp=650.0)
+    v.control_tick(0)
+    assert v.alarms.flags == alarms.DP_OUT_OF_BAND and v.telemetry().alarms == alarms.DP_OUT_OF_BAND
+    feed(v, 0.1, dp=450.0)
+    v.control_tick(100_000)
+    assert v.alarms.flags == 0 and v.alarms.ever == alarms.DP_OUT_OF_BAND
+    assert texts[0][0] == 4 and "dP out of band" in texts[0][1] and texts[1][0] == 6
+
+
+def test_telemetry_fields_match_the_contract():
+    fields = ("time_us phase armed alarms altitude_m climb_mps climb_ref_mps dp_pa dp_ref_pa p_in_pa p_atm_pa t_air_k "
+              "t_he_k t_atm_k film_t_min_k film_t_mean_k film_t_max_k m_air_kg m_air_rate_kgps valve_opening thrust_n "
+              "thrust_max_n lat_deg lon_deg accel_up_mps2 sensors_healthy mission_seq_current mission_seq_reached "
+              "film_map_rows film_map_cols film_map_ck loop_overruns").split()
+    tel = Vehicle().telemetry()
+    assert list(tel.__dataclass_fields__) == fields
+    assert tel.sensors_healthy is False and tel.mission_seq_reached == -1 and math.isfinite(tel.thrust_max_n)
