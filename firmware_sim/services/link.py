@@ -89,6 +89,7 @@ class GroundLink:
         self._next_reached_poll_us = 0
         self._statustext_id = 0
         self._tel = None
+        self._closed = False
         self.streams = Streams(self)
         self.params = ParamService(self, param_file)
         self.commands = CommandService(self)
@@ -150,10 +151,13 @@ class GroundLink:
         return self._tel
 
     def close(self) -> None:
+        self._closed = True  # the vehicle keeps our listeners; later events must not hit a closed socket
         self.link.close()
 
     # --- helpers for the services -----------------------------------------------------
     def send(self, msg) -> None:
+        if self._closed:
+            return
         self.stats["tx_msgs"] += 1
         self.link.send(msg)
 

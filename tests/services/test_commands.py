@@ -86,6 +86,14 @@ def test_flight_commands(harness):
     assert h.ack(M.MAV_CMD_AIRSHIP_ABORT).result == M.MAV_RESULT_ACCEPTED and h.vehicle.phase == ABORT
 
 
+def test_lost_first_transmission_then_retry_executes(harness):
+    h = harness
+    # confirmation 0 never arrived; the retry (confirmation 1) is the first the vehicle sees
+    h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, confirmation=1)
+    assert [a.result for a in _acks(h, M.MAV_CMD_COMPONENT_ARM_DISARM)] == [M.MAV_RESULT_ACCEPTED]
+    assert h.vehicle.armed and h.link.stats["commands_duplicate"] == 0
+
+
 def test_unknown_and_foreign_commands(harness):
     h = harness
     h.command(M.MAV_CMD_DO_SET_MODE, 1, 4)

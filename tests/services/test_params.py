@@ -100,3 +100,27 @@ def test_change_from_elsewhere_is_announced(harness):
     h.step()
     m = h.wait_for("PARAM_VALUE", 5)
     assert (m.param_id, m.param_value) == ("DP_REF_PA", 400.0)
+
+
+def test_two_ground_stations_share_one_table(tmp_path):
+    a = make_harness(param_file=tmp_path / "p.parm")
+    b = make_harness(param_file=tmp_path / "p.parm", vehicle=a.vehicle)
+    try:
+        a.connect()
+        b.connect()
+        a.gcs.send(a.gcs.mav.param_set_encode(1, 1, b"DP_REF_PA", 420.0, M.MAV_PARAM_TYPE_REAL32))
+        a.step()
+        b.step()
+        assert [m.param_value for m in a.gcs.take("PARAM_VALUE")] == [420.0]  # one reply to the setter
+        assert [m.param_value for m in b.gcs.take("PARAM_VALUE")] == [420.0]  # the other GCS is told
+        a.vehicle.arm()
+        a.step()
+        b.step()
+        assert any("ARMED" in m.text for m in a.gcs.take("STATUSTEXT"))
+        assert any("ARMED" in m.text for m in b.gcs.take("STATUSTEXT"))
+        b.link.close()
+        a.vehicle.disarm()  # events after close are dropped, not raised
+    finally:
+        a.link.close()
+        a.gcs.close()
+        b.gcs.close()
