@@ -26,6 +26,7 @@ _US76_LAYERS = (
     (47_000.0, 0.0),
     (51_000.0, -0.0028),
     (71_000.0, -0.0020),
+    (84_852.0, 0.0),  # not US76: isothermal continuation above 86 km keeps T > 0 for any h
 )
 US76_TOP_GEOPOTENTIAL_M = 84_852.0
 US76_TOP_GEOMETRIC_M = 86_000.0
@@ -37,8 +38,9 @@ def _build_us76_bases() -> tuple:
     t_b, p_b = T0_K, P0_PA
     for i, (h_b, lapse) in enumerate(_US76_LAYERS):
         bases.append((h_b, lapse, t_b, p_b))
-        h_top = _US76_LAYERS[i + 1][0] if i + 1 < len(_US76_LAYERS) else US76_TOP_GEOPOTENTIAL_M
-        dh = h_top - h_b
+        if i + 1 == len(_US76_LAYERS):
+            break
+        dh = _US76_LAYERS[i + 1][0] - h_b
         if lapse == 0.0:
             p_b = p_b * math.exp(-G0_MPS2 * dh / (R_AIR_US76_JKGK * t_b))
         else:
@@ -59,7 +61,7 @@ def geopotential_m(altitude_m: float) -> float:
 def isa1976(altitude_m: float) -> Tuple[float, float, float]:
     """US Standard Atmosphere 1976 at geometric altitude (m): (P Pa, T K, rho kg/m^3).
 
-    Valid from -2 km to 86 km; outside, the nearest layer is extrapolated.
+    Valid from -2 km to 86 km; below, the first layer is extrapolated, above, T is held.
     """
     h = EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)
     layer = _US76_BASES[0]
