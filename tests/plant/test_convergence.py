@@ -1,0 +1,32 @@
+"""Convergence of the multi-rate integration (issue #2, section 4).
+
+Halving the fast step must change the altitude at 8 h by < 1 m and dP by < 0.5 Pa.
+Thermal and sun sub-rates are scheduled on simulated time, so they are the same
+for both step sizes.  The actuators follow helpers.scripted_actuators.
+"""
+import pytest
+
+from helpers import coarse, run_schedule
+from plant import load_scenario
+
+
+def _pair(duration_s, rows, cols):
+    sc = coarse(load_scenario(), rows, cols)
+    return run_schedule(sc, 0.1, duration_s).state, run_schedule(sc, 0.05, duration_s).state
+
+
+def test_halving_step_converges_short_horizon():
+    """issue #2: 1 h, 8x12 grid: altitude within 1 m, dP within 0.5 Pa when dt is halved."""
+    a, b = _pair(3600.0, 8, 12)
+    assert a.altitude_m > 2000.0  # really climbing
+    assert abs(a.altitude_m - b.altitude_m) < 1.0
+    assert abs(a.dp_pa - b.dp_pa) < 0.5
+    assert abs(a.t_he_k - b.t_he_k) < 0.01
+
+
+@pytest.mark.slow
+def test_halving_step_converges_8h_full_grid():
+    """issue #2: 8 h, 24x48 grid, 0.1 s vs 0.05 s: altitude within 1 m, dP within 0.5 Pa."""
+    a, b = _pair(8 * 3600.0, 24, 48)
+    assert abs(a.altitude_m - b.altitude_m) < 1.0
+    assert abs(a.dp_pa - b.dp_pa) < 0.5
