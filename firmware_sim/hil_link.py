@@ -35,7 +35,7 @@ frame_seq must grow by one per frame:
 * seq == last: duplicate (the plant re-sent a frame whose answer it lost) -> the
   same actuator answer is sent again, control does not run twice;
 * seq > last + 1: frames lost, counted (seq - last - 1);
-* seq < last, but flagged RESET or seq == 0 or time went backwards: plant reset ->
+* flagged RESET, or seq back to 0: plant reset ->
   counted, the firmware restarts its flight (``on_reset``);
 * any other seq < last: stale (reordered) frame, dropped and counted.
 
@@ -116,7 +116,7 @@ class HilLink:
                 if self.last_answer is not None:
                     self.link.send(self.last_answer)
                 return False
-            if (m.flags & _RESET) or (seq < last and (seq == 0 or t_us < self.last_time_us)):
+            if (m.flags & _RESET) or seq == 0:
                 st["resets"] += 1
                 log.warning("plant reset detected (frame %d after %d)", seq, last)
                 self.last_time_us = -1

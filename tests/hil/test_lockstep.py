@@ -1,0 +1,145 @@
+"""Issue #3 section 2: PX4-style lockstep over the HIL boundary.
+
+A scripted plant on the far end of an inproc link sends frames with chosen
+frame_seq values; the firmware's HilLink must answer each new frame once, count
+lost frames, answer duplicates again without re-running control, drop stale
+frames and detect a plant reset. Also: the plant bridge steps only on the
+actuator message of its current frame, and the mapping of CONTRACTS.md holds.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from firmware_sim.hil_link import HilLink
+from firmware_sim.vehicle import Vehicle
+from mavlink_dialect import mavlink
+from mavlink_dialect.transport import InprocHub, open_link
+from plant.hil import HilBridge
+from plant.state import SensorFrame
+
+G0 = 9.80665
+
+
+class FakePlant:
+    """Records the actuators it was stepped with; sensors follow a simple known law."""
+
+    def __init__(self):
+        self.t = 0.0
+        self.inputs = []
+
+    def step(self, dt, act):
+        self.t += dt
+        self.inputs.append((act.valve_opening, act.thrust_n))
+
+    def sensors(self):
+        return SensorFrame(self.t, 100_000.0 - self.t, 420.0, 287.0, 289.0, 288.0, 12.345 + self.t, 0.25, 0.125,
+                           321.5, 280.0, 290.0, 300.0)
+
+    def film_temperature_map(self, rows=8, cols=12):
+        return np.arange(rows * cols, dtype=float).reshape(rows, cols) + 250.0
+
+
+def env(seq, t_us, flags=0):
+    return mavlink.MAVLink_envelope_sensors_message(t_us, seq, 287.0, 289.0, 288.0, 100_420.0, 321.5, 280.0, 290.0,
+                                                    300.0, flags)
+
+
+@pytest.fixture
+def pair():
+    hub = InprocHub()
+    fw_end = open_link("inproc:hil", hub=hub)
+    plant_end = open_link("inproc:hil", hub=hub, source_component=200)
+    v = Vehicle()
+    ticks = []
+    resets = []
+
+    def on_frame(t_us):
+        ticks.append(t_us)
+        hil.send_actuators(t_us)
+
+    hil = HilLink(fw_end, v, on_frame, on_reset=lambda: resets.append(True), sensor_timeout_us=2_000_000)
+    return hil, plant_end, ticks, resets
+
+
+def answers(plant_end):
+    return [m for m in plant_end.recv() if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
+
+
+def test_loss_duplicate_stale_reset_are_counted(pair, caplog):
+    hil, plant_end, ticks, resets = pair
+    hil.handle([env(0, 0), env(1, 100_000)])
+    assert ticks == [0, 100_000] and [a.time_usec for a in answers(plant_end)] == [0, 100_000]
+    hil.handle([env(4, 400_000)])  # frames 2 and 3 lost
+    assert hil.stats["lost"] == 2 and ticks[-1] == 400_000
+    answers(plant_end)
+    hil.handle([env(4, 400_000)])  # duplicate: the same answer again, control not re-run
+    assert hil.stats["duplicates"] == 1 and ticks[-1] == 400_000 and len(ticks) == 3
+    again = answers(plant_end)
+    assert len(again) == 1 and again[0].time_usec == 400_000
+    hil.handle([env(3, 300_000)])  # late, reordered: dropped
+    assert hil.stats["stale"] == 1 and len(ticks) == 3 and answers(plant_end) == []
+    hil.handle([env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)])  # plant restarted
+    assert hil.stats["resets"] == 1 and resets == [True] and ticks[-1] == 0
+    hil.handle([env(1, 100_000)])
+    assert hil.stats["lost"] == 2 and hil.stats["frames"] == 5
+    assert "lost 2 plant frame" in caplog.text and "plant reset" in caplog.text
+
+
+def test_reset_without_flag_is_detected_by_seq(pair):
+    hil, plant_end, ticks, resets = pair
+    hil.handle([env(0, 0), env(1, 100_000), env(2, 200_000)])
+    hil.handle([env(0, 0)])
+    assert hil.stats["resets"] == 1 and len(resets) == 1
+
+
+def test_time_gap_raises_sensor_timeout(pair):
+    hil, plant_end, ticks, resets = pair
+    hil.handle([env(0, 0), env(1, 5_000_000)])
+    assert hil.vehicle.sensor_timeout and hil.vehicle.alarms.flags & 32
+    hil.handle([env(2, 5_100_000)])
+    assert not hil.vehicle.sensor_timeout
+
+
+def test_bridge_steps_only_on_the_answer_for_its_frame_and_maps_fields():
+    hub = InprocHub()
+    fw_end = open_link("inproc:hil", hub=hub)
+    plant_end = open_link("inproc:hil", hub=hub, source_component=200)
+    plant = FakePlant()
+    bridge = HilBridge(plant, plant_end, dt_s=0.1, film_every=10, lat_deg=24.446111, lon_deg=118.067778,
+                       thrust_max_n=1000.0)
+    act = mavlink.MAVLink_hil_actuator_controls_message
+    bridge.handle([act(0, [0.5, 0.5] + [0.0] * 14, 0, 1)])
+    assert plant.inputs == []  # not started: the firmware has not spoken
+    bridge.handle([mavlink.MAVLink_heartbeat_message(7, 0, 0, 0, 3, 3)])
+    frame = fw_end.recv()
+    assert [m.get_type() for m in frame] == ["HIL_SENSOR", "HIL_GPS", "FILM_TEMPERATURE_MAP", "ENVELOPE_SENSORS"]
+    hs, gps, film, es = frame
+    assert hs.abs_pressure == pytest.approx(1000.0) and hs.diff_pressure == pytest.approx(4.2)
+    assert hs.temperature == pytest.approx(288.0 - 273.15) and hs.zacc == pytest.approx(-(G0 + 0.125))
+    assert gps.alt == 12345 and gps.vd == -25 and gps.fix_type == 3 and gps.lat == 244461110
+    assert es.frame_seq == 0 and es.p_in_pa == pytest.approx(100_420.0) and es.ballonet_volume_m3 == 321.5
+    assert film.rows == 8 and film.cols == 12 and film.temperature_ck[0] == 25000 and film.temperature_ck[95] == 34500
+    bridge.handle([act(100_000, [0.5, 0.5] + [0.0] * 14, 0, 1)])  # wrong frame time: ignored
+    assert plant.inputs == []
+    bridge.handle([act(0, [0.25, 0.3] + [0.0] * 14, 128, 1)])
+    assert plant.inputs == [(0.25, pytest.approx(300.0))]
+    nxt = fw_end.recv()
+    assert [m.get_type() for m in nxt] == ["HIL_SENSOR", "HIL_GPS", "ENVELOPE_SENSORS"]
+    assert nxt[-1].frame_seq == 1 and nxt[-1].time_usec == 100_000
+    bridge.handle([act(100_000, [math.nan, 7.0] + [0.0] * 14, 128, 1)])  # NaN valve -> closed; thrust clipped
+    assert plant.inputs[-1] == (0.0, 1000.0)
+    bridge.resend()
+    assert fw_end.recv()[-1].frame_seq == 2 and bridge.resends == 1
+
+
+def test_firmware_answer_follows_the_mapping(pair):
+    hil, plant_end, ticks, resets = pair
+    v = hil.vehicle
+    v.valve_opening, v.thrust_n = 0.3, 250.0
+    hil.send_actuators(1_234_000)
+    (a,) = answers(plant_end)
+    assert a.time_usec == 1_234_000 and a.controls[0] == 0.3 and a.controls[1] == pytest.approx(0.25)
+    assert a.flags == mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP and a.mode == 0
+    assert len(a.controls) == 16

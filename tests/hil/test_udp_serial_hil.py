@@ -1,0 +1,85 @@
+"""Issue #3 section 2: the plant as its own process over UDP and over a serial line (pty pair).
+
+Short flights run in the default suite; the full two-process UDP ascent is @slow.
+The serial test relays bytes between two pseudo-terminal pairs in a thread, so the
+plant and the firmware each open a real tty through pyserial.
+"""
+
+import json
+import os
+import select
+import threading
+
+import pytest
+
+from _hilutil import run_firmware, wait_for_file
+
+
+def _udp_flight(tmp_path, plant_proc, sim_s, *fw_args):
+    port_file = tmp_path / "port"
+    plant = plant_proc("udpin:127.0.0.1:0", "--port-file", str(port_file))
+    port = wait_for_file(port_file, plant)
+    summary = tmp_path / "summary.json"
+    fw = run_firmware(tmp_path, "--hil", f"udpout:127.0.0.1:{port}", "--lockstep", "--max-sim-s", str(sim_s),
+                      "--summary", str(summary), *fw_args, timeout_s=3600)
+    assert fw.returncode == 0, fw.stderr
+    assert plant.wait(timeout=30) == 0, plant.stderr.read()
+    return json.loads(summary.read_text()), fw.stderr
+
+
+def test_two_process_udp_short_flight(tmp_path, plant_proc):
+    s, err = _udp_flight(tmp_path, plant_proc, 120)
+    assert "HIL frames 1201 lost 0 dup 0 resets 0" in err
+    assert s["thrust_max_n"] > 0 and s["air_exhausted_kg"] > 0 and s["loop_overruns"] == 0
+    assert "alarms now: none" in err
+
+
+@pytest.mark.slow
+def test_two_process_udp_full_ascent(tmp_path, plant_proc):
+    s, err = _udp_flight(tmp_path, plant_proc, 12 * 3600, "--until-done")
+    assert s["time_to_ceiling_s"] is not None and s["time_to_ceiling_s"] < 8 * 3600
+    assert 340 <= s["dp_min_pa"] and s["dp_max_pa"] <= 420 and s["v_error_max_mps"] <= 0.1
+    assert "ever: none" in err
+
+
+def _relay(a: int, b: int, stop: threading.Event) -> None:
+    while not stop.is_set():
+        r, _, _ = select.select([a, b], [], [], 0.05)
+        for src in r:
+            try:
+                data = os.read(src, 65536)
+            except OSError:
+                return
+            os.write(b if src == a else a, data)
+
+
+def test_serial_over_pty_pair(tmp_path, plant_proc):
+    m1, s1 = os.openpty()
+    m2, s2 = os.openpty()
+    dev1, dev2 = os.ttyname(s1), os.ttyname(s2)
+    stop = threading.Event()
+    relay = threading.Thread(target=_relay, args=(m1, m2, stop), daemon=True)
+    relay.start()
+    try:
+        plant = plant_proc(f"serial:{dev1}:921600")
+        summary = tmp_path / "summary.json"
+        fw = run_firmware(tmp_path, "--hil", f"serial:{dev2}:921600", "--lockstep", "--max-sim-s", "30",
+                          "--summary", str(summary), timeout_s=300)
+        assert fw.returncode == 0, fw.stderr
+        assert "HIL frames 301 lost 0 dup 0 resets 0" in fw.stderr
+        assert json.loads(summary.read_text())["thrust_max_n"] > 0
+        assert plant.wait(timeout=30) == 0, plant.stderr.read()
+    finally:
+        stop.set()
+        relay.join(timeout=5)
+        for fd in (m1, s1, m2, s2):
+            os.close(fd)
+
+
+def test_unreachable_plant_and_bad_url_exit_2(tmp_path):
+    r = run_firmware(tmp_path, "--hil", "udpout:127.0.0.1:9", "--lockstep", "--hil-timeout-s", "1", timeout_s=60)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "no plant frames" in r.stderr
+    r = run_firmware(tmp_path, "--hil", "tcp:127.0.0.1:5760", timeout_s=60)
+    assert r.returncode == 2 and "unknown link URL" in r.stderr and r.stderr.strip().count("\n") == 0
+    r = run_firmware(tmp_path, "--hil", "serial:/dev/does-not-exist", timeout_s=60)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
