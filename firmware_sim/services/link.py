@@ -215,5 +215,10 @@ class GroundLink:
         self.send(self.mav.file_transfer_protocol_encode(0, msg.get_srcSystem(), msg.get_srcComponent(), reply))
 
     def _on_setup_signing(self, msg) -> None:
-        if self.addressed_to_me(msg):
-            self.statustext(M.MAV_SEVERITY_WARNING, "SETUP_SIGNING ignored: the key comes from --signing-key")
+        # The key is configuration (--signing-key), never set over the air: an unsigned link would let
+        # anyone install a key and lock the real GCS out. A GCS confirming the same key is fine.
+        if not self.addressed_to_me(msg):
+            return
+        if self.signing is not None and bytes(msg.secret_key) == self.signing.key:
+            return
+        self.statustext(M.MAV_SEVERITY_WARNING, "SETUP_SIGNING ignored: the key comes from --signing-key")

@@ -12,11 +12,11 @@ from sitl_proc import MAVPROXY_LAUNCHER, Console, free_udp_port, sitl
 pytest.importorskip("MAVProxy")
 
 
-def _until(mp, command, pattern, tries=10):
+def _until(mp, command, pattern, tries=10, wait_s=1.0):
     for attempt in range(tries):
         mp.send(command)
         try:
-            return mp.expect(pattern, 1.0)
+            return mp.expect(pattern, wait_s)
         except AssertionError:
             if attempt == tries - 1:
                 raise
@@ -40,5 +40,29 @@ def test_mavproxy_session(tmp_path):
             line = _until(mp, "status ENVELOPE_STATUS", r"ENVELOPE_STATUS \{.*phase : 1\}").string  # ARMED
             assert "dp_pa" in line and "climb_ref_mps" in line
             assert "ECS_KP 0.02" in (tmp_path / "airship-sitl.parm").read_text()
+    finally:
+        mp.close()
+
+
+def test_mavproxy_signing_setup(tmp_path):
+    """MAVProxy's `signing setup PASSPHRASE` uses sha256(passphrase) as the key: the vehicle,
+    given that key as a file, drops MAVProxy's commands until MAVProxy signs them."""
+    import hashlib
+
+    (tmp_path / "key.bin").write_bytes(hashlib.sha256(b"airship-test").digest())
+    port = free_udp_port()
+    mp = Console([sys.executable, "-u", "-c", MAVPROXY_LAUNCHER, "--master", f"udpin:127.0.0.1:{port}",
+                  "--dialect", "airship", "--no-state", "--source-system", "255"], cwd=tmp_path)
+    try:
+        mp.expect(r"Waiting for heartbeat", 20)
+        with sitl(tmp_path, port, "--signing-key", str(tmp_path / "key.bin")):
+            mp.expect(r"Detected vehicle 1:1", 20)
+            mp.send("arm throttle")  # unsigned: dropped, no ACK at all
+            with pytest.raises(AssertionError):
+                mp.expect(r"COMPONENT_ARM_DISARM", 2.0)
+            mp.send("signing setup airship-test")
+            mp.expect(r"Sent secret_key", 5)
+            # until MAVProxy's first signed heartbeat the vehicle counts the link as down: DENIED, retry
+            _until(mp, "arm throttle", r"COMPONENT_ARM_DISARM: ACCEPTED", tries=6)
     finally:
         mp.close()
