@@ -2,7 +2,9 @@
 
 Method (documented because eq 24's double integral is not evaluated exactly):
 1. Centroid approximation  G_ij = A_i A_j cos(a_i) cos(a_j) / (pi l^2), i != j,
-   with inward normals; self-view G_ii = A_i Omega_i / (4 pi) from the panel's curvature.  G is symmetric, so reciprocity A_i F_ij = A_j F_ji holds.
+   with inward normals; self-view G_ii = A_i Omega_i / (4 pi) from the panel's curvature
+   (Omega_i: solid angle swept by its normals).  G is symmetric, so reciprocity
+   A_i F_ij = A_j F_ji holds.
    The hull is convex, so every pair of panels sees each other (no occlusion).
 2. Closure sum_j F_ij = 1 is enforced by symmetric diagonal scaling G' = D G D
    (symmetric Sinkhorn-Knopp iteration), which keeps reciprocity exact.
