@@ -1,0 +1,89 @@
+"""issue #5 §6-7: `airship-gcs fly` flies the real SITL (child process, UDP lockstep) through a full
+ascent; checked through the tlog, the .rrd (values + blueprint) and the report. Takes the SITL's
+full-ascent wall time (~1-3 min on a shared 2-core machine)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from gcs.flightdata import load_flight
+from mavlink_dialect import mavlink
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fly")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gcs", "fly", "--out", str(out), "--no-progress", "--timeout", "800"],
+        cwd=out, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+    )
+    try:
+        text, _ = proc.communicate(timeout=900)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+    return out, proc.returncode, text
+
+
+def test_fly_succeeds(flight):
+    out, rc, text = flight
+    assert rc == 0, text[-3000:]
+    summary = json.loads((out / "fly.json").read_text())
+    assert summary["ok"], summary["failures"]
+    assert summary["sitl_exit_code"] == 0
+    assert summary["time_to_ceiling_s"] < 8 * 3600
+    assert summary["live_link"]["lost"] == 0, "telemetry lost at full lockstep speed"
+
+
+def test_tlog_has_the_whole_flight(flight):
+    out, _, _ = flight
+    fd = load_flight(out / "flight.tlog")
+    es = fd.es
+    assert fd.seq.lost == 0
+    assert es["altitude_m"].max() >= 0.99 * 20000
+    assert es["phase"][-1] == mavlink.AIRSHIP_PHASE_HOLD
+    asc = es["phase"] >= mavlink.AIRSHIP_PHASE_ASCENT
+    dt = np.diff(es["t_s"][asc])
+    assert np.median(dt) == pytest.approx(0.1, abs=1e-3), "ENVELOPE_STATUS at 10 Hz sim time"
+    t0 = es["t_s"][asc][0]
+    late = asc & (es["t_s"] > t0 + 600)
+    assert 340 <= es["dp_pa"][late].min() and es["dp_pa"][late].max() <= 420
+
+
+def test_rrd_matches_tlog_and_has_blueprint(flight):
+    out, _, _ = flight
+    fd = load_flight(out / "flight.tlog")
+    ts, vs, names = [], [], []
+    r = RrdReader(str(out / "flight.rrd"))
+    for c in r.stream():
+        if c.entity_path == "/envelope/dp" and not c.is_static:
+            d = c.to_record_batch().to_pydict()
+            ts += [x.total_seconds() for x in d["sim_time"]]
+            vs += [v[0] for v in d["Scalars:scalars"]]
+    for store in r.blueprints():
+        for c in r.stream(store=store):
+            names += [x[0] for x in c.to_record_batch().to_pydict().get("ViewBlueprint:display_name", []) if x]
+    o = np.argsort(ts, kind="stable")
+    assert len(vs) == len(fd)
+    assert np.allclose(np.asarray(vs)[o], fd.es["dp_pa"], atol=1e-3)
+    assert all(any(n.startswith(f"Fig {k} ") for n in names) for k in range(6, 17))
+
+
+def test_report_written(flight):
+    out, _, _ = flight
+    rep = out / "report"
+    assert sorted(p.name for p in rep.glob("fig*.png")) == [f"fig{n:02d}.png" for n in range(6, 17)]
+    s = json.loads((rep / "summary.json").read_text())
+    assert s["ok"] and s["thermal_regime"] in ("supercool", "superheat", "mixed")
