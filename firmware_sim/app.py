@@ -94,6 +94,8 @@ class Sitl:
         self.params.add_listener(self._on_param)
         self.pace_overruns = 0
         self.plant_lost = False
+        self._free_run = cfg.lockstep and not cfg.manual
+        self._max_sim_us = cfg.max_sim_s * 1e6 if cfg.max_sim_s is not None else float("inf")
         self.auto_started = False
         self.stop = False
         self._open_links()
@@ -182,6 +184,7 @@ class Sitl:
                 if not ok:
                     log.warning("automatic takeoff refused: %s", why)
         v.control_tick(now_us)
+        v.loop_overruns = self.sched.overruns + self.pace_overruns
         self.recorder.update(v.ecs.period_s)
         if self.cfg.until_done and v.mission_done:
             self.stop = True
@@ -192,26 +195,29 @@ class Sitl:
         return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
 
     def _on_frame(self, t_us: int) -> None:
-        self.clock.set(t_us)
-        if self._paced():
-            wall = self.wall
-            if not wall.anchored:
-                wall.anchor(t_us)
-            elif wall.lag_us(t_us) > self.control_task.period_us:
-                self.pace_overruns += 1
-                wall.anchor(t_us)  # do not try to catch up a backlog
-            while not wall.sleep_until(t_us):
-                for g in self.ground:
-                    g.service(self.clock.now_us)
-        else:
+        self.clock.now_us = t_us
+        if not self._free_run and self._paced():
+            self._pace(t_us)
+        elif self.wall.anchored:
             self.wall.anchored = False
         self.sched.run_due(t_us)
-        self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
         for g in self.ground:
             g.service(t_us)
         self.hil.send_actuators(t_us)
-        if self.cfg.max_sim_s is not None and t_us >= self.cfg.max_sim_s * 1e6:
+        if t_us >= self._max_sim_us:
             self.stop = True
+
+    def _pace(self, t_us: int) -> None:
+        wall = self.wall
+        if not wall.anchored:
+            wall.anchor(t_us)
+        elif wall.lag_us(t_us) > self.control_task.period_us:
+            self.pace_overruns += 1
+            self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
+            wall.anchor(t_us)  # do not try to catch up a backlog
+        while not wall.sleep_until(t_us):
+            for g in self.ground:
+                g.service(self.clock.now_us)
 
     def _on_reset(self) -> None:
         self.sched.reset()

@@ -61,7 +61,6 @@ _ACT = mavlink.MAVLink_hil_actuator_controls_message
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
-_ZEROS14 = [0.0] * 14
 
 
 class HilLink:
@@ -157,9 +156,12 @@ class HilLink:
         v = self.vehicle
         t_max = v.fcs.t_max_n
         thr = v.thrust_n / t_max if t_max > 0.0 else 0.0
-        controls = [v.valve_opening, 1.0 if thr > 1.0 else (0.0 if thr < 0.0 else thr)]
-        controls += _ZEROS14
-        msg = _ACT(time_usec=time_us, controls=controls, mode=_ARMED if v.armed else 0, flags=_LOCKSTEP)
+        if thr > 1.0:
+            thr = 1.0
+        elif thr < 0.0:
+            thr = 0.0
+        msg = _ACT(time_us, [v.valve_opening, thr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                   _ARMED if v.machine.phase else 0, _LOCKSTEP)
         self.last_answer = msg
         self.link.send(msg)
 

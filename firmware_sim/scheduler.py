@@ -30,6 +30,7 @@ class Scheduler:
     def __init__(self, slack_us: int = 1000):
         self.tasks: list[Task] = []
         self.slack_us = slack_us
+        self.overruns = 0  # total over all tasks (kept as a plain int: read every frame)
 
     def add(self, name: str, rate_hz: float, fn: Callable[[int], None]) -> Task:
         if not rate_hz > 0:
@@ -37,10 +38,6 @@ class Scheduler:
         task = Task(name, int(round(1e6 / rate_hz)), fn)
         self.tasks.append(task)
         return task
-
-    @property
-    def overruns(self) -> int:
-        return sum(t.overruns for t in self.tasks)
 
     def reset(self) -> None:
         """Time restarted (plant reset): due times re-anchor on the next frame."""
@@ -58,6 +55,7 @@ class Scheduler:
             missed = late // t.period_us
             if missed:
                 t.overruns += missed
+                self.overruns += missed
             t.next_due_us = due + (missed + 1) * t.period_us
             t.runs += 1
             t.fn(now_us)

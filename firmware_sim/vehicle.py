@@ -22,6 +22,7 @@ from firmware_sim.estimator import MassForceEstimator
 from firmware_sim.fcs import ClimbController
 from firmware_sim.mission import AscentProfile, ClimbReference, DpReference
 from firmware_sim.params import ParamTable, default_table
+from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE
 
 log = logging.getLogger(__name__)
 
@@ -311,44 +312,44 @@ class Vehicle:
         est, fcs, machine = self.est, self.fcs, self.machine
         est.update(self.ecs.period_s, self.s_p_in, self.s_v_bal, self.s_t_air, self.s_accel, self.thrust_n)
         ph = machine.phase
-        if ph == phases.ASCENT or ph == phases.DECELERATION:
+        if ph == ASCENT or ph == DECELERATION:
             climb = self.climb
             self.r_v = climb.update(t, self.s_alt)
             self.rdot_v = climb.rdot
             while climb.reached:
                 self._segment_reached(climb.reached.pop(0))
             top = self._profile.ceiling_m
-            if ph == phases.ASCENT and climb.decelerating:
-                machine.go(phases.DECELERATION, f"h_d = {climb.h_d_m:.0f} m below the ceiling")
-            elif ph == phases.DECELERATION and (top - self.s_alt <= self._hold_tol or self.r_v < 0.01):
+            if ph == ASCENT and climb.decelerating:
+                machine.go(DECELERATION, f"h_d = {climb.h_d_m:.0f} m below the ceiling")
+            elif ph == DECELERATION and (top - self.s_alt <= self._hold_tol or self.r_v < 0.01):
                 self.hold_alt_m, self.hold_at_ceiling = top, True
-                machine.go(phases.HOLD, f"at the ceiling {top:.0f} m")
+                machine.go(HOLD, f"at the ceiling {top:.0f} m")
             ph = machine.phase
-        if ph == phases.HOLD:
+        if ph == HOLD:
             kh, vmax = self._hold_kh, self._hold_vmax
             r = -kh * (self.s_alt - self.hold_alt_m)
             self.r_v = vmax if r > vmax else (-vmax if r < -vmax else r)
             self.rdot_v = -kh * self.s_climb if -vmax < r < vmax else 0.0
             if self.hold_at_ceiling:
                 self._check_settled(t, self._hold_tol, self._hold_settle)
-        elif ph != phases.ASCENT and ph != phases.DECELERATION:
+        elif ph != ASCENT and ph != DECELERATION:
             self.r_v = self.rdot_v = 0.0
-        self.r_dp = self.dpref.update(self.sim_time_s - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
-        if ph != phases.IDLE:  # phases.ECS_ACTIVE
+        self.r_dp = self.dpref.update(t - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
+        if ph != IDLE:  # phases.ECS_ACTIVE
             self.valve_opening = self.ecs.step(self.s_dp, self.r_dp, self.s_p_in, self.s_t_air)
         else:
             self.valve_opening = 0.0
             self.ecs.mdot = 0.0
             self.ecs.saturated = False
-        if ph in phases.THRUST_ACTIVE:
+        if ph == ASCENT or ph == DECELERATION or ph == HOLD:  # phases.THRUST_ACTIVE
             self.thrust_n = fcs.step(self.s_climb, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:
             self.thrust_n = fcs.demand_n = fcs.t_min_n
         self.alarms.update(t, self)
-        if ph == phases.ASCENT or ph == phases.DECELERATION:
+        if ph == ASCENT or ph == DECELERATION:
             if self.alarms.ballonet_empty and self._abort_on_bal:
-                machine.go(phases.ABORT, f"ballonet empty at {self.s_alt:.0f} m")
-        if machine.phase == phases.ABORT:
+                machine.go(ABORT, f"ballonet empty at {self.s_alt:.0f} m")
+        if machine.phase == ABORT:
             self.mission_done = True
 
     def _segment_reached(self, index: int) -> None:
