@@ -8,6 +8,8 @@
 * VALVE_SATURATED: the ECS asks for more flow than the open valve passes, for ALM_DELAY_S.
 * CLIMB_RUNAWAY: |v - r_v| > ALM_VERR_MPS with the thrust pinned at the limit
   that cannot correct it, for ALM_DELAY_S.
+The three persistent alarms clear only after their condition has been absent for
+ALM_DELAY_S too (and the runaway only below half its band), so they do not flap.
 * SENSOR_TIMEOUT: set by the HIL link when frames stop or arrive after a gap
   longer than SENS_TIMEOUT_S.
 Raising and clearing each emit an event (MAV_SEVERITY WARNING / INFO).
@@ -36,6 +38,7 @@ class AlarmMonitor:
         self.ballonet_empty = False
         self.ballonet_empty_at_m: float | None = None
         self._since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
+        self._off_since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
         self._reload()
         params.add_listener(lambda name, value: self._reload())
 
@@ -46,6 +49,17 @@ class AlarmMonitor:
         self.band_lo, self.band_hi = p("DP_BAND_MIN"), p("DP_BAND_MAX")
 
     def _persist(self, bit: int, cond: bool, t: float) -> bool:
+        """Debounced state of a persistent alarm: on after delay_s of cond, off after delay_s without."""
+        if self.flags & bit:
+            if cond:
+                self._off_since[bit] = None
+                return True
+            if self._off_since[bit] is None:
+                self._off_since[bit] = t
+            if t - self._off_since[bit] >= self.delay_s:
+                self._off_since[bit] = self._since[bit] = None
+                return False
+            return True
         if not cond:
             self._since[bit] = None
             return False
@@ -65,27 +79,26 @@ class AlarmMonitor:
         if dp < self.band_lo or dp > self.band_hi:
             flags |= DP_OUT_OF_BAND
         fcs = v.fcs
-        since = self._since
+        sat = run = False
         if v.machine.phase in phases.THRUST_ACTIVE:
             d = fcs.demand_n
-            if d > fcs.t_max_n + self.thr_marg or d < fcs.t_min_n - self.thr_marg:
-                if self._persist(THRUST_SATURATED, True, t):
-                    flags |= THRUST_SATURATED
-            elif since[THRUST_SATURATED] is not None:
-                since[THRUST_SATURATED] = None
+            sat = d > fcs.t_max_n + self.thr_marg or d < fcs.t_min_n - self.thr_marg
             e_v = v.s_climb - v.r_v
-            if (e_v > self.verr and fcs.thrust_n <= fcs.t_min_n) or (e_v < -self.verr and fcs.thrust_n >= fcs.t_max_n):
-                if self._persist(CLIMB_RUNAWAY, True, t):
-                    flags |= CLIMB_RUNAWAY
-            elif since[CLIMB_RUNAWAY] is not None:
-                since[CLIMB_RUNAWAY] = None
-        else:
-            since[THRUST_SATURATED] = since[CLIMB_RUNAWAY] = None
-        if v.ecs.saturated:
-            if self._persist(VALVE_SATURATED, True, t):
-                flags |= VALVE_SATURATED
-        elif since[VALVE_SATURATED] is not None:
-            since[VALVE_SATURATED] = None
+            band = self.verr if not self.flags & CLIMB_RUNAWAY else 0.5 * self.verr  # hysteresis
+            run = (e_v > band and fcs.thrust_n <= fcs.t_min_n) or (e_v < -band and fcs.thrust_n >= fcs.t_max_n)
+        if (sat or self.flags & THRUST_SATURATED) and self._persist(THRUST_SATURATED, sat, t):
+            flags |= THRUST_SATURATED
+        if (run or self.flags & CLIMB_RUNAWAY) and self._persist(CLIMB_RUNAWAY, run, t):
+            flags |= CLIMB_RUNAWAY
+        vs = v.ecs.saturated
+        if (vs or self.flags & VALVE_SATURATED) and self._persist(VALVE_SATURATED, vs, t):
+            flags |= VALVE_SATURATED
+        if not sat and self._since[THRUST_SATURATED] is not None and not self.flags & THRUST_SATURATED:
+            self._since[THRUST_SATURATED] = None
+        if not run and self._since[CLIMB_RUNAWAY] is not None and not self.flags & CLIMB_RUNAWAY:
+            self._since[CLIMB_RUNAWAY] = None
+        if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
+            self._since[VALVE_SATURATED] = None
         if flags != self.flags:
             self._changed(self.flags, flags, v)
 

@@ -174,7 +174,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("ALM_VERR_MPS", "m/s", 0.01, 10, 0.3, "Climb error above this with thrust saturated counts as runaway."),
     P("BAL_EMPTY_M3", "m^3", 0, 1000, 0.5, "Ballonet volume at or below this reads as empty."),
     P("SENS_TIMEOUT_S", "s", 0.1, 60, 2.0, "Sensor frames older than this (sim time) are stale: SENSOR_TIMEOUT."),
-    P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet during the ascent aborts the mission.", "int"),
+    P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet in flight (ascent, deceleration, hold) aborts the mission.", "int"),
 )
 
 

@@ -346,9 +346,8 @@ class Vehicle:
         else:
             self.thrust_n = fcs.demand_n = fcs.t_min_n
         self.alarms.update(t, self)
-        if ph == ASCENT or ph == DECELERATION:
-            if self.alarms.ballonet_empty and self._abort_on_bal:
-                machine.go(ABORT, f"ballonet empty at {self.s_alt:.0f} m")
+        if self.alarms.ballonet_empty and self._abort_on_bal and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
+            machine.go(ABORT, f"ballonet empty at {self.s_alt:.0f} m: dP can no longer be held")
         if machine.phase == ABORT:
             self.mission_done = True
 

@@ -133,3 +133,25 @@ def test_telemetry_fields_match_the_contract():
     tel = Vehicle().telemetry()
     assert list(tel.__dataclass_fields__) == fields
     assert tel.sensors_healthy is False and tel.mission_seq_reached == -1 and math.isfinite(tel.thrust_max_n)
+
+
+def test_persistent_alarms_debounce_both_ways():
+    v = Vehicle()
+    v.params.set("ALM_DELAY_S", 5)
+    feed(v, 0.0, dp=360.0)
+    v.arm()
+    v.takeoff()
+    t = 0.0
+    raised_at = cleared_at = None
+    while t < 40.0:
+        # climbing 1 m/s above a near-zero reference with thrust pinned at 0 for 20 s, then on track
+        over = t < 20.0
+        feed(v, t, alt=10.0, climb=v.r_v + (1.0 if over else 0.0), dp=360.0, accel=0.5 if over else 0.0)
+        v.control_tick(int(round(t * 1e6)))
+        if v.alarms.flags & alarms.CLIMB_RUNAWAY and raised_at is None:
+            raised_at = t
+        if raised_at is not None and cleared_at is None and not v.alarms.flags & alarms.CLIMB_RUNAWAY:
+            cleared_at = t
+        t += 0.1
+    assert raised_at == pytest.approx(5.0, abs=0.25)
+    assert cleared_at == pytest.approx(25.0, abs=0.25)
