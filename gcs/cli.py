@@ -11,6 +11,7 @@ import logging
 import sys
 from pathlib import Path
 
+from gcs import fastlink
 from gcs.client import VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
@@ -97,7 +98,7 @@ def make_logger(a, default_save: Path | None):
 
 
 def _open_session(a) -> Session:
-    link = open_link(a.connect, source_system=a.sysid, source_component=a.compid)
+    link = fastlink.wrap(open_link(a.connect, source_system=a.sysid, source_component=a.compid))
     client = VehicleClient(link, WallClock(), target_system=a.target_system, target_component=1 if a.target_system else 0)
     s = Session(client, signing_key_path=a.signing_key)
     if a.tlog:

@@ -21,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from gcs import trajectory
+from gcs import fastlink, trajectory
 from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.commands import execute
@@ -129,7 +129,7 @@ def fly(a) -> int:
     profile = trajectory.load_profile(a.profile)
     (out / "profile.toml").write_text(trajectory.to_toml(profile))
     clock = WallClock()
-    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
+    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
     port = link.address[1]
     sitl = SitlProcess(sitl_command(port, out, a.scenario, a.sitl_arg), out / "sitl.log")
     client = VehicleClient(link, clock)

@@ -66,9 +66,12 @@ def _frame_len(buf: bytes, i: int) -> int:
 
 def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
     """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
+    from gcs.fastlink import FastDecoder, SLOW
+
     data = Path(path).read_bytes()
     mav = mavlink.MAVLink(None)
     mav.robust_parsing = True
+    fast = FastDecoder().decode
     i, n = 0, len(data)
     while i + 8 < n:
         (t_us,) = _STAMP.unpack_from(data, i)
@@ -76,10 +79,13 @@ def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
         ln = _frame_len(data, j) if j < n else -1
         if ln < 0 or j + ln > n:
             break  # truncated tail (log still being written) or garbage
-        try:
-            msg = mav.decode(bytearray(data[j : j + ln]))
-        except mavlink.MAVError:
-            msg = None
+        frame = data[j : j + ln]
+        msg = fast(frame)
+        if msg is SLOW:
+            try:
+                msg = mav.decode(bytearray(frame))
+            except mavlink.MAVError:
+                msg = None
         if msg is not None:
             yield t_us, msg
         i = j + ln
