@@ -17,7 +17,8 @@ sends frame k + 1. An answer for any other time_usec is ignored.
 
 ``airship-plant hil URL`` (:func:`add_arguments`, :func:`run`) serves one flight
 on a link: it waits for the firmware's first message (a HEARTBEAT tells a
-``udpin`` plant where to send), re-sends the current frame when no answer comes
+``udpin`` plant where to send; while waiting the plant sends HEARTBEATs itself, so a
+``udpin`` firmware learns where the plant is), re-sends the current frame when no answer comes
 within ``--resend-s`` (the firmware answers duplicates again without re-running
 control), and exits once the firmware has been silent for ``--idle-timeout-s``
 or ``--duration-s`` of simulated time has passed. Time-outs are counted in
@@ -109,6 +110,10 @@ class HilBridge:
         else:
             send(env)
             self._last_frame = (hs, gps, env)
+
+    def send_heartbeat(self) -> None:
+        mav = self.mav
+        self.link.send(self._hb(mav.MAV_TYPE_GENERIC, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_STANDBY, 3))
 
     def resend(self) -> None:
         """Send the current frame again (its answer was lost)."""
@@ -217,6 +222,8 @@ def _serve(bridge: HilBridge, link, args) -> int:
             continue
         silent_s += poll_s
         if not bridge.started:
+            if round(silent_s / poll_s) % 25 == 1:
+                bridge.send_heartbeat()  # lets a udpin firmware learn where the plant is
             if silent_s >= args.wait_timeout_s:
                 print(f"airship-plant hil: no firmware on {args.url} within {args.wait_timeout_s:g} s", file=sys.stderr)
                 return 2
