@@ -226,6 +226,7 @@ class Sitl:
 
     # ------------------------------------------------------------- run
     def run(self) -> RunResult:
+        self.wall = WallClock(self.cfg.speedup)  # wall_s counts the flight, not the plant's construction
         try:
             if self.plant is not None:
                 self._run_inproc()

@@ -144,11 +144,11 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     # --- control loop
     P("CTRL_RATE_HZ", "Hz", 0.5, 100, 10, "Rate of the ECS/FCS control task (sample period T of eq 39-43)."),
     # --- ECS: incomplete-differential PD, eq 38-45 (corrected 43-45)
-    P("ECS_KP", "kg/s/Pa", 0, 1, 0.01, "ECS proportional gain k_p (eq 40): exhaust flow per Pa of dP error."),
-    P("ECS_KD", "kg/Pa", 0, 1, 0.002, "ECS derivative gain k_d (eq 40)."),
-    P("ECS_N", "", 2, 20, 10, "ECS filter ratio N (eq 41, T_f = k_d / k_p / N, paper range 2-20)."),
+    P("ECS_KP", "kg/s/Pa", 0, 1, 0.01, "ECS proportional gain k_p (eq 40), exhaust flow per Pa of dP error. Tuned: with dP_in/dm_air ~ 110 Pa/kg at sea level the loop settles in ~1 s and sits ~5 Pa above r_dP while climbing (default flight: 351-355 Pa after 10 min)."),
+    P("ECS_KD", "kg/Pa", 0, 1, 0.002, "ECS derivative gain k_d (eq 40). Tuned: derivative time k_d/k_p = 0.2 s, two control periods, damps the sampled loop without amplifying steps."),
+    P("ECS_N", "", 2, 20, 10, "ECS filter ratio N (eq 41, T_f = k_d / k_p / N, paper range 2-20). Tuned: 10 gives T_f = 0.02 s."),
     # --- FCS: pole placement, eq 46-51 (corrected, saturated)
-    P("FCS_K1", "1/s", 0.001, 5, 0.1, "FCS closed-loop pole K1 (eq 49): climb-rate error decays as e^(-K1 t)."),
+    P("FCS_K1", "1/s", 0.001, 5, 0.1, "FCS closed-loop pole K1 (eq 49): climb-rate error decays as e^(-K1 t). Tuned: 0.1 (10 s), well below the 10 Hz loop and slower than the B-D estimate; default flight |v - r_v| <= 0.02 m/s."),
     P("FCS_BD_TAU_S", "s", 0, 120, 2.0, "Time constant of the low-pass filter on the B-D estimate (M a_meas - T_applied)."),
     # --- dP reference (eq 34) and commanded target
     P("DP_REF_PA", "Pa", 100, 1000, 350, "Final dP of the eq 34 reference (paper: 350 Pa)."),
