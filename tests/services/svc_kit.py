@@ -8,8 +8,6 @@ import dataclasses
 import math
 import socket
 
-import pytest
-
 from firmware_sim.mission import AscentProfile
 from firmware_sim.params import default_table
 from firmware_sim.services import GroundLink
@@ -235,14 +233,3 @@ def make_harness(tmp_path=None, **kw) -> Harness:
     clock = ManualClock()
     link = GroundLink(f"udpout:127.0.0.1:{gcs.port}", vehicle, clock=clock, **kw)
     return Harness(vehicle, link, gcs, clock)
-
-
-@pytest.fixture
-def harness(tmp_path):
-    h = make_harness(param_file=tmp_path / "airship-sitl.parm")
-    try:
-        h.connect()
-        yield h
-    finally:
-        h.link.close()
-        h.gcs.close()

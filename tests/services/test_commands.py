@@ -1,6 +1,6 @@
 """Issue #4 section 4: COMMAND_LONG/INT, one ACK per request, duplicates and retransmissions."""
 
-from conftest import ARMED, ABORT, ASCENT, HOLD, M, make_harness
+from svc_kit import ARMED, ABORT, ASCENT, HOLD, M, make_harness
 
 
 def _acks(h, cmd, ticks=5):

@@ -2,7 +2,7 @@
 
 import struct
 
-from conftest import ARMED, M, make_harness
+from svc_kit import ARMED, M, make_harness
 
 
 def test_heartbeat_identity_and_sim_time_rate(harness):

@@ -3,7 +3,7 @@ duplicated and out-of-order items, timeouts and retries."""
 
 import pytest
 
-from conftest import ASCENT, DECEL, M
+from svc_kit import ASCENT, DECEL, M
 from firmware_sim.mission import AscentProfile, AscentSegment
 from firmware_sim.services import missions
 

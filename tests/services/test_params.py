@@ -2,7 +2,7 @@
 
 import pytest
 
-from conftest import FakeVehicle, M, make_harness
+from svc_kit import FakeVehicle, M, make_harness
 
 
 def _collect_list(h, drop=()):

@@ -3,7 +3,7 @@ commands, param writes and mission uploads rejected and counted, --allow-unsigne
 
 import pytest
 
-from conftest import M, make_harness
+from svc_kit import M, make_harness
 from firmware_sim.services import SigningKeyError, load_signing_key
 from firmware_sim.services.signing import signing_timestamp
 

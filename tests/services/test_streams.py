@@ -2,7 +2,7 @@
 
 import pytest
 
-from conftest import M
+from svc_kit import M
 
 SIM_S = 100  # ticks of 10 ms per sim second
 
