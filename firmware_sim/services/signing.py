@@ -28,6 +28,7 @@ import struct
 from pathlib import Path
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.transport import LinkError
 
 log = logging.getLogger(__name__)
 
@@ -60,8 +61,9 @@ STAT_KEYS = (
 )
 
 
-class SigningKeyError(ValueError):
-    """Unreadable key or wrong length; one-line message for the user."""
+class SigningKeyError(LinkError):
+    """Unreadable key or wrong length; one-line message for the user. A LinkError (a
+    ValueError) so that code opening links reports it like a bad URL."""
 
 
 def check_key(key: bytes) -> bytes:
