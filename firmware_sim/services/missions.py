@@ -192,6 +192,10 @@ class MissionService:
     def _segment(canonical_seq: int) -> int:
         return (int(canonical_seq) - 1) // 2  # -1 -> -1 (none), 1 -> 0, 3 -> 1 ...
 
+    def _resync_reached(self) -> None:
+        # A new list (in flight too) must not re-announce what the vehicle reached before it.
+        self._reached = self._segment(getattr(self.gl.telemetry(), "mission_seq_reached", -1))
+
     def _check_reached(self, tel) -> None:
         reached = self._segment(getattr(tel, "mission_seq_reached", -1))
         if reached < self._reached:
@@ -307,7 +311,7 @@ class MissionService:
             self.gl.statustext(M.MAV_SEVERITY_WARNING, f"Mission rejected: {exc}")
             return exc.result
         self._items, self._wp_seqs, self._items_profile = items, wp, self.gl.vehicle.profile
-        self._reached = -1
+        self._resync_reached()
         self.gl.stats["mission_uploads_accepted"] += 1
         self.gl.statustext(M.MAV_SEVERITY_INFO, f"Mission accepted: {len(wp)} segments, top {profile.ceiling_m:.0f} m")
         return M.MAV_MISSION_ACCEPTED
@@ -338,6 +342,6 @@ class MissionService:
             self.gl.statustext(M.MAV_SEVERITY_WARNING, f"Mission clear denied: {reason}")
             self._ack(src, M.MAV_MISSION_DENIED, mtype)
             return
-        self._reached = -1
+        self._resync_reached()
         self.gl.statustext(M.MAV_SEVERITY_INFO, "Mission cleared: default profile restored")
         self._ack(src, M.MAV_MISSION_ACCEPTED, mtype)

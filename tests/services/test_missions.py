@@ -162,3 +162,15 @@ def test_clear_current_and_reached(harness):
     assert h.wait_for("MISSION_CURRENT", pred=lambda m: m.seq == 3)
     h.step(50)
     assert not h.gcs.take("MISSION_ITEM_REACHED")  # once only
+
+
+def test_new_mission_in_flight_does_not_reannounce_reached(harness):
+    h = harness
+    h.vehicle._phase = ASCENT
+    h.vehicle.seq_reached, h.vehicle.seq_current = 1, 3
+    assert h.wait_for("MISSION_ITEM_REACHED", 20).seq == 1
+    assert _serve(h, _items(h, PROFILE))[0].type == M.MAV_MISSION_ACCEPTED
+    h.step(30)
+    assert not h.gcs.take("MISSION_ITEM_REACHED")
+    h.vehicle.seq_reached = 3
+    assert h.wait_for("MISSION_ITEM_REACHED", 20).seq == 3
