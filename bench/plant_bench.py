@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -115,13 +116,15 @@ def child(rows: int, cols: int, hours: float, dt_s: float) -> dict:
     setup_s = time.perf_counter() - t0
     n = int(round(hours * 3600.0 / dt_s))
     step = plant.step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(n):
         step(dt_s, schedule(k * dt_s))
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     s = plant.state
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {"grid": f"{rows}x{cols}", "steps": n, "dt_s": dt_s, "setup_s": setup_s, "wall_s": wall,
+    return {"grid": f"{rows}x{cols}", "steps": n, "dt_s": dt_s, "setup_s": setup_s, "wall_s": wall, "cpu_s": cpu,
+            "load_avg": os.getloadavg()[0],
             "steps_per_s": n / wall, "rtf": n * dt_s / wall, "peak_mb": peak_mb,
             "thermal_step_s": sc.membrane.thermal_step_s, "counters": plant.counters,
             "final": {"altitude_m": s.altitude_m, "dp_pa": s.dp_pa, "t_he_k": s.t_he_k},
@@ -149,7 +152,8 @@ def main(argv=None) -> int:
         d = json.loads(out.stdout.strip().splitlines()[-1])
         print(f"grid {d['grid']}: {d['steps']} steps of {d['dt_s']} s ({args.hours:g} h simulated), "
               f"thermal step {d['thermal_step_s']} s")
-        print(f"  wall {d['wall_s']:.2f} s (+ setup {d['setup_s']:.2f} s)  steps/s {d['steps_per_s']:,.0f}  "
+        print(f"  wall {d['wall_s']:.2f} s (+ setup {d['setup_s']:.2f} s, process CPU {d['cpu_s']:.2f} s, "
+              f"load avg {d['load_avg']:.1f})  steps/s {d['steps_per_s']:,.0f}  "
               f"real-time factor {d['rtf']:,.0f}  peak RSS {d['peak_mb']:.0f} MB")
         print(f"  final: h = {d['final']['altitude_m']:.0f} m, dP = {d['final']['dp_pa']:.1f} Pa; "
               f"updates: {d['counters']}")

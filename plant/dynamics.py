@@ -19,7 +19,7 @@ def drag_coefficient(re: float) -> float:
         return CD_LOW
     if re > RE_HIGH:
         return CD_HIGH
-    return 0.72 - 2.57e-6 * re + 4.71e-12 * re ** 2 - 4.04e-18 * re ** 3 + 1.31e-24 * re ** 4
+    return 0.72 + re * (-2.57e-6 + re * (4.71e-12 + re * (-4.04e-18 + re * 1.31e-24)))  # Horner form
 
 
 def net_buoyancy_n(rho_atm_kgm3: float, volume_m3: float, mass_kg: float, g_mps2: float) -> float:

@@ -65,14 +65,21 @@ class Plant:
         self._next_thermal_t = sc.membrane.thermal_step_s
         self._acc_dt = self._acc_ta = self._acc_th = 0.0
         self._coupling = None
+        self._u_held = None
+        self._n_fast = 0
+        self._n_thermal = 0
         self._update_coupling()
         self._warned_empty = False
-        self.counters = {"fast_steps": 0, "thermal_updates": 0, "sun_updates": 1}
 
     # -- public API -------------------------------------------------------------
     @property
     def time_s(self) -> float:
         return self._t
+
+    @property
+    def counters(self) -> dict:
+        """How often each rate ran (for benches and tests)."""
+        return {"fast_steps": self._n_fast, "thermal_updates": self._n_thermal, "sun_updates": self._n_sun}
 
     @property
     def membrane(self) -> mem.MembraneModel:
@@ -84,12 +91,17 @@ class Plant:
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
         sc = self.scenario
         f = actuators.valve_opening
-        self._valve = 0.0 if f != f else min(1.0, max(0.0, f))  # NaN -> closed
-        self._thrust = min(sc.thrust.max_n, max(sc.thrust.min_n, actuators.thrust_n))
+        valve = 0.0 if f != f else min(1.0, max(0.0, f))  # NaN -> closed
+        thrust = min(sc.thrust.max_n, max(sc.thrust.min_n, actuators.thrust_n))
+        if valve != self._valve or thrust != self._thrust:
+            self._valve, self._thrust = valve, thrust
+            self._u_held = None
+        if dt_s <= MAX_FAST_STEP_S:
+            self._fast_step(dt_s)
+            return
         n_sub = int(math.ceil(dt_s / MAX_FAST_STEP_S - 1e-9))
-        h = dt_s / n_sub
         for _ in range(n_sub):
-            self._fast_step(h)
+            self._fast_step(dt_s / n_sub)
 
     def sensors(self) -> SensorFrame:
         r = self._terms()
@@ -133,24 +145,31 @@ class Plant:
 
     # -- internals --------------------------------------------------------------
     def _u(self) -> tuple:
-        c = self._coupling
-        return (self._valve, self._thrust, c.ua_air_wk, c.uat_air_w, c.ua_he_wk, c.uat_he_w, c.ua_dia_wk)
+        """Input tuple of the fast model, rebuilt only when the actuators or conductances change."""
+        u = self._u_held
+        if u is None:
+            c = self._coupling
+            u = self._u_held = (self._valve, self._thrust, c.ua_air_wk, c.uat_air_w, c.ua_he_wk, c.uat_he_w,
+                                c.ua_dia_wk)
+        return u
 
     def _terms(self) -> tuple:
         return fast_terms(self._t, self._x, self._u(), self._p)
 
     def _fast_step(self, dt: float) -> None:
         x = self._x
+        u = self._u_held or self._u()
+        x1 = self._x = heun_step(fast_terms, self._t, x, u, self._p, dt)
+        # Trapezoidal time-average of the gas temperatures for the film's inside terms.
+        h = 0.5 * dt
         self._acc_dt += dt
-        self._acc_ta += dt * x[3]
-        self._acc_th += dt * x[4]
-        self._x = heun_step(fast_terms, self._t, x, self._u(), self._p, dt)
-        self._t += dt
-        self.counters["fast_steps"] += 1
-        eps = 1e-9
-        if self._t >= self._next_sun_t - eps:
+        self._acc_ta += h * (x[3] + x1[3])
+        self._acc_th += h * (x[4] + x1[4])
+        t = self._t = self._t + dt
+        self._n_fast += 1
+        if t >= self._next_sun_t - 1e-9:
             self._update_sun()
-        if self._t >= self._next_thermal_t - eps:
+        if t >= self._next_thermal_t - 1e-9:
             self._update_thermal()
 
     def _update_sun(self) -> None:
@@ -161,8 +180,7 @@ class Plant:
         body = mem.sun_body_vector(sunmod.sun_vector_enu(pos), sc.hull.heading_deg)
         self._cos_direct = mem.direct_cosines(self._membrane, body)
         self._next_sun_t += sc.sun.update_step_s
-        if hasattr(self, "counters"):
-            self.counters["sun_updates"] += 1
+        self._n_sun = getattr(self, "_n_sun", 0) + 1
 
     def _update_thermal(self) -> None:
         sc = self.scenario
@@ -181,7 +199,7 @@ class Plant:
         self._acc_dt = self._acc_ta = self._acc_th = 0.0
         self._last_thermal_t = self._t
         self._next_thermal_t = self._t + sc.membrane.thermal_step_s
-        self.counters["thermal_updates"] += 1
+        self._n_thermal += 1
         v_air = r[9]
         if self._ballonet_empty(v_air) and not self._warned_empty:
             self._warned_empty = True
@@ -194,6 +212,7 @@ class Plant:
         h, v, m_air, t_air, t_he = self._x
         p_in = (m_air * g.r_air_jkgk * t_air + sc.helium_kg * g.r_he_jkgk * t_he) / sc.volume_m3
         v_air = m_air * g.r_air_jkgk * t_air / p_in
+        self._u_held = None
         self._coupling = mem.inner_coupling(self._membrane, self._film, t_air, t_he, p_in, v_air, g.r_air_jkgk,
                                             g.cp_air_jkgk, g.r_he_jkgk, g.cp_he_jkgk)
 
