@@ -6,7 +6,7 @@ for both step sizes.  The actuators follow helpers.scripted_actuators.
 """
 import pytest
 
-from helpers import coarse, run_schedule
+from plant_helpers import coarse, run_schedule
 from plant import load_scenario
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from helpers import coarse, default_coarse
+from plant_helpers import coarse, default_coarse
 from plant import ActuatorInput, DEFAULT_SCENARIO_PATH, Plant, SensorFrame, TrueState, load_scenario
 
 
