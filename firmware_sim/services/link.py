@@ -60,7 +60,7 @@ _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
 _STAT_KEYS = (
-    "rx_msgs", "tx_msgs", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "rx_msgs", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
@@ -134,6 +134,7 @@ class GroundLink:
                     handler(msg)
                 except Exception:  # one malformed request must not take the link down
                     log.exception("handling %s", msg.get_type())
+                self._tel = None  # the handler may have changed the vehicle
         self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
         self.params.service()
         self.streams.service(self.time_us)
@@ -159,7 +160,11 @@ class GroundLink:
         if self._closed:
             return
         self.stats["tx_msgs"] += 1
-        self.link.send(msg)
+        try:
+            self.link.send(msg)
+        except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
+            self.stats["tx_errors"] += 1
+            log.debug("send failed: %s", exc)
 
     def addressed_to_me(self, msg) -> bool:
         ts = getattr(msg, "target_system", 0)
