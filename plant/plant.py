@@ -192,9 +192,12 @@ class Plant:
             sc.sun.solar_constant_wm2, sc.sun.eccentricity, sc.sun.transmittance, sc.sun.albedo))
         q_sun = mem.solar_absorbed_wm2(self._membrane, self._cos_direct, flux)
         speed = abs(self._x[1]) + sc.heat_transfer.wind_speed_mps
-        inside, outside, lam = mem.film_rates(self._membrane, self._film, self._coupling, t_air_mean, t_he_mean,
-                                              r[6], r[5], speed, q_sun)
-        self._film = mem.advance_film(self._film, inside, outside, lam, dt_th, self._membrane.heat_capacity_jm2k)
+        n_sub = self._film_substeps(dt_th)
+        for _ in range(n_sub):
+            inside, outside, lam = mem.film_rates(self._membrane, self._film, self._coupling, t_air_mean,
+                                                  t_he_mean, r[6], r[5], speed, q_sun)
+            self._film = mem.advance_film(self._film, inside, outside, lam, dt_th / n_sub,
+                                          self._membrane.heat_capacity_jm2k)
         self._update_coupling()
         self._acc_dt = self._acc_ta = self._acc_th = 0.0
         self._last_thermal_t = self._t
@@ -215,6 +218,15 @@ class Plant:
         self._u_held = None
         self._coupling = mem.inner_coupling(self._membrane, self._film, t_air, t_he, p_in, v_air, g.r_air_jkgk,
                                             g.cp_air_jkgk, g.r_he_jkgk, g.cp_he_jkgk)
+
+    def _film_substeps(self, dt_th: float) -> int:
+        """Sub-steps keeping the explicit inside terms stable: dt * (k_in + 4 eps1 sigma T^3) / C <= 0.5."""
+        m = self._membrane
+        c = self._coupling
+        k_in = float(np.max(c.g_air_wm2k + c.g_he_wm2k))
+        t_max = float(self._film.max())
+        lam = (k_in + 4.0 * m.emissivity_inner * sunmod.SIGMA_WM2K4 * t_max ** 3) / m.heat_capacity_jm2k
+        return max(1, int(math.ceil(dt_th * lam / 0.5)))
 
     def _ballonet_empty(self, v_air: float) -> bool:
         return v_air < EMPTY_FRACTION * self.scenario.volume_m3
