@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from gcs.linkstats import SequenceTracker
-from gcs.tlog import read_tlog
+from gcs.tlog import iter_frames
 from mavlink_dialect import mavlink
 
 _ES = mavlink.MAVLink_envelope_status_message.fieldnames
@@ -30,30 +31,83 @@ class FlightData:
         return len(self.es["t_s"])
 
 
-def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
-    """Parse the tlog; sequence gaps are recounted for every sender except the GCS itself."""
-    rows, texts, maps = [], [], []
-    seq = SequenceTracker()
-    last_t = 0.0
-    n = 0
-    for _, m in read_tlog(path):
-        n += 1
-        h = m._header
-        if h.srcSystem != gcs_sysid:
-            seq.update(h.srcSystem, h.srcComponent, h.seq)
-        t = m.get_type()
-        if t == "ENVELOPE_STATUS":
-            rows.append(tuple(getattr(m, f) for f in _ES))
-            last_t = m.time_boot_ms * 1e-3
-        elif t == "STATUSTEXT" and h.srcSystem != gcs_sysid:
-            texts.append((last_t, m.severity, m.text))
-        elif t == "FILM_TEMPERATURE_MAP" and 0 < m.rows * m.cols <= 96:
-            a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
-            maps.append((m.time_boot_ms * 1e-3, a))
+def _columns(rows: list) -> dict[str, np.ndarray]:
     a = np.asarray(rows, dtype=np.float64).reshape(-1, len(_ES))
     es = {f: a[:, i] for i, f in enumerate(_ES)}
     es["t_s"] = es["time_boot_ms"] * 1e-3
     # The stream may carry a few duplicates or out-of-order rows; keep it sorted in time.
     order = np.argsort(es["t_s"], kind="stable")
-    es = {k: v[order] for k, v in es.items()}
-    return FlightData(es, texts, maps, seq, n)
+    return {k: v[order] for k, v in es.items()}
+
+
+class FlightRecorder:
+    """Client listener that keeps the flight in memory (so `fly` need not re-read its tlog)."""
+
+    def __init__(self, seq: SequenceTracker):
+        self.seq = seq
+        self.rows: list[tuple] = []
+        self.texts: list[tuple[float, int, str]] = []
+        self.maps: list[tuple[float, np.ndarray]] = []
+        self.frames = 0
+        self._last_t = 0.0
+
+    def on_message(self, m) -> None:
+        self.frames += 1
+        t = m.get_type()
+        if t == "ENVELOPE_STATUS":
+            self.rows.append(tuple(getattr(m, f) for f in _ES))
+            self._last_t = m.time_boot_ms * 1e-3
+        elif t == "STATUSTEXT":
+            self.texts.append((self._last_t, m.severity, m.text))
+        elif t == "FILM_TEMPERATURE_MAP" and 0 < m.rows * m.cols <= 96:
+            a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
+            self.maps.append((m.time_boot_ms * 1e-3, a))
+
+    def flight(self) -> FlightData:
+        return FlightData(_columns(self.rows), self.texts, self.maps, self.seq, self.frames)
+
+
+def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
+    """Parse the tlog; sequence gaps are recounted for every sender except the GCS itself.
+
+    ENVELOPE_STATUS rows (the bulk) are unpacked straight from the frame bytes: the
+    live link already checked their CRC before they were logged.
+    """
+    es_cls = mavlink.MAVLink_envelope_status_message
+    es_id, unpacker, size = es_cls.id, es_cls.unpacker, es_cls.unpacker.size
+    reorder = operator.itemgetter(*es_cls.orders)
+    rare = {mavlink.MAVLINK_MSG_ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP}
+    mav = mavlink.MAVLink(None)
+    rows, texts, maps = [], [], []
+    seq = SequenceTracker()
+    update = seq.update
+    last_t = 0.0
+    n = 0
+    for _, f in iter_frames(path):
+        n += 1
+        if f[0] == 0xFD:
+            mlen, s_seq, sysid, compid, msgid = f[1], f[4], f[5], f[6], f[7] | (f[8] << 8) | (f[9] << 16)
+            off = 10
+        else:
+            mlen, s_seq, sysid, compid, msgid, off = f[1], f[2], f[3], f[4], f[5], 6
+        if sysid == gcs_sysid:
+            continue
+        update(sysid, compid, s_seq)
+        if msgid == es_id:
+            payload = f[off : off + mlen]
+            if mlen < size:
+                payload += bytes(size - mlen)
+            row = reorder(unpacker.unpack_from(payload))
+            rows.append(row)
+            last_t = row[0] * 1e-3
+        elif msgid in rare:
+            try:
+                m = mav.decode(bytearray(f))
+            except mavlink.MAVError:
+                continue
+            if m.get_type() == "STATUSTEXT":
+                texts.append((last_t, m.severity, m.text))
+            elif 0 < m.rows * m.cols <= 96:
+                a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
+                maps.append((m.time_boot_ms * 1e-3, a))
+    return FlightData(_columns(rows), texts, maps, seq, n)

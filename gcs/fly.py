@@ -25,7 +25,7 @@ from gcs import fastlink, trajectory
 from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.commands import execute
-from gcs.flightdata import load_flight
+from gcs.flightdata import FlightRecorder
 from gcs.report import summarize, write_report
 from gcs.script import run_lines
 from gcs.session import Session
@@ -133,6 +133,8 @@ def fly(a) -> int:
     port = link.address[1]
     sitl = SitlProcess(sitl_command(port, out, a.scenario, a.sitl_arg), out / "sitl.log")
     client = VehicleClient(link, clock)
+    recorder = FlightRecorder(client.seq)
+    client.listeners.append(recorder.on_message)
     s = Session(client)
     progress = _Progress(client, estimate_ascent_s(profile), not a.no_progress)
     s.out = progress.write
@@ -163,14 +165,23 @@ def fly(a) -> int:
         s.close()
         link.close()
         rc_sitl = sitl.stop()
-    fd = load_flight(out / "flight.tlog")
+    import resource
+
+    cpu_gcs = resource.getrusage(resource.RUSAGE_SELF)
+    cpu_sitl = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t_post = clock.monotonic_s()
+    fd = recorder.flight()
     if a.no_report:
         summary = summarize(fd, ceiling_m=profile.ceiling_m)
     else:
         summary = write_report(out / "flight.tlog", out / "report", ceiling_m=profile.ceiling_m, flight=fd)
     sim_s = float(fd.t_s[-1]) if len(fd) else 0.0
     summary.update(wall_s=wall_s, sim_s=sim_s, real_time_factor=sim_s / wall_s if wall_s > 0 else None,
-                   live_link=client.seq.report(), sitl_exit_code=rc_sitl)
+                   live_link=client.seq.report(), sitl_exit_code=rc_sitl,
+                   report_wall_s=clock.monotonic_s() - t_post,
+                   cpu_s={"gcs": cpu_gcs.ru_utime + cpu_gcs.ru_stime, "sitl": cpu_sitl.ru_utime + cpu_sitl.ru_stime},
+                   files_bytes={p.name: p.stat().st_size for p in (out / "flight.tlog", out / "flight.rrd") if p.exists()},
+                   fast_decoded=getattr(link, "fast", None), slow_decoded=getattr(link, "slow", None))
     if failure:
         summary["ok"] = False
         summary["failures"] = [failure] + summary.get("failures", [])

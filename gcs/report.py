@@ -129,7 +129,10 @@ def _plot_figures(fd: FlightData, out: Path, propeller: PropellerModel) -> list[
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    es, th = fd.es, fd.t_s / 3600
+    # Plot at most ~20k points per line: a 10 Hz, 8 h flight has ~300k samples per series.
+    step = max(1, len(fd) // 20000)
+    es = {k: v[::step] for k, v in fd.es.items()}
+    th = es["t_s"] / 3600
     series = {
         "/flight/altitude": es["altitude_m"], "/flight/climb": es["climb_mps"], "/flight/climb_ref": es["climb_ref_mps"],
         "/envelope/p_in": es["p_in_pa"], "/envelope/p_atm": es["p_atm_pa"], "/envelope/dp": es["dp_pa"],

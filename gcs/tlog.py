@@ -64,22 +64,29 @@ def _frame_len(buf: bytes, i: int) -> int:
     return -1
 
 
+def iter_frames(path: Path) -> Iterator[tuple[int, bytes]]:
+    """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written)."""
+    data = Path(path).read_bytes()
+    i, n = 0, len(data)
+    unpack = _STAMP.unpack_from
+    while i + 8 < n:
+        (t_us,) = unpack(data, i)
+        j = i + 8
+        ln = _frame_len(data, j)
+        if ln < 0 or j + ln > n:
+            break
+        yield t_us, data[j : j + ln]
+        i = j + ln
+
+
 def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
     """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
-    from gcs.fastlink import FastDecoder, SLOW
+    from gcs.fastlink import SLOW, FastDecoder
 
-    data = Path(path).read_bytes()
     mav = mavlink.MAVLink(None)
     mav.robust_parsing = True
     fast = FastDecoder().decode
-    i, n = 0, len(data)
-    while i + 8 < n:
-        (t_us,) = _STAMP.unpack_from(data, i)
-        j = i + 8
-        ln = _frame_len(data, j) if j < n else -1
-        if ln < 0 or j + ln > n:
-            break  # truncated tail (log still being written) or garbage
-        frame = data[j : j + ln]
+    for t_us, frame in iter_frames(path):
         msg = fast(frame)
         if msg is SLOW:
             try:
@@ -88,4 +95,3 @@ def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
                 msg = None
         if msg is not None:
             yield t_us, msg
-        i = j + ln
