@@ -161,3 +161,14 @@ def test_large_steps_are_split():
     for _ in range(600):
         b.step(0.1, ActuatorInput(0.2, 300.0))
     assert a.state.altitude_m == pytest.approx(b.state.altitude_m, abs=0.01)
+
+
+def test_paper_scenario_runs_with_paper_atmosphere():
+    """issue #2: paper.toml (eq 11-15 atmosphere, eq 9 helium) runs and climbs with thrust."""
+    from plant import PAPER_SCENARIO_PATH
+    p = Plant(coarse(load_scenario(PAPER_SCENARIO_PATH)))
+    for _ in range(1200):
+        p.step(0.1, ActuatorInput(0.3, 50.0))
+    s = p.state
+    assert s.altitude_m > 10.0 and s.dp_pa > 0.0
+    assert s.t_atm_k == pytest.approx(288.15 - 0.0065 * s.altitude_m)
