@@ -29,9 +29,12 @@ PARAMS = {  # name: (value, type, min, max)
 
 
 class FakeVehicle:
-    def __init__(self, gcs_port: int, *, speedup: float = 100.0, drop_commands: int = 0,
+    def __init__(self, gcs_port: int | None, *, speedup: float = 100.0, drop_commands: int = 0,
                  drop_mission_requests: int = 0, ceiling_m: float = 2000.0):
-        self.link = open_link(f"udpout:127.0.0.1:{gcs_port}", source_system=1, source_component=1)
+        # gcs_port None: listen on an ephemeral port (``.port``) and answer whoever connects.
+        url = f"udpout:127.0.0.1:{gcs_port}" if gcs_port else "udpin:127.0.0.1:0"
+        self.link = open_link(url, source_system=1, source_component=1)
+        self.port = self.link.address[1]
         self.speedup = speedup
         self.drop_commands = drop_commands
         self.drop_mission_requests = drop_mission_requests
@@ -110,7 +113,7 @@ class FakeVehicle:
                 self.phase = HOLD
                 self.climb = 0.0
                 self._send(mavlink.MAVLink_statustext_message(6, b"ceiling reached"))
-                self._send(mavlink.MAVLink_mission_item_reached_message(len(self.mission) - 1))
+                self._send(mavlink.MAVLink_mission_item_reached_message(max(len(self.mission) - 1, 0)))
 
     def _envelope(self):
         h = self.altitude

@@ -1,0 +1,88 @@
+"""issue #5 §1, §2, §5: the airship-gcs command line (run, report, replay, exit codes) and the console."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from prompt_toolkit.application import create_app_session
+from prompt_toolkit.input import create_pipe_input
+from prompt_toolkit.output import DummyOutput
+from rerun.chunk import RrdReader
+
+from fake_vehicle import FakeVehicle
+from gcs.cli import main
+from gcs.console import CommandCompleter, run_console, toolbar_text
+from gcs.session import Session
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def vehicle():
+    v = FakeVehicle(None, speedup=400, ceiling_m=1200).start()
+    try:
+        yield v
+    finally:
+        v.stop()
+
+
+def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
+    script = tmp_path / "flight.txt"
+    script.write_text("# scripted ascent\nmission upload paper\nmission clear\narm\nascend 1200\n"
+                      "wait phase==HOLD timeout=30\nwait altitude>=1199\nstatus\n")
+    tlog, rrd = tmp_path / "f.tlog", tmp_path / "f.rrd"
+    rc = main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}",
+               "--tlog", str(tlog), "--rerun", "save", str(rrd)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "phase==HOLD: phase = 4" in out and "altitude 1200.0 m" in out
+    assert tlog.stat().st_size > 0
+    assert any(c.entity_path == "/flight/altitude" for c in RrdReader(str(rrd)).stream())
+
+    # report and replay from that tlog
+    assert main(["report", str(tlog), "--out", str(tmp_path / "rep"), "--ceiling", "1200"]) == 0
+    assert len(list((tmp_path / "rep").glob("fig*.png"))) == 11
+    assert main(["replay", str(tlog), "--rerun", "save", str(tmp_path / "replay.rrd")]) == 0
+    ents = {c.entity_path for c in RrdReader(str(tmp_path / "replay.rrd")).stream()}
+    assert {"/flight/altitude", "/envelope/dp", "/hull/mesh", "/thermal/diff/air_minus_he"} <= ents
+
+
+def test_run_script_failure_exits_nonzero(vehicle, tmp_path):
+    script = tmp_path / "bad.txt"
+    script.write_text("arm\nwait altitude>=100 timeout=0.5\n")  # never takes off
+    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}"]) == 1
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "x.txt"), "--connect", "tcp:1.2.3.4:5"]) == 2
+    assert "unknown link URL" in capsys.readouterr().err
+    assert main(["fly", "--profile", "no-such-profile", "--out", str(tmp_path / "o")]) == 2
+
+
+def test_module_entry_point_help():
+    r = subprocess.run([sys.executable, "-m", "gcs", "--help"], capture_output=True, text=True, timeout=60,
+                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    assert r.returncode == 0 and "fly" in r.stdout and "replay" in r.stdout
+
+
+def test_console_commands_history_completion(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    lines = []
+    s = Session(client, out=lines.append)
+    with create_pipe_input() as inp:
+        inp.send_text("status\narm\nspeed 0.8\nbogus\nquit\n")
+        with create_app_session(input=inp, output=DummyOutput()):
+            assert run_console(s, None) == 0
+    text = "\n".join(lines)
+    assert "phase" in text and "ACCEPTED" in text and "FAILED: unknown command" in text
+    assert "ARMED" in toolbar_text(s) and "link" in toolbar_text(s)
+    from prompt_toolkit.document import Document
+
+    names = [c.text for c in CommandCompleter().get_completions(Document("mi"), None)]
+    assert names == ["mission"]
+    subs = [c.text for c in CommandCompleter().get_completions(Document("param s"), None)]
+    assert subs == ["set", "save"]

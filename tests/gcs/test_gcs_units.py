@@ -1,0 +1,108 @@
+"""issue #5 §3-5: ascent profiles -> mission items, hull mesh and map orientation, power model, tlog flushing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gcs import hull, trajectory
+from gcs.power import PropellerModel
+from gcs.tlog import TlogWriter, read_tlog
+from mavlink_dialect import mavlink
+
+
+def test_paper_profile_and_mission_items():
+    p = trajectory.load_profile("paper")
+    assert p.segments == (trajectory.Segment(7000, 0.5), trajectory.Segment(20000, 1.0))
+    items = trajectory.to_mission(p)
+    assert [i.command for i in items] == [mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_NAV_WAYPOINT] * 2
+    assert items[0].param1 == 2 and items[0].param2 == 0.5  # speed type 2 = climb
+    assert items[1].frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT and items[1].z == 7000
+    assert trajectory.from_mission(items).segments == p.segments
+    assert "paper" in trajectory.builtin_names()
+
+
+def test_profile_files(tmp_path):
+    (tmp_path / "a.csv").write_text("# tops and speeds\ntop_altitude_m,climb_mps\n5000,0.4\n20000,0.9\n")
+    assert trajectory.load_profile(tmp_path / "a.csv").ceiling_m == 20000
+    (tmp_path / "b.toml").write_text(trajectory.to_toml(trajectory.load_profile("paper")))
+    assert trajectory.load_profile(tmp_path / "b.toml").segments == trajectory.load_profile("paper").segments
+    (tmp_path / "bad.csv").write_text("5000,0.4\n4000,0.9\n")
+    with pytest.raises(trajectory.ProfileError, match="increase"):
+        trajectory.load_profile(tmp_path / "bad.csv")
+    (tmp_path / "neg.toml").write_text("[[segment]]\ntop_altitude_m = 100\nclimb_mps = -1\n")
+    with pytest.raises(trajectory.ProfileError):
+        trajectory.load_profile(tmp_path / "neg.toml")
+    with pytest.raises(trajectory.ProfileError, match="built-in"):
+        trajectory.load_profile("no-such-profile")
+
+
+def test_hull_mesh_is_the_double_ellipsoid():
+    g = hull.HullGeometry()
+    m = hull.build_mesh(g, 8, 12, subdiv=4)
+    x, y, z = m.positions.T.astype(float)
+    a = np.where(x >= 0, g.a1_m, g.a2_m)
+    assert np.allclose((x / a) ** 2 + (y**2 + z**2) / g.b_m**2, 1.0, atol=1e-4)
+    assert x.max() == pytest.approx(g.a1_m) and x.min() == pytest.approx(-g.a2_m)
+    assert g.volume_m3 == pytest.approx(736, rel=0.01)  # paper §5.1: V = 736 m^3
+    # Orientation: row 0 at the nose, column 0 at the top, column 3 (90 deg clockwise from the nose) at +y.
+    c0 = m.positions[m.cell_of_vertex == 0].mean(axis=0)
+    c3 = m.positions[m.cell_of_vertex == 3].mean(axis=0)
+    assert c0[0] > 0 and c0[2] > 0
+    assert c3[1] > abs(c3[2])
+    # Outward normals and outward triangle winding.
+    assert np.all(np.sum(m.normals * m.positions, axis=1) > 0)
+    p = m.positions[m.triangles]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    ok = np.sum(n * p.mean(axis=1), axis=1) >= -1e-6
+    assert ok.mean() > 0.99
+
+
+def test_hull_colours_follow_the_map():
+    m = hull.build_mesh(hull.HullGeometry(), 8, 12, subdiv=2)
+    ck = [25000] * 96
+    ck[5] = 33000
+    k = hull.map_to_kelvin(ck, 8, 12)
+    assert k[0, 5] == 330 and k[1, 0] == 250
+    col = hull.vertex_colors(m, k, 190, 330)
+    hot = col[m.cell_of_vertex == 5]
+    cold = col[m.cell_of_vertex == 0]
+    assert (hot == hot[0]).all() and hot[0, :3].sum() > cold[0, :3].sum()
+
+
+def test_power_model():
+    pm = PropellerModel(diameter_m=2.0, n_rotors=1, figure_of_merit=1.0)
+    rho = 101325 / (287.05 * 288.15)
+    # Hover: P = T^1.5 / sqrt(2 rho A)
+    assert pm.power_w(100.0, 0.0, 101325, 288.15) == pytest.approx(100**1.5 / np.sqrt(2 * rho * np.pi), rel=1e-6)
+    # Climb adds T v at least; zero thrust costs nothing; thinner air costs more.
+    assert pm.power_w(100.0, 2.0, 101325, 288.15) > pm.power_w(100.0, 0.0, 101325, 288.15) + 100 * 2.0 * 0.5
+    assert pm.power_w(0.0, 1.0, 101325, 288.15) == 0
+    assert pm.power_w(100.0, 1.0, 5500, 216.65) > pm.power_w(100.0, 1.0, 101325, 288.15)
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def monotonic_s(self):
+        return self.t
+
+    def epoch_us(self):
+        return 1_700_000_000_000_000 + int(self.t * 1e6)
+
+
+def test_tlog_flushes_within_a_second(tmp_path):
+    clock = _Clock()
+    w = TlogWriter(tmp_path / "x.tlog", clock, flush_period_s=0.5)
+    mav = mavlink.MAVLink(None, 1, 1)
+    for i in range(10):
+        w.record(mavlink.MAVLink_heartbeat_message(1, 2, 3, i, 4, 3).pack(mav))
+    assert (tmp_path / "x.tlog").stat().st_size == 0  # buffered
+    clock.t = 1.0
+    w.tick(clock.t)
+    assert (tmp_path / "x.tlog").stat().st_size > 0
+    recs = list(read_tlog(tmp_path / "x.tlog"))
+    assert [m.custom_mode for _, m in recs] == list(range(10))
+    assert recs[0][0] == 1_700_000_000_000_000
+    w.close()
