@@ -26,12 +26,13 @@ TARGET_WALL_S = 10.0
 TARGET_MEM_MB = 300.0
 
 
-def schedule(t_s: float):
-    """Scripted actuators: valve and thrust change every few minutes (deterministic)."""
-    from plant import ActuatorInput
-    valve = 0.25 + 0.1 * math.sin(t_s / 600.0)
-    thrust = 300.0 if t_s < 3600.0 else 285.0
-    return ActuatorInput(valve, thrust)
+def make_schedule():
+    """Scripted actuators: the valve swings slowly, thrust steps down after 1 h (deterministic)."""
+    from plant.state import ActuatorInput
+
+    def schedule(t_s: float):
+        return ActuatorInput(0.25 + 0.1 * math.sin(t_s / 600.0), 300.0 if t_s < 3600.0 else 285.0)
+    return schedule
 
 
 def _time_per_call(fn, n: int) -> float:
@@ -116,6 +117,7 @@ def child(rows: int, cols: int, hours: float, dt_s: float) -> dict:
     setup_s = time.perf_counter() - t0
     n = int(round(hours * 3600.0 / dt_s))
     step = plant.step
+    schedule = make_schedule()
     t0, c0 = time.perf_counter(), time.process_time()
     for k in range(n):
         step(dt_s, schedule(k * dt_s))
