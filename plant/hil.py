@@ -88,7 +88,6 @@ class HilBridge:
     def send_frame(self) -> None:
         s = self.plant.sensors()
         t = self.time_us
-        send = self.link.send
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
         hs = self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -100,16 +99,12 @@ class HilBridge:
             flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
         env = self._env(t, self.frame_seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
                         s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags)
-        send(hs)
-        send(gps)
         if self.film_every and self.frame_seq % self.film_every == 0:
-            film = self._film_map(t)
-            send(film)
-            send(env)
-            self._last_frame = (hs, gps, film, env)
+            frame = (hs, gps, self._film_map(t), env)
         else:
-            send(env)
-            self._last_frame = (hs, gps, env)
+            frame = (hs, gps, env)
+        self._last_frame = frame
+        self._send_frame(frame)
 
     def send_heartbeat(self) -> None:
         mav = self.mav
@@ -118,8 +113,23 @@ class HilBridge:
     def resend(self) -> None:
         """Send the current frame again (its answer was lost)."""
         self.resends += 1
-        for m in self._last_frame:
-            self.link.send(m)
+        self._send_frame(self._last_frame)
+
+    def _send_frame(self, msgs) -> None:
+        """One write per frame on byte links (one datagram, one wake-up of the firmware); objects in-process."""
+        link = self.link
+        write = getattr(link, "_write", None)
+        if write is None:
+            for m in msgs:
+                link.send(m)
+            return
+        mav = link.mav
+        bufs = [m.pack(mav) for m in msgs]
+        write(b"".join(bufs))
+        hook = link.on_bytes
+        if hook is not None:
+            for b in bufs:
+                hook(b, "out")
 
     def _film_map(self, t_us: int):
         grid = self.plant.film_temperature_map(rows=self.film_rows, cols=self.film_cols)
