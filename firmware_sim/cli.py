@@ -71,11 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     gcs = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550"]
     gcs = [] if any(u.lower() == "none" for u in gcs) else gcs
     key = None
-    if args.signing_key is not None:
+    if args.signing_key is not None and gcs:
+        from firmware_sim.services import SigningKeyError, load_signing_key  # 32 raw bytes or 64 hex digits
+
         try:
-            key = args.signing_key.read_bytes().strip()
-        except OSError as exc:
-            return _fail(f"--signing-key: {exc.strerror or exc}")
+            key = load_signing_key(args.signing_key)
+        except (SigningKeyError, OSError, ValueError) as exc:
+            return _fail(f"--signing-key: {str(exc).splitlines()[0] if str(exc) else exc}")
     param_file = None if str(args.param_file).lower() == "none" else Path(args.param_file)
     cfg = SitlConfig(scenario=args.scenario, seed=args.seed, hil_url=args.hil, lockstep=args.lockstep,
                      speedup=args.speedup, until_done=args.until_done, max_sim_s=args.max_sim_s,
