@@ -25,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+_exp = math.exp
+
 
 @dataclass(frozen=True)
 class AscentSegment:
@@ -118,15 +120,15 @@ class ClimbReference:
         self._transition(t_s, self.r, profile.segments[idx].climb_mps, self.a_change)
 
     def update(self, t_s: float, altitude_m: float) -> float:
-        segs = self.profile.segments
         if not self.decelerating:
+            segs = self.profile.segments
             last = len(segs) - 1
             while self.segment < last and altitude_m >= segs[self.segment].top_altitude_m:
                 self.reached.append(self.segment)
                 self.segment += 1
                 self._eval(t_s)
                 self._transition(t_s, self.r, segs[self.segment].climb_mps, self.a_change)
-            if self.segment == last and altitude_m >= segs[last].top_altitude_m - self.decel_distance_m():
+            if self.segment == last and altitude_m >= segs[last].top_altitude_m - 1.5 * self.v_to / self.a_decel:
                 self._eval(t_s)
                 self.decelerating = True
                 self.h_d_m = self.decel_distance_m()
@@ -138,7 +140,7 @@ class ClimbReference:
         tau = t_s - self.t_switch_s
         if tau < 0.0:
             tau = 0.0
-        x = math.exp(-self.a * tau)
+        x = _exp(-self.a * tau)
         dv = self.v_to - self.v_from
         self.r = self.v_from + dv * (1.0 - x) * (1.0 - x)
         self.rdot = dv * 2.0 * (1.0 - x) * self.a * x
