@@ -63,7 +63,8 @@ def split_costs(plant) -> dict:
 
     def convection_part():
         t_mean = float(film @ m.mesh.area_m2) / m.area_total_m2
-        convection.outer_coefficient_wm2k(film - s.t_atm_k, t_mean, s.t_atm_k, s.p_atm_pa, abs(s.climb_mps),
+        dt_out = float(m.mesh.area_m2 @ np.abs(film - s.t_atm_k)) / m.area_total_m2
+        convection.outer_coefficient_wm2k(dt_out, t_mean, s.t_atm_k, s.p_atm_pa, abs(s.climb_mps),
                                           m.equivalent_diameter_m, natural=m.outer_natural, forced=m.outer_forced)
         g = sc.gas
         mem.inner_coupling(m, film, s.t_air_k, s.t_he_k, s.p_in_pa, s.v_air_m3, g.r_air_jkgk, g.cp_air_jkgk,

@@ -15,11 +15,13 @@ Correlations (all evaluated with an equivalent-sphere diameter D = (6V/pi)^(1/3)
 * inside natural, ``carlson_horn``: L.A. Carlson and W.J. Horn (1983), J. Aircraft
   20(6) 500-507, balloon gas to film: Nu = 0.13 (Gr Pr)^(1/3); the length cancels.
 
-Functions accept floats or numpy arrays.
+These are whole-body (average) correlations, so each surface gets one
+coefficient, evaluated with the area-mean temperature difference; the panels'
+own temperatures enter through the fluxes k (T_gas - T_ij).
 """
 from __future__ import annotations
 
-import numpy as np
+import math
 
 G_MPS2 = 9.80665
 MIN_DT_K = 0.05  # natural convection vanishes with dT; the floor keeps h finite and smooth
@@ -29,40 +31,46 @@ OUTER_NATURAL = ("farley2005", "churchill1983", "adiabatic")
 INNER_NATURAL = ("carlson_horn",)
 
 
-def air_viscosity_pas(t_k):
+def air_viscosity_pas(t_k: float) -> float:
     """Sutherland's law, US76 constants."""
-    return 1.458e-6 * t_k ** 1.5 / (t_k + 110.4)
+    return 1.458e-6 * t_k * math.sqrt(t_k) / (t_k + 110.4)
 
 
-def air_conductivity_wmk(t_k):
+def air_conductivity_wmk(t_k: float) -> float:
     """US76 eq 53."""
-    return 2.64638e-3 * t_k ** 1.5 / (t_k + 245.4 * 10.0 ** (-12.0 / t_k))
+    return 2.64638e-3 * t_k * math.sqrt(t_k) / (t_k + 245.4 * 10.0 ** (-12.0 / t_k))
 
 
-def helium_viscosity_pas(t_k):
+def helium_viscosity_pas(t_k: float) -> float:
     """Power-law fit to helium data (1.87e-5 Pa s at 273 K, exponent 0.68), 150-400 K."""
     return 1.87e-5 * (t_k / 273.15) ** 0.68
 
 
-def helium_conductivity_wmk(t_k):
+def helium_conductivity_wmk(t_k: float) -> float:
     """Power-law fit to helium data (0.1513 W/m/K at 300 K, exponent 0.70), 150-400 K."""
     return 0.1513 * (t_k / 300.0) ** 0.70
 
 
-def whitaker_nu(re, pr):
-    return 2.0 + (0.4 * np.sqrt(re) + 0.06 * re ** (2.0 / 3.0)) * pr ** 0.4
+def whitaker_nu(re: float, pr: float) -> float:
+    return 2.0 + (0.4 * math.sqrt(re) + 0.06 * re ** (2.0 / 3.0)) * pr ** 0.4
 
 
-def churchill_sphere_nu(ra, pr):
+def churchill_sphere_nu(ra: float, pr: float) -> float:
     return 2.0 + 0.589 * ra ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
 
 
-def outer_coefficient_wm2k(dt_k, t_film_mean_k, t_atm_k, p_atm_pa, speed_mps, diameter_m,
-                           r_air_jkgk=287.0, cp_air_jkgk=1005.0, natural="farley2005", forced="whitaker"):
-    """Outside k_atm of eq 24 per panel: Whitaker forced + Churchill natural, cubic blending.
+def farley_nu(ra: float) -> float:
+    return max(2.0 + 0.6 * ra ** 0.25, 0.1 * ra ** 0.34)
 
-    Properties at the scalar film temperature (mean film + atmosphere)/2; only the
-    natural-convection driving difference ``dt_k`` (film - atmosphere) is per panel.
+
+def outer_coefficient_wm2k(dt_k: float, t_film_mean_k: float, t_atm_k: float, p_atm_pa: float,
+                           speed_mps: float, diameter_m: float, r_air_jkgk: float = 287.0,
+                           cp_air_jkgk: float = 1005.0, natural: str = "farley2005",
+                           forced: str = "whitaker") -> float:
+    """Outside k_atm of eq 24: forced + natural, cubic blending (whole-body correlations).
+
+    ``dt_k``: area-mean |film - atmosphere|; properties at the film temperature
+    (mean film + atmosphere)/2.
     """
     t_f = 0.5 * (t_film_mean_k + t_atm_k)
     mu = air_viscosity_pas(t_f)
@@ -70,26 +78,24 @@ def outer_coefficient_wm2k(dt_k, t_film_mean_k, t_atm_k, p_atm_pa, speed_mps, di
     rho = p_atm_pa / (r_air_jkgk * t_atm_k)
     pr = cp_air_jkgk * mu / k
     nu_f = 0.0 if forced == "adiabatic" else whitaker_nu(rho * speed_mps * diameter_m / mu, pr)
-    # Churchill: Nu_n = 2 + c Ra^1/4 with Ra = g dT D^3 Pr / (T_f nu^2); factor the dT part out.
-    ra_per_k = G_MPS2 / t_f * diameter_m ** 3 * pr * (rho / mu) ** 2
-    dt = np.maximum(np.abs(dt_k), MIN_DT_K)
-    if natural == "churchill1983":
-        c = 0.589 * ra_per_k ** 0.25 / (1.0 + (0.469 / pr) ** (9.0 / 16.0)) ** (4.0 / 9.0)
-        nu_n = 2.0 + c * np.sqrt(np.sqrt(dt))
-    elif natural == "adiabatic":
-        nu_n = 0.0 * dt
+    ra = G_MPS2 / t_f * max(abs(dt_k), MIN_DT_K) * diameter_m ** 3 * pr * (rho / mu) ** 2
+    if natural == "adiabatic":
+        nu_n = 0.0
     elif natural == "farley2005":
-        nu_n = np.maximum(2.0 + 0.6 * ra_per_k ** 0.25 * np.sqrt(np.sqrt(dt)), 0.1 * (ra_per_k * dt) ** 0.34)
+        nu_n = farley_nu(ra)
+    elif natural == "churchill1983":
+        nu_n = churchill_sphere_nu(ra, pr)
     else:
         raise ValueError(f"unknown outer natural-convection correlation {natural!r}")
-    return np.cbrt(nu_f ** 3 + nu_n ** 3) * (k / diameter_m)
+    return (nu_f ** 3 + nu_n ** 3) ** (1.0 / 3.0) * k / diameter_m
 
 
-def inner_coefficient_wm2k(dt_k, t_film_mean_k, t_gas_k, p_in_pa, r_gas_jkgk, cp_gas_jkgk, helium: bool):
-    """Inside k_in (eq 24) and k_air / k_He (eq 30) per panel: Carlson-Horn natural convection.
+def inner_coefficient_wm2k(dt_k: float, t_film_mean_k: float, t_gas_k: float, p_in_pa: float,
+                           r_gas_jkgk: float, cp_gas_jkgk: float, helium: bool) -> float:
+    """Inside k_in (eq 24) and k_air / k_He (eq 30): Carlson-Horn natural convection.
 
     Nu = 0.13 (Gr Pr)^(1/3) with Gr = g beta dT L^3 / nu^2, so h = Nu k / L does not
-    depend on L; ``dt_k`` is film (or diaphragm) minus gas temperature.
+    depend on L; ``dt_k`` is the area-mean |film (or diaphragm) - gas|.
     """
     t_f = 0.5 * (t_film_mean_k + t_gas_k)
     if helium:
@@ -98,5 +104,4 @@ def inner_coefficient_wm2k(dt_k, t_film_mean_k, t_gas_k, p_in_pa, r_gas_jkgk, cp
         mu, k = air_viscosity_pas(t_f), air_conductivity_wmk(t_f)
     rho = p_in_pa / (r_gas_jkgk * t_gas_k)
     pr = cp_gas_jkgk * mu / k
-    c = 0.13 * k * (G_MPS2 / t_f * pr * (rho / mu) ** 2) ** (1.0 / 3.0)
-    return c * np.cbrt(np.maximum(np.abs(dt_k), MIN_DT_K))
+    return 0.13 * k * (G_MPS2 / t_f * max(abs(dt_k), MIN_DT_K) * pr * (rho / mu) ** 2) ** (1.0 / 3.0)

@@ -103,8 +103,8 @@ def air_contact(model: MembraneModel, v_air_m3: float) -> Tuple[np.ndarray, floa
 class InnerCoupling:
     """Inside conductances held over one thermal step (W/m^2/K per panel, W/K for the diaphragm)."""
 
-    g_air_wm2k: np.ndarray  # k_air,ij * w_air
-    g_he_wm2k: np.ndarray  # k_He,ij * (1 - w_air)
+    g_air_wm2k: np.ndarray  # k_air * w_air,ij
+    g_he_wm2k: np.ndarray  # k_He * (1 - w_air,ij)
     ua_air_wk: float  # sum k_air w A
     uat_air_w: float  # sum k_air w A T_ij
     ua_he_wk: float
@@ -119,15 +119,18 @@ def inner_coupling(model: MembraneModel, t_film: np.ndarray, t_air_k: float, t_h
     area = model.mesh.area_m2
     t_mean = float(t_film @ area) / model.area_total_m2
     w, s_dia = air_contact(model, v_air_m3)
-    k_air = convection.inner_coefficient_wm2k(t_film - t_air_k, t_mean, t_air_k, p_in_pa, r_air, cp_air, False)
-    k_he = convection.inner_coefficient_wm2k(t_film - t_he_k, t_mean, t_he_k, p_in_pa, r_he, cp_he, True)
-    g_air, g_he = k_air * w, k_he * (1.0 - w)
-    ga, gh = g_air * area, g_he * area
+    wa = w * area
+    wh = area - wa
+    a_air, a_he = float(wa.sum()), float(wh.sum())
+    dt_air = float(wa @ np.abs(t_film - t_air_k)) / a_air if a_air > 0.0 else 0.0
+    dt_he = float(wh @ np.abs(t_film - t_he_k)) / a_he if a_he > 0.0 else 0.0
+    k_air = convection.inner_coefficient_wm2k(dt_air, t_mean, t_air_k, p_in_pa, r_air, cp_air, False)
+    k_he = convection.inner_coefficient_wm2k(dt_he, t_mean, t_he_k, p_in_pa, r_he, cp_he, True)
     t_dia = 0.5 * (t_air_k + t_he_k)
-    kd_air = float(convection.inner_coefficient_wm2k(t_dia - t_air_k, t_dia, t_air_k, p_in_pa, r_air, cp_air, False))
-    kd_he = float(convection.inner_coefficient_wm2k(t_dia - t_he_k, t_dia, t_he_k, p_in_pa, r_he, cp_he, True))
-    return InnerCoupling(g_air, g_he, float(ga.sum()), float(ga @ t_film), float(gh.sum()),
-                         float(gh @ t_film), kd_air * kd_he / (kd_air + kd_he) * s_dia)
+    kd_air = convection.inner_coefficient_wm2k(t_dia - t_air_k, t_dia, t_air_k, p_in_pa, r_air, cp_air, False)
+    kd_he = convection.inner_coefficient_wm2k(t_dia - t_he_k, t_dia, t_he_k, p_in_pa, r_he, cp_he, True)
+    return InnerCoupling(k_air * w, k_he * (1.0 - w), k_air * a_air, k_air * float(wa @ t_film), k_he * a_he,
+                         k_he * float(wh @ t_film), kd_air * kd_he / (kd_air + kd_he) * s_dia)
 
 
 def film_rates(model: MembraneModel, t_film: np.ndarray, coupling: InnerCoupling, t_air_k: float,
@@ -140,7 +143,8 @@ def film_rates(model: MembraneModel, t_film: np.ndarray, coupling: InnerCoupling
     interior = model.exchange.apply(eb) / area
     inside = coupling.g_air_wm2k * (t_air_k - t_film) + coupling.g_he_wm2k * (t_he_k - t_film) + interior
     t_mean = float(t_film @ area) / model.area_total_m2
-    k_atm = convection.outer_coefficient_wm2k(t_film - t_atm_k, t_mean, t_atm_k, p_atm_pa, air_speed_mps,
+    dt_out = float(area @ np.abs(t_film - t_atm_k)) / model.area_total_m2
+    k_atm = convection.outer_coefficient_wm2k(dt_out, t_mean, t_atm_k, p_atm_pa, air_speed_mps,
                                               model.equivalent_diameter_m, natural=model.outer_natural,
                                               forced=model.outer_forced)
     eps2 = model.emissivity_outer

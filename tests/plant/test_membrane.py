@@ -45,15 +45,16 @@ def test_sun_body_vector_heading():
 def test_correlations_limits_and_monotonicity():
     """issue #2: Whitaker -> Nu = 2 at rest; coefficients grow with speed and with dT."""
     assert convection.whitaker_nu(0.0, 0.71) == 2.0
-    h = [float(convection.outer_coefficient_wm2k(np.array([5.0]), 290.0, 288.0, 101325.0, v, 11.2)[0])
-         for v in (0.0, 1.0, 5.0)]
+    h = [convection.outer_coefficient_wm2k(5.0, 290.0, 288.0, 101325.0, v, 11.2) for v in (0.0, 1.0, 5.0)]
     assert h[0] < h[1] < h[2] and 0.5 < h[1] < 10.0
-    hi = convection.inner_coefficient_wm2k(np.array([1.0, 10.0]), 290.0, 288.0, 101700.0, 287.0, 1011.0, False)
+    hi = [convection.inner_coefficient_wm2k(dt, 290.0, 288.0, 101700.0, 287.0, 1011.0, False) for dt in (1.0, 10.0)]
     assert 0.5 < hi[0] < hi[1] < 10.0
-    he = convection.inner_coefficient_wm2k(np.array([10.0]), 230.0, 220.0, 5800.0, 2078.0, 5225.0, True)
-    assert 0.05 < he[0] < 5.0
-    assert float(convection.outer_coefficient_wm2k(np.array([5.0]), 290.0, 288.0, 101325.0, 1.0, 11.2,
-                                                   natural="adiabatic", forced="adiabatic")[0]) == 0.0
+    he = convection.inner_coefficient_wm2k(10.0, 230.0, 220.0, 5800.0, 2078.0, 5225.0, True)
+    assert 0.05 < he < 5.0
+    assert convection.outer_coefficient_wm2k(5.0, 290.0, 288.0, 101325.0, 1.0, 11.2,
+                                             natural="adiabatic", forced="adiabatic") == 0.0
+    # Farley: turbulent branch above Ra = 1.5e8, continuous by construction.
+    assert convection.farley_nu(1e12) == pytest.approx(0.1 * 1e12 ** 0.34)
 
 
 def test_inner_coupling_splits_air_and_helium(sphere):
