@@ -45,7 +45,7 @@ def _time_per_call(fn, n: int) -> float:
 def split_costs(plant) -> dict:
     """Seconds spent per part over the run, from isolated timings x call counts."""
     import numpy as np
-    from plant import atmosphere, convection, membrane as mem, sun
+    from plant import convection, membrane as mem, sun
     from plant.dynamics import drag_coefficient
 
     m = plant.membrane

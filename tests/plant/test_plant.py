@@ -1,5 +1,4 @@
 """Plant API, invariants and sealed-envelope energy balance (issue #2)."""
-import dataclasses
 import logging
 import math
 
