@@ -59,3 +59,17 @@ def test_model_selection():
     assert atm.model_function("paper") is atm.paper
     with pytest.raises(ValueError):
         atm.model_function("mars")
+
+
+@pytest.mark.parametrize("h,t_k,p_pa,rho", [
+    (0.0, 288.150, 1.01325e5, 1.2250),
+    (11_000.0, 216.774, 2.2700e4, 3.6480e-1),
+    (20_000.0, 216.650, 5.5293e3, 8.8910e-2),
+    (32_000.0, 228.490, 8.8906e2, 1.3555e-2),
+])
+def test_isa1976_published_table(h, t_k, p_pa, rho):
+    """issue #2: US Standard Atmosphere 1976 published table values (geometric altitude)."""
+    p, t, r = atm.isa1976(h)
+    assert t == pytest.approx(t_k, abs=0.01)
+    assert p == pytest.approx(p_pa, rel=2e-4)
+    assert r == pytest.approx(rho, rel=2e-4)

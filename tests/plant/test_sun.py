@@ -68,3 +68,13 @@ def test_perihelion_brighter_than_aphelion():
     jan = sun.solar_fluxes(50.0, 1e-3, 3).direct_wm2
     jul = sun.solar_fluxes(50.0, 1e-3, 185).direct_wm2
     assert jan / jul == pytest.approx(((1 + 0.01671) / (1 - 0.01671)) ** 2, rel=0.01)
+
+
+def test_spa_paper_example():
+    """issue #2: published NREL SPA example (Reda & Andreas 2004, Table A4.1): 2003-10-17 12:30:30 -07:00,
+    39.742476 N 105.1786 W: azimuth 194.34024 deg, zenith 50.11162 deg with refraction, i.e.
+    50.12795 deg geometric."""
+    t = datetime.fromisoformat("2003-10-17T12:30:30-07:00")
+    pos = sun.solar_position_at(t, 39.742476, -105.1786, delta_t_s=67.0)
+    assert pos.azimuth_deg == pytest.approx(194.34024, abs=0.05)
+    assert 90.0 - pos.elevation_deg == pytest.approx(50.12795, abs=0.05)
