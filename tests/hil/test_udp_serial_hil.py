@@ -83,3 +83,17 @@ def test_unreachable_plant_and_bad_url_exit_2(tmp_path):
     assert r.returncode == 2 and "unknown link URL" in r.stderr and r.stderr.strip().count("\n") == 0
     r = run_firmware(tmp_path, "--hil", "serial:/dev/does-not-exist", timeout_s=60)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
+
+
+def test_plant_hil_bad_input_exits_2(tmp_path):
+    import subprocess
+    import sys
+
+    from _hilutil import env
+
+    for args in (["bogus:1"], ["udpin:127.0.0.1:0", "--scenario", str(tmp_path / "missing.toml")],
+                 ["udpin:127.0.0.1:0", "--dt-s", "0"], ["udpin:127.0.0.1:0", "--wait-timeout-s", "0.2"]):
+        r = subprocess.run([sys.executable, "-m", "plant", "hil", *args], cwd=tmp_path, env=env(),
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.strip().count("\n") == 0, r.stderr
