@@ -190,6 +190,9 @@ def _log(s, a):
     return Outcome(False, "usage: log start [FILE] | stop")
 
 
+BATCH_MIN = 64
+BATCH_SLEEP_S = 0.004
+
 _COND = re.compile(r"^([a-z_]+)\s*(>=|<=|==|!=|=|>|<)\s*(\S+)$")
 _OPS = {
     ">=": lambda x, y: x >= y, "<=": lambda x, y: x <= y, ">": lambda x, y: x > y, "<": lambda x, y: x < y,
@@ -230,21 +233,28 @@ def _wait(s, a):
     deadline = clock.monotonic_s() + opts.get("timeout", 3600.0)
     t0 = s.client.telemetry.get("time")
     sim_limit = opts.get("sim_timeout", math.inf)
+    next_check = 0.0
     while True:
         value = field_value(s, name)
         if not math.isnan(value) and op(value, target):
             return Outcome(True, f"{expr}: {name} = {value:g}")
-        err = s.health_check()
-        if err:
-            return Outcome(False, f"{expr}: {err}")
-        if clock.monotonic_s() > deadline:
-            return Outcome(False, f"{expr}: timed out ({name} = {value:g})")
-        t = s.client.telemetry.get("time")
-        if not math.isnan(t) and not math.isnan(t0) and t - t0 > sim_limit:
-            return Outcome(False, f"{expr}: simulated timeout ({name} = {value:g})")
-        if math.isnan(t0):
-            t0 = t
-        s.client.pump(0.02)
+        now = clock.monotonic_s()
+        if now >= next_check:  # the slower checks, a few times a second
+            next_check = now + 0.2
+            err = s.health_check()
+            if err:
+                return Outcome(False, f"{expr}: {err}")
+            if now > deadline:
+                return Outcome(False, f"{expr}: timed out ({name} = {value:g})")
+            t = s.client.telemetry.get("time")
+            if not math.isnan(t) and not math.isnan(t0) and t - t0 > sim_limit:
+                return Outcome(False, f"{expr}: simulated timeout ({name} = {value:g})")
+            if math.isnan(t0):
+                t0 = t
+        if len(s.client.pump(0.02)) < BATCH_MIN:
+            # Let datagrams gather in the socket buffer (8 MB) instead of waking once per message:
+            # per-wakeup overhead, not decoding, dominated the GCS's CPU at full lockstep speed.
+            clock.sleep_s(BATCH_SLEEP_S)
 
 
 def _sleep(s, a):

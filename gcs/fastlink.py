@@ -58,8 +58,10 @@ class FastDecoder:
         payload = buf[10 : 10 + mlen]
         if mlen < size:
             payload += bytes(size - mlen)  # MAVLink 2 trims trailing zeros
-        d = dict(zip(names, getter(unpacker.unpack_from(payload))))
+        values = getter(unpacker.unpack_from(payload))
+        d = dict(zip(names, values))
         d.update(base)
+        d["_values"] = values  # field values in fieldnames order, for listeners that batch rows
         d["_msgbuf"] = bytearray(buf)
         d["_payload"] = payload
         d["_crc"] = crc.crc

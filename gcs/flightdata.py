@@ -55,7 +55,8 @@ class FlightRecorder:
         self.frames += 1
         t = m.get_type()
         if t == "ENVELOPE_STATUS":
-            self.rows.append(tuple(getattr(m, f) for f in _ES))
+            vals = m.__dict__.get("_values")  # set by gcs.fastlink, in _ES order
+            self.rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
             self._last_t = m.time_boot_ms * 1e-3
         elif t == "STATUSTEXT":
             self.texts.append((self._last_t, m.severity, m.text))

@@ -153,7 +153,8 @@ def fly(a) -> int:
         if failure is None:
             deadline = clock.monotonic_s() + 120
             while sitl.proc.poll() is None and clock.monotonic_s() < deadline:
-                client.pump(0.05)
+                if len(client.pump(0.05)) < 64:
+                    clock.sleep_s(0.004)
             client.pump(0.2)
             if sitl.proc.returncode not in (0, None):
                 failure = sitl.died()

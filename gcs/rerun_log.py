@@ -25,11 +25,13 @@ from gcs.blueprint import (
     default_blueprint,
 )
 from gcs.power import PropellerModel
+from mavlink_dialect import mavlink
 
 log = logging.getLogger(__name__)
 
 APP_ID = "airship-gcs"
-_ES_FIELDS = ("time_boot_ms",) + tuple(ENVELOPE_PATHS)
+# Wire field order, so that a fast-decoded message's ``_values`` tuple is already a row.
+_ES_FIELDS = tuple(mavlink.MAVLink_envelope_status_message.fieldnames)
 _SKIP_GENERIC = {"ENVELOPE_STATUS", "FILM_TEMPERATURE_MAP", "STATUSTEXT", "BAD_DATA"}
 _COLORS = {
     "/flight/climb_ref": (230, 60, 60), "/envelope/dp_ref": (230, 60, 60),
@@ -99,7 +101,7 @@ class TelemetryLogger:
         self.max_rows = max_rows
         self.sim_time_s = 0.0
         self._es_rows: list[tuple] = []
-        self._generic: dict[str, tuple[tuple[str, ...], list]] = {}
+        self._generic: dict[str, tuple[tuple[str, ...], list, bool]] = {}
         self._link_rows: list[tuple[float, float, float]] = []
         self._mesh: hullmod.HullMesh | None = None
         self._next_flush_s = 0.0
@@ -122,7 +124,8 @@ class TelemetryLogger:
         t = m.get_type()
         if t == "ENVELOPE_STATUS":
             self.sim_time_s = m.time_boot_ms * 1e-3
-            self._es_rows.append(tuple(getattr(m, f) for f in _ES_FIELDS))
+            vals = m.__dict__.get("_values")
+            self._es_rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES_FIELDS))
             if len(self._es_rows) >= self.max_rows:
                 self.flush()
             return
@@ -141,11 +144,12 @@ class TelemetryLogger:
                 f for f, ft, alen in zip(m.fieldnames, m.fieldtypes, m.array_lengths)
                 if alen == 0 and ft != "char"
             )
-            entry = self._generic[t] = (fields, [])
-        tb = getattr(m, "time_boot_ms", None)
-        if tb is not None:
-            self.sim_time_s = max(self.sim_time_s, tb * 1e-3)
-        entry[1].append((self.sim_time_s,) + tuple(getattr(m, f) for f in entry[0]))
+            entry = self._generic[t] = (fields, [], len(fields) == len(m.fieldnames))
+        tb = m.__dict__.get("time_boot_ms")
+        if tb is not None and tb * 1e-3 > self.sim_time_s:
+            self.sim_time_s = tb * 1e-3
+        vals = m.__dict__.get("_values") if entry[2] else None
+        entry[1].append((self.sim_time_s,) + (vals if vals is not None else tuple(getattr(m, f) for f in entry[0])))
 
     def link_sample(self, quality: float, lost: int) -> None:
         self._link_rows.append((self.sim_time_s, quality, float(lost)))
@@ -171,7 +175,7 @@ class TelemetryLogger:
             self._es_rows = []
             col = {f: a[:, i] for i, f in enumerate(_ES_FIELDS)}
             self._flush_envelope(col, col["time_boot_ms"] * 1e-3)
-        for mtype, (fields, rows) in self._generic.items():
+        for mtype, (fields, rows, _) in self._generic.items():
             if not rows:
                 continue
             a = np.asarray(rows, dtype=np.float64)
