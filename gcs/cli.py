@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from gcs import fastlink
-from gcs.client import VehicleClient
+from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
 from gcs.power import PropellerModel
@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     f.add_argument("--no-report", action="store_true", help="skip DIR/report/")
     f.add_argument("--sitl-arg", action="append", default=[], help="extra argument for the SITL (repeatable)")
+    f.add_argument("--signing-key", type=Path, help="32-byte key file given to both the SITL and the GCS")
     rp = sub.add_parser("replay", help="send a recorded .tlog to Rerun")
     _common(rp, link=False, rerun_default="spawn")
     rp.add_argument("tlog", type=Path)
@@ -165,6 +166,6 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         ap.print_help()
         return 2
-    except (LinkError, RerunError, ProfileError, FileNotFoundError, IsADirectoryError) as exc:
+    except (LinkError, RerunError, ProfileError, ClientError, FileNotFoundError, IsADirectoryError) as exc:
         print(f"airship-gcs: {exc}", file=sys.stderr)
         return 2

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from gcs import fastlink, trajectory
-from gcs.client import ClientError, VehicleClient
+from gcs.client import ClientError, VehicleClient, load_signing_key
 from gcs.clock import WallClock
 from gcs.commands import execute
 from gcs.flightdata import FlightRecorder
@@ -131,8 +131,15 @@ def fly(a) -> int:
     clock = WallClock()
     link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
     port = link.address[1]
-    sitl = SitlProcess(sitl_command(port, out, a.scenario, a.sitl_arg), out / "sitl.log")
+    extra = list(a.sitl_arg)
+    key = None
+    if getattr(a, "signing_key", None):
+        key = load_signing_key(a.signing_key)  # checked before anything starts
+        extra += ["--signing-key", str(a.signing_key)]
+    sitl = SitlProcess(sitl_command(port, out, a.scenario, extra), out / "sitl.log")
     client = VehicleClient(link, clock)
+    if key is not None:
+        client.setup_signing(key, send_to_vehicle=False)  # both ends hold the key file
     recorder = FlightRecorder(client.seq)
     client.listeners.append(recorder.on_message)
     s = Session(client)

@@ -1,0 +1,74 @@
+"""issue #5 §1 against the real vehicle services (issue #4): the GCS client's param, mission, interval,
+signing and command paths work with firmware_sim's GroundLink, not only with the fake vehicle."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gcs import fastlink, mission, trajectory
+from gcs.client import VehicleClient
+from gcs.clock import WallClock
+from gcs.commands import execute
+from gcs.session import Session
+from mavlink_dialect import mavlink
+from mavlink_dialect.transport import open_link
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def sitl_client(tmp_path):
+    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    key = tmp_path / "key"
+    key.write_bytes(bytes(range(1, 33)))
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--max-sim-s", "300",
+           "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", str(tmp_path / "p.parm"),
+           "--signing-key", str(key), "--allow-unsigned-heartbeat"]
+    log = open(tmp_path / "sitl.log", "wb")
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    client = VehicleClient(link, WallClock(), command_timeout_s=1.0)
+    try:
+        yield client, key, proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        log.close()
+        link.close()
+
+
+def test_services_against_real_sitl(sitl_client, tmp_path):
+    client, key, proc = sitl_client
+    client.wait_heartbeat(60)
+    s = Session(client, out=lambda t: None, signing_key_path=key)
+    # Signing first: the vehicle rejects unsigned commands, parameter writes and missions.
+    assert execute(s, "signing setup").ok
+    ps = client.param_list(timeout_s=20)
+    assert {"ASC_CEIL_M", "DP_BAND_MIN", "DP_BAND_MAX"} <= set(ps)
+    assert len(ps) == client.param_count
+    assert client.param_get("ASC_CEIL_M").value == 20000
+    ok, pv = client.param_set("DP_BAND_MIN", 310)
+    assert ok and pv.value == 310
+    ok, pv = client.param_set("DP_BAND_MIN", -5)  # out of range: refused, unchanged
+    assert not ok and pv.value == 310
+    prof = trajectory.load_profile("paper")
+    mission.upload(client, trajectory.to_mission(prof))
+    assert trajectory.from_mission(mission.download(client)).segments == prof.segments
+    assert client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10).ok
+    r = execute(s, "wait dp>0 timeout=20")
+    assert r.ok, r.text
+    assert client.command_long(42424).name == "UNSUPPORTED"
+    assert client.takeoff(20000).name == "DENIED"  # not armed
+    assert proc.poll() is None
+    assert client.seq.lost == 0
