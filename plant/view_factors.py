@@ -13,9 +13,11 @@ Method (documented because eq 24's double integral is not evaluated exactly):
    q = eps (F - I)(I - (1 - eps) F)^-1 sigma T^4.  W = diag(A) eps (F - I)(...)^-1
    is symmetric with zero row sums; both are re-imposed to rounding, so the
    interior exchange sums to zero over the closed envelope (ERRATA eq 24).
-4. The hull and mesh are axisymmetric, so W is block-circulant in the column
-   index; it is stored as an (M x M) kernel per circumferential Fourier mode
-   and applied with an FFT, which costs O(M^2 N) instead of O((MN)^2).
+4. The hull and mesh are axisymmetric, so F and W are block-circulant in the
+   column index; steps 1-3 are carried out per circumferential Fourier mode
+   (M x M solves, ``circulant_exchange``) and W is applied with an FFT, O(M^2 N)
+   instead of O((MN)^2).  The dense functions are kept as the reference the
+   tests compare against.
 """
 from __future__ import annotations
 
@@ -111,6 +113,63 @@ class CirculantExchange:
         return y - self.area_m2 * (y.sum() / self.area_m2.sum())
 
 
+def circulant_exchange_areas(mesh: PanelMesh) -> np.ndarray:
+    """Step 1 on the first panel of each row only: kernel g[i, I, m] = G[(i, 0), (I, m)].
+
+    Axisymmetry makes every other row of G a rotation of these, so this is the
+    whole matrix at O(M^2 N) cost; the kernel is symmetrised as G is.
+    """
+    m_rows, n_cols = mesh.rows, mesh.cols
+    c = mesh.centroid_m.reshape(m_rows, n_cols, 3)
+    n = mesh.normal.reshape(m_rows, n_cols, 3)
+    a = mesh.area_m2.reshape(m_rows, n_cols)[:, 0]
+    d = c[None, :, :, :] - c[:, None, 0:1, :]  # (i, I, m, 3): from panel (i, 0) to (I, m)
+    l2 = np.einsum("iImk,iImk->iIm", d, d)
+    idx = np.arange(m_rows)
+    l2[idx, idx, 0] = 1.0
+    cos_i = np.clip(-np.einsum("ik,iImk->iIm", n[:, 0, :], d), 0.0, None)
+    cos_j = np.clip(np.einsum("Imk,iImk->iIm", n, d), 0.0, None)
+    g = cos_i * cos_j / (math.pi * l2 * l2) * a[:, None, None] * a[None, :, None]
+    g[idx, idx, 0] = a * mesh.gauss_map_sr.reshape(m_rows, n_cols)[:, 0] / (4.0 * math.pi)
+    return 0.5 * (g + np.roll(g.transpose(1, 0, 2)[:, :, ::-1], 1, axis=2))
+
+
+def circulant_closure(g: np.ndarray, area_rows_m2: np.ndarray, tol: float = 1e-14,
+                      max_iter: int = 5000) -> np.ndarray:
+    """Step 2 on the kernel: the scaling factor depends on the row only (symmetry)."""
+    s = g.sum(axis=2)  # row sums of the full matrix: sum_I d_i S[i, I] d_I
+    d = np.ones_like(area_rows_m2)
+    for _ in range(max_iter):
+        row = d * (s @ d)
+        if np.max(np.abs(row / area_rows_m2 - 1.0)) < tol:
+            break
+        d = d * np.sqrt(area_rows_m2 / row)
+    else:
+        log.warning("circulant view-factor closure did not converge to %.1e", tol)
+    gs = d[:, None, None] * g * d[None, :, None]
+    return gs / area_rows_m2[:, None, None]
+
+
+def circulant_exchange(mesh: PanelMesh, emissivity: float) -> CirculantExchange:
+    """Steps 1-4 entirely per circumferential Fourier mode: M x M solves instead of an MN x MN one."""
+    m_rows, n_cols = mesh.rows, mesh.cols
+    a = mesh.area_m2.reshape(m_rows, n_cols)[:, 0]
+    f = circulant_closure(circulant_exchange_areas(mesh), a)
+    f_hat = np.conj(np.fft.rfft(f, axis=2)).transpose(2, 0, 1)  # (modes, i, I)
+    eye = np.eye(m_rows)
+    x = np.linalg.solve(eye[None] - (1.0 - emissivity) * f_hat, emissivity * np.broadcast_to(eye, f_hat.shape))
+    w_hat = a[None, :, None] * ((f_hat - eye[None]) @ x)
+    w = np.fft.irfft(np.conj(w_hat.transpose(1, 2, 0)), n=n_cols, axis=2)  # real kernel (i, I, m)
+    # Re-impose symmetry (w[i, I, m] = w[I, i, -m]) and zero row sums, as for the dense W.
+    w = 0.5 * (w + np.roll(w.transpose(1, 0, 2)[:, :, ::-1], 1, axis=2))
+    idx = np.arange(m_rows)
+    w[idx, idx, 0] = 0.0
+    w[idx, idx, 0] = -w.sum(axis=(1, 2))
+    hat = np.conj(np.fft.rfft(w, axis=2)).transpose(2, 0, 1)
+    diag = np.repeat(w[idx, idx, 0], n_cols)
+    return CirculantExchange(m_rows, n_cols, np.ascontiguousarray(hat), diag, mesh.area_m2.copy())
+
+
 def build_exchange(mesh: PanelMesh, emissivity_inner: float) -> CirculantExchange:
-    f = view_factors(mesh)
-    return CirculantExchange.from_dense(exchange_matrix(f, mesh.area_m2, emissivity_inner), mesh)
+    """The interior exchange operator used by the membrane (circulant construction)."""
+    return circulant_exchange(mesh, emissivity_inner)

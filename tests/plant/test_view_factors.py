@@ -4,7 +4,8 @@ import pytest
 
 from plant.hull import HullGeometry, build_mesh
 from plant.sun import SIGMA_WM2K4
-from plant.view_factors import CirculantExchange, exchange_matrix, view_factors
+from plant.view_factors import (CirculantExchange, circulant_closure, circulant_exchange,
+                                circulant_exchange_areas, exchange_matrix, view_factors)
 
 PAPER = HullGeometry(3.75, 8.33, 16.66)
 
@@ -71,3 +72,17 @@ def test_two_panel_limit_blackbody():
     w = exchange_matrix(f, m.area_m2, 1.0)
     expected = m.area_m2[:, None] * f - np.diag(m.area_m2)
     assert np.allclose(w, expected, atol=1e-10 * m.area_m2.max())
+
+
+@pytest.mark.parametrize("rows,cols", [(12, 24), (7, 9)])
+def test_fourier_mode_build_equals_dense_build(rows, cols):
+    """issue #2: the per-mode (circulant) construction reproduces the dense W and closes exactly."""
+    m = build_mesh(PAPER, rows, cols)
+    w = exchange_matrix(view_factors(m), m.area_m2, 0.43)
+    op = circulant_exchange(m, 0.43)
+    eb = SIGMA_WM2K4 * np.random.default_rng(4).uniform(200.0, 320.0, m.count) ** 4
+    ref = w @ eb
+    assert np.max(np.abs(op.apply(eb) - ref)) < 1e-12 * np.abs(ref).max()
+    assert np.allclose(op.diagonal_w, np.diag(w), rtol=1e-12)
+    f = circulant_closure(circulant_exchange_areas(m), m.area_m2.reshape(rows, cols)[:, 0])
+    assert np.max(np.abs(f.sum(axis=(1, 2)) - 1.0)) < 1e-12
