@@ -140,7 +140,11 @@ class ClimbReference:
         tau = t_s - self.t_switch_s
         if tau < 0.0:
             tau = 0.0
-        x = _exp(-self.a * tau)
+        at = self.a * tau
+        if at > 40.0:  # e^-40 < 1e-17: the transition is over (saves the exp every tick)
+            self.r, self.rdot = self.v_to, 0.0
+            return
+        x = _exp(-at)
         dv = self.v_to - self.v_from
         self.r = self.v_from + dv * (1.0 - x) * (1.0 - x)
         self.rdot = dv * 2.0 * (1.0 - x) * self.a * x
@@ -159,7 +163,9 @@ class DpReference:
 
     def eq34(self, t_s: float) -> float:
         t = t_s if t_s > 0.0 else 0.0
-        return self.final_pa + 50.0 * math.exp(-0.05 * t) + 100.0 * math.exp(-0.01 * t)
+        if t > 4000.0:  # both transients below 1e-15 Pa
+            return self.final_pa
+        return self.final_pa + 50.0 * _exp(-0.05 * t) + 100.0 * _exp(-0.01 * t)
 
     def command(self, t_since_takeoff_s: float, target_pa: float, tau_s: float) -> None:
         current = self.r
@@ -170,7 +176,12 @@ class DpReference:
     def update(self, t_since_takeoff_s: float) -> float:
         base = self.target_pa if self.target_pa > 0 else self.eq34(t_since_takeoff_s)
         if self.offset0_pa != 0.0:
-            self.r = base + self.offset0_pa * math.exp(-(t_since_takeoff_s - self.t_cmd_s) / self.tau_s)
+            k = (t_since_takeoff_s - self.t_cmd_s) / self.tau_s
+            if k > 40.0:
+                self.offset0_pa = 0.0  # transition over
+                self.r = base
+                return base
+            self.r = base + self.offset0_pa * _exp(-k)
         else:
             self.r = base
         return self.r

@@ -39,6 +39,8 @@ class FlightRecorder:
         self.m_air_takeoff: float | None = None
         self.temps: dict[str, tuple | None] = {name: None for _, name in ALTITUDES}
         self._next_alt = 0
+        self._next_alt_m = ALTITUDES[0][0]
+        self._band = (0.0, 0.0)
 
     def update(self, period_s: float) -> None:
         v = self.v
@@ -47,16 +49,20 @@ class FlightRecorder:
             return
         if self.m_air_takeoff is None:
             self.m_air_takeoff = v.est.m_air_kg
-        p = v.alarms
+            self._band = (v.alarms.band_lo, v.alarms.band_hi)
         dp = v.s_dp
-        if not p.band_lo <= dp <= p.band_hi:
+        lo, hi = self._band
+        if dp < lo or dp > hi:
             self.out_of_band_s += period_s
-        if v.thrust_n > self.thrust_max:
-            self.thrust_max = v.thrust_n
-        if self._next_alt < len(ALTITUDES) and v.s_alt >= ALTITUDES[self._next_alt][0]:
+        thrust = v.thrust_n
+        if thrust > self.thrust_max:
+            self.thrust_max = thrust
+        alt = v.s_alt
+        if alt >= self._next_alt_m:
             self.temps[ALTITUDES[self._next_alt][1]] = (v.s_t_air, v.s_t_he, v.s_t_atm)
             self._next_alt += 1
-        if v.sim_time_s - t0 >= SETTLE_S:
+            self._next_alt_m = ALTITUDES[self._next_alt][0] if self._next_alt < len(ALTITUDES) else math.inf
+        if v.s_time_us * 1e-6 - t0 >= SETTLE_S:
             if dp < self.dp_min:
                 self.dp_min = dp
             if dp > self.dp_max:
@@ -65,8 +71,10 @@ class FlightRecorder:
                 e = v.s_climb - v.r_v
                 self.e2_sum += e * e
                 self.e_n += 1
-                if abs(e) > self.e_max:
-                    self.e_max = abs(e)
+                if e < 0.0:
+                    e = -e
+                if e > self.e_max:
+                    self.e_max = e
 
     def summary(self, wall_s: float, sim_s: float, loop_overruns: int) -> dict:
         v = self.v

@@ -71,6 +71,7 @@ class HilBridge:
         self._hb = mavlink.MAVLink_heartbeat_message
         self._last_frame: list = []
         self._empty_flag = mavlink.ENVELOPE_SENSOR_FLAGS_BALLONET_EMPTY
+        self._write = getattr(link, "_write", None)  # byte links: one write per frame (see _send_frame)
 
     def start(self) -> None:
         """Send frame 0 (after the firmware has spoken)."""
@@ -118,10 +119,11 @@ class HilBridge:
     def _send_frame(self, msgs) -> None:
         """One write per frame on byte links (one datagram, one wake-up of the firmware); objects in-process."""
         link = self.link
-        write = getattr(link, "_write", None)
+        write = self._write
         if write is None:
+            send = link.send
             for m in msgs:
-                link.send(m)
+                send(m)
             return
         mav = link.mav
         bufs = [m.pack(mav) for m in msgs]
