@@ -270,6 +270,9 @@ class Sitl:
                 continue
             for g in self.ground:
                 g.service(self.clock.now_us)
+            if now - last_rx > 0.5 and now - last_hb >= 0.5:
+                hil.send_heartbeat()  # a restarted plant learns its peer again (its frame 0 reads as a reset)
+                last_hb = now
             if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
                 self.vehicle.set_sensor_timeout(True)
             if now - last_rx > cfg.hil_timeout_s:

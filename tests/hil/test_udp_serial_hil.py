@@ -97,3 +97,29 @@ def test_plant_hil_bad_input_exits_2(tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.strip().count("\n") == 0, r.stderr
+
+
+def test_plant_restart_is_detected_as_reset(tmp_path, plant_proc):
+    """The first plant stops after 10 s; a new one on the same port starts at frame 0: a reset, and the flight goes on."""
+    import subprocess
+    import sys
+
+    from _hilutil import env
+
+    port_file = tmp_path / "port"
+    first = plant_proc("udpin:127.0.0.1:0", "--port-file", str(port_file), "--duration-s", "10")
+    port = wait_for_file(port_file, first)
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--hil",
+           f"udpout:127.0.0.1:{port}", "--lockstep", "--max-sim-s", "30", "--hil-timeout-s", "30"]
+    fw = subprocess.Popen(cmd, cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert first.wait(timeout=120) == 0, first.stderr.read()
+        second = plant_proc(f"udpin:127.0.0.1:{port}")
+        out, err = fw.communicate(timeout=300)
+        assert fw.returncode == 0, err
+        assert "resets 1" in err and "plant reset" in err
+        assert second.wait(timeout=30) == 0
+    finally:
+        if fw.poll() is None:
+            fw.kill()
+            fw.wait()
