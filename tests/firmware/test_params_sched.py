@@ -3,7 +3,7 @@
 import pytest
 
 from firmware_sim.clock import LockstepClock, WallClock
-from firmware_sim.params import PARAM_DEFS, ParamDef, ParamTable, default_table
+from firmware_sim.params import PARAM_DEFS, ParamDef, default_table
 from firmware_sim.scheduler import Scheduler
 
 
