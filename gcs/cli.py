@@ -90,9 +90,9 @@ def _propeller(a) -> PropellerModel:
     return PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit)
 
 
-def make_logger(a, default_save: Path | None):
+def make_logger(a, default_save: Path | None, *, always_save: bool = False):
     mode, target = parse_rerun_option(a.rerun, default_save)
-    rec = open_recording(mode, target)
+    rec = open_recording(mode, target, also_save=default_save if always_save else None)
     if rec is None:
         return None
     return TelemetryLogger(rec, hull_geometry=_geometry(a), propeller=_propeller(a), film_range_k=tuple(a.film_range))

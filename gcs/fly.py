@@ -151,7 +151,7 @@ def fly(a) -> int:
     t_start = clock.monotonic_s()
     try:
         s.start_tlog(out / "flight.tlog")
-        logger = make_logger(a, out / "flight.rrd")
+        logger = make_logger(a, out / "flight.rrd", always_save=True)
         if logger is not None:
             s.attach_rerun(logger)
         client.tick_listeners.append(progress.tick)

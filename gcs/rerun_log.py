@@ -45,12 +45,28 @@ class RerunError(ValueError):
     """Bad --rerun option; one line."""
 
 
-def open_recording(mode: str, target: str | None = None, *, recording_id: str | None = None) -> rr.RecordingStream | None:
-    """``spawn | connect URL | serve | save FILE.rrd | off`` -> a RecordingStream (None for off)."""
+def open_recording(
+    mode: str, target: str | None = None, *, recording_id: str | None = None, also_save: Path | None = None
+) -> rr.RecordingStream | None:
+    """``spawn | connect URL | serve | save FILE.rrd | off`` -> a RecordingStream (None for off).
+
+    ``also_save``: with spawn/connect/serve, also write this .rrd (``fly`` always leaves DIR/flight.rrd).
+    """
     if mode == "off":
         return None
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
     bp = default_blueprint()
+    if also_save is not None and mode in ("spawn", "connect", "serve"):
+        Path(also_save).parent.mkdir(parents=True, exist_ok=True)
+        if mode == "spawn":
+            rec.spawn(connect=False, default_blueprint=bp)
+            live = rr.GrpcSink()
+        elif mode == "connect":
+            live = rr.GrpcSink(target) if target else rr.GrpcSink()
+        else:
+            live = rr.GrpcServerSink()
+        rec.set_sinks(live, rr.FileSink(str(also_save)), default_blueprint=bp)
+        return rec
     if mode == "save":
         if not target:
             raise RerunError("--rerun save needs a FILE.rrd")
