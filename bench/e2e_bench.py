@@ -24,18 +24,23 @@ def main() -> int:
     ap.add_argument("--no-rerun", action="store_true", help="fly without Rerun logging (for comparison)")
     ap.add_argument("--keep", type=Path, help="output folder to keep (default: a temporary one)")
     ap.add_argument("--profile", default="paper")
+    ap.add_argument("--stream", action="append", default=[], metavar="MESSAGE=HZ",
+                    help="passed to fly: change another stream's rate (e.g. VFR_HUD=0)")
     a = ap.parse_args()
     out = a.keep or Path(tempfile.mkdtemp(prefix="e2e-bench-"))
     argv = ["fly", "--out", str(out), "--no-progress", "--profile", a.profile]
     if a.no_rerun:
         argv += ["--rerun", "off"]
+    for spec in a.stream:
+        argv += ["--stream", spec]
     rc = gcs_main(argv)
     s = json.loads((out / "fly.json").read_text())
     link = s["live_link"]
     wall = s["wall_s"]
     print()
     print("e2e bench: airship-gcs fly (SITL child, UDP lockstep, 10 Hz ENVELOPE_STATUS, "
-          f"Rerun {'off' if a.no_rerun else 'save .rrd'})")
+          f"Rerun {'off' if a.no_rerun else 'save .rrd'}"
+          + (f", streams {' '.join(a.stream)}" if a.stream else "") + ")")
     print(f"  flight result        {'OK' if s['ok'] else 'FAILED'} (exit {rc})" + "".join(f"\n    - {f}" for f in s["failures"]))
     print(f"  simulated            {s['sim_s']:.0f} s ({s['sim_s'] / 3600:.2f} h), ceiling after {(s['time_to_ceiling_s'] or 0) / 3600:.2f} h")
     print(f"  wall (flight)        {wall:.1f} s   target < 60 s  {'PASS' if wall < 60 else 'MISS'}")

@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--profile", default="paper", help="ascent profile: TOML/CSV file or built-in name (default paper)")
     f.add_argument("--out", type=Path, default=Path("flight-out"), help="output folder")
     f.add_argument("--envelope-rate", type=float, default=10.0, help="ENVELOPE_STATUS rate (Hz, sim time)")
+    f.add_argument("--stream", action="append", default=[], metavar="MESSAGE=HZ",
+                   help="also set this message's rate before the flight (repeatable; 0 = off, -1 = default)")
     f.add_argument("--timeout", type=float, default=900.0, help="wall-clock limit for the flight (s)")
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     f.add_argument("--no-report", action="store_true", help="skip DIR/report/")

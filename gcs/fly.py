@@ -214,8 +214,15 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
         if c.clock.monotonic_s() > deadline_hb:
             return "no heartbeat from the SITL within 60 s"
         c.pump(0.05)
+    streams = []
+    for spec in getattr(a, "stream", []):
+        name, sep, hz = spec.partition("=")
+        if not sep:
+            return f"--stream {spec!r}: expected MESSAGE=HZ"
+        streams.append(f"interval {name} {hz}")
     lines = [
         f"interval ENVELOPE_STATUS {a.envelope_rate:g}",
+        *streams,
         "wait dp>0 timeout=30",  # sensors are flowing
         f"mission upload {shlex.quote(str(a.profile))}",
     ]
