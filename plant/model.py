@@ -8,6 +8,10 @@ membrane subsystem holds constant over a thermal step, so that
     Q_He  = uat_he  - ua_he  T_He  - ua_dia (T_He - T_air).
 P_in follows from the ideal-gas law (eq 31 integrated, plant.gas).
 
+Ground: at the launch-site altitude the field carries the hull (normal force
+cancels a downward net force), so a moored or heavy airship rests instead of
+sinking through the ground; plant.Plant clamps h >= ground after each step.
+
 Empty ballonet: below ``m_air_floor_kg`` the valve flow and the air's heat
 inputs are scaled by m_air / m_air_floor (the wetted area vanishes with the
 air), so m_air stays positive and T_air stays finite; the plant reports it.
@@ -37,6 +41,7 @@ class FastParams:
     valve_cd: float
     g_mps2: float
     m_air_floor_kg: float
+    ground_m: float = 0.0  # launch-site altitude: the ground carries the hull (moored before takeoff)
 
 
 def fast_terms(t: float, x: tuple, u: tuple, p: FastParams) -> tuple:
@@ -79,6 +84,8 @@ def fast_terms(t: float, x: tuple, u: tuple, p: FastParams) -> tuple:
     cd = drag_coefficient(rho * av * p.length_m / mu)
     drag = 0.5 * rho * v * av * p.ref_area_m2 * cd  # eq 21
     accel = (buoy - drag + thrust) / mass  # eq 23
+    if h <= p.ground_m and v <= 0.0 and accel < 0.0:
+        accel = 0.0  # ground reaction: a heavier-than-air airship rests on the field until it can lift
     return (v, accel, mdot, ta_dot, th_dot, p_atm, t_atm, rho, p_in, v_air, mdot, buoy, drag)
 
 

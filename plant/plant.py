@@ -48,7 +48,8 @@ class Plant:
             length_m=sc.hull.length_m, m_he_kg=sc.helium_kg, m_s_kg=sc.masses.structure_kg,
             r_air=g.r_air_jkgk, r_he=g.r_he_jkgk, cp_air=g.cp_air_jkgk, cp_he=g.cp_he_jkgk,
             valve_area_m2=sc.valve.area_m2, valve_cd=sc.valve.flow_coefficient,
-            g_mps2=sc.dynamics.gravity_mps2, m_air_floor_kg=1e-3 * sc.air_initial_kg)
+            g_mps2=sc.dynamics.gravity_mps2, m_air_floor_kg=1e-3 * sc.air_initial_kg,
+            ground_m=sc.initial.altitude_m)
         t_gas = sc.initial.t_atm_k + sc.initial.gas_superheat_k
         self._t = 0.0
         self._x = (sc.initial.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas)
@@ -160,6 +161,8 @@ class Plant:
         x = self._x
         u = self._u_held or self._u()
         x1 = self._x = heun_step(fast_terms, self._t, x, u, self._p, dt)
+        if x1[0] < self._p.ground_m:  # touched down: the field stops the hull
+            x1 = self._x = (self._p.ground_m, 0.0, x1[2], x1[3], x1[4])
         # Trapezoidal time-average of the gas temperatures for the film's inside terms.
         h = 0.5 * dt
         self._acc_dt += dt

@@ -171,3 +171,18 @@ def test_paper_scenario_runs_with_paper_atmosphere():
     s = p.state
     assert s.altitude_m > 10.0 and s.dp_pa > 0.0
     assert s.t_atm_k == pytest.approx(288.15 - 0.0065 * s.altitude_m)
+
+
+def test_ground_carries_a_heavy_airship_until_thrust_lifts_it():
+    """issue #2 (found by the issue #4 interop run): before takeoff the hull rests on the field, it does not sink."""
+    from plant import ActuatorInput, Plant, load_scenario
+
+    p = Plant(load_scenario())
+    for _ in range(300):
+        p.step(0.1, ActuatorInput(valve_opening=0.0, thrust_n=0.0))
+    s = p.state
+    assert s.buoyancy_n < 0.0  # heavier than air: only the ground holds it
+    assert s.altitude_m == p.scenario.initial.altitude_m and s.climb_mps == 0.0
+    for _ in range(300):
+        p.step(0.1, ActuatorInput(valve_opening=0.0, thrust_n=1000.0))
+    assert p.state.altitude_m > 10.0 and p.state.climb_mps > 0.0
