@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from gcs.linkstats import SequenceTracker
+from gcs.linkstats import SequenceTracker, TimeGapTracker
 from gcs.telemetry import TelemetryState
 from mavlink_dialect import mavlink
 
@@ -91,6 +91,8 @@ class VehicleClient:
         self.command_timeout_s = command_timeout_s
         self.retries = retries
         self.seq = SequenceTracker()
+        #: Missing ENVELOPE_STATUS by timestamp (catches bursts that 8-bit sequence gaps undercount).
+        self.envelope_gaps = TimeGapTracker()
         self.telemetry = TelemetryState()
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
         #: fn(msg) for every received message (tlog/Rerun/console printing).
@@ -110,7 +112,9 @@ class VehicleClient:
             seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq)
             tel_update(m)
             t = m.get_type()
-            if t == "HEARTBEAT":
+            if t == "ENVELOPE_STATUS":
+                self.envelope_gaps.update(m.time_boot_ms)
+            elif t == "HEARTBEAT":
                 self._on_heartbeat(m)
             elif t == "STATUSTEXT":
                 self.statustexts.append((m.severity, m.text))

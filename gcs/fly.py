@@ -185,7 +185,9 @@ def fly(a) -> int:
         summary = write_report(out / "flight.tlog", out / "report", ceiling_m=profile.ceiling_m, flight=fd)
     sim_s = float(fd.t_s[-1]) if len(fd) else 0.0
     summary.update(wall_s=wall_s, sim_s=sim_s, real_time_factor=sim_s / wall_s if wall_s > 0 else None,
-                   live_link=client.seq.report(), sitl_exit_code=rc_sitl,
+                   live_link={**client.seq.report(), "envelope_missing": client.envelope_gaps.missing,
+                              "envelope_gaps": client.envelope_gaps.gaps},
+                   sitl_exit_code=rc_sitl,
                    report_wall_s=clock.monotonic_s() - t_post,
                    cpu_s={"gcs": cpu_gcs.ru_utime + cpu_gcs.ru_stime, "sitl": cpu_sitl.ru_utime + cpu_sitl.ru_stime},
                    files_bytes={p.name: p.stat().st_size for p in (out / "flight.tlog", out / "flight.rrd") if p.exists()},
@@ -194,9 +196,10 @@ def fly(a) -> int:
         summary["ok"] = False
         summary["failures"] = [failure] + summary.get("failures", [])
     (out / "fly.json").write_text(json.dumps(summary, indent=2, default=float))
-    lost = client.seq.lost
+    lost = client.seq.lost + client.envelope_gaps.missing
     print(f"flight {'OK' if summary['ok'] else 'FAILED'}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
-          f"(RTF {summary['real_time_factor'] or 0:.0f}); telemetry received {client.seq.received}, lost {lost}")
+          f"(RTF {summary['real_time_factor'] or 0:.0f}); telemetry received {client.seq.received}, lost {client.seq.lost} "
+          f"(sequence gaps), {client.envelope_gaps.missing} ENVELOPE_STATUS missing (time gaps)")
     for f in summary.get("failures", []):
         print(f"  - {f}")
     if lost:

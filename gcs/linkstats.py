@@ -80,3 +80,29 @@ class SequenceTracker:
                 for k, s in sorted(self.senders.items())
             },
         }
+
+
+class TimeGapTracker:
+    """Missing messages of one periodic stream, from its timestamps.
+
+    8-bit sequence numbers undercount a burst of lost frames by multiples of 256; a
+    stream with a timestamp (ENVELOPE_STATUS.time_boot_ms) shows the size of any gap.
+    The period is learnt as the smallest step seen.
+    """
+
+    def __init__(self):
+        self.last_ms = -1
+        self.period_ms = 0
+        self.missing = 0
+        self.gaps = 0
+
+    def update(self, t_ms: int) -> None:
+        if self.last_ms >= 0:
+            dt = t_ms - self.last_ms
+            if dt > 0:
+                if self.period_ms == 0 or dt < self.period_ms:
+                    self.period_ms = dt
+                elif dt * 2 > 3 * self.period_ms:
+                    self.missing += round(dt / self.period_ms) - 1
+                    self.gaps += 1
+        self.last_ms = t_ms

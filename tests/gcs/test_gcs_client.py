@@ -145,3 +145,14 @@ def test_no_loss_on_healthy_link(client, make_vehicle):
     client.wait_message(lambda m: False, 1.0)
     assert client.seq.received > 100
     assert client.seq.lost == 0
+
+
+def test_time_gaps_catch_bursts_sequence_numbers_miss():
+    from gcs.linkstats import TimeGapTracker
+
+    g = TimeGapTracker()
+    for t in [0, 500, 1000, 1100, 1200, 1300]:  # 2 Hz, then 10 Hz
+        g.update(t)
+    assert g.missing == 0 and g.period_ms == 100
+    g.update(1300 + 100 * 257)  # 256 lost: invisible to 8-bit sequence numbers
+    assert g.missing == 256 and g.gaps == 1

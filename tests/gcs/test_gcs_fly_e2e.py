@@ -45,6 +45,7 @@ def test_fly_succeeds(flight):
     assert summary["sitl_exit_code"] == 0
     assert summary["time_to_ceiling_s"] < 8 * 3600
     assert summary["live_link"]["lost"] == 0, "telemetry lost at full lockstep speed"
+    assert summary["live_link"]["envelope_missing"] == 0
 
 
 def test_tlog_has_the_whole_flight(flight):
