@@ -31,8 +31,10 @@ class FlightData:
         return len(self.es["t_s"])
 
 
-def _columns(rows: list) -> dict[str, np.ndarray]:
+def _columns(rows: list, chunks: tuple = ()) -> dict[str, np.ndarray]:
     a = np.asarray(rows, dtype=np.float64).reshape(-1, len(_ES))
+    if chunks:
+        a = np.concatenate([*chunks, a])
     es = {f: a[:, i] for i, f in enumerate(_ES)}
     es["t_s"] = es["time_boot_ms"] * 1e-3
     # The stream may carry a few duplicates or out-of-order rows; keep it sorted in time.
@@ -46,6 +48,7 @@ class FlightRecorder:
     def __init__(self, seq: SequenceTracker):
         self.seq = seq
         self.rows: list[tuple] = []
+        self._chunks: list[np.ndarray] = []  # compacted rows: ~8x less memory than tuples of floats
         self.texts: list[tuple[float, int, str]] = []
         self.maps: list[tuple[float, np.ndarray]] = []
         self.frames = 0
@@ -57,6 +60,9 @@ class FlightRecorder:
         if t == "ENVELOPE_STATUS":
             vals = m.__dict__.get("_values")  # set by gcs.fastlink, in _ES order
             self.rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
+            if len(self.rows) >= 8192:
+                self._chunks.append(np.asarray(self.rows, dtype=np.float64))
+                self.rows = []
             self._last_t = m.time_boot_ms * 1e-3
         elif t == "STATUSTEXT":
             self.texts.append((self._last_t, m.severity, m.text))
@@ -65,7 +71,7 @@ class FlightRecorder:
             self.maps.append((m.time_boot_ms * 1e-3, a))
 
     def flight(self) -> FlightData:
-        return FlightData(_columns(self.rows), self.texts, self.maps, self.seq, self.frames)
+        return FlightData(_columns(self.rows, tuple(self._chunks)), self.texts, self.maps, self.seq, self.frames)
 
 
 def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:

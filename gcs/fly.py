@@ -105,7 +105,9 @@ class _Progress:
         if tel.phase_name in ("ASCENT", "DECELERATION", "HOLD") and math.isnan(self._t0):
             self._t0 = t
         if not math.isnan(self._t0):
-            self.bar.n = min(int(t - self._t0), self.bar.total)
+            self.bar.n = int(t - self._t0)
+            if self.bar.n > self.bar.total:  # the estimate was short (deceleration, settling)
+                self.bar.total = self.bar.n
         self.bar.set_postfix_str(f"{tel.phase_name} {tel.get('altitude'):.0f} m dP {tel.get('dp'):.0f} Pa "
                                  f"lost {self.client.seq.lost}", refresh=False)
         self.bar.refresh()

@@ -106,3 +106,15 @@ def test_tlog_flushes_within_a_second(tmp_path):
     assert [m.custom_mode for _, m in recs] == list(range(10))
     assert recs[0][0] == 1_700_000_000_000_000
     w.close()
+
+
+def test_flight_recorder_compacts_rows():
+    from gcs.flightdata import FlightRecorder
+    from gcs.linkstats import SequenceTracker
+
+    r = FlightRecorder(SequenceTracker())
+    for i in range(20000):
+        r.on_message(mavlink.MAVLink_envelope_status_message(i * 100, *([1.0] * 16), float(i), 0, 2))
+    fd = r.flight()
+    assert len(fd) == 20000 and len(r._chunks) == 2
+    assert np.array_equal(fd.es["altitude_m"], np.arange(20000.0)) and fd.t_s[-1] == 1999.9
