@@ -49,6 +49,7 @@ BAND_PATHS = {
     "/envelope/band/target_max": 420.0,
 }
 HULL_PATH = "/hull/mesh"
+FILM_MAP_PATH = "/hull/film_map_k"
 EVENTS_PATH = "/events"
 LINK_PATHS = ("/link/quality", "/link/lost")
 
@@ -84,10 +85,11 @@ def default_blueprint() -> rrb.Blueprint:
     thrust = rrb.Vertical(views["fig13"], views["fig14"], name="Thrust & power")
     thermal = rrb.Vertical(views["fig15"], views["fig16"], name="Temperatures")
     side = rrb.Vertical(
-        rrb.Spatial3DView(name="Hull film temperature", origin="/hull"),
+        rrb.Spatial3DView(name="Hull film temperature", origin="/hull", contents=[HULL_PATH]),
+        rrb.TensorView(name="Film temperature map (K)", origin=FILM_MAP_PATH),
         rrb.TextLogView(name="Events", origin=EVENTS_PATH),
         _ts("Link quality", LINK_PATHS),
-        row_shares=[3, 1, 1],
+        row_shares=[3, 1, 1, 1],
     )
     main = rrb.Tabs(flight, pressure, mass, thrust, thermal, name="Paper figures 6-16")
     return rrb.Blueprint(

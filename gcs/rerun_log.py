@@ -20,6 +20,7 @@ from gcs.blueprint import (
     BAND_PATHS,
     ENVELOPE_PATHS,
     EVENTS_PATH,
+    FILM_MAP_PATH,
     HULL_PATH,
     TIMELINE,
     default_blueprint,
@@ -239,7 +240,7 @@ class TelemetryLogger:
         self.rec.set_time(TIMELINE, duration=m.time_boot_ms * 1e-3)
         lo, hi = self.film_range_k
         self.rec.log(HULL_PATH, rr.Mesh3D.from_fields(vertex_colors=hullmod.vertex_colors(self._mesh, map_k, lo, hi)))
-        self.rec.log("/hull/film_map_k", rr.Tensor(map_k.astype(np.float32), dim_names=("row", "col")))
+        self.rec.log(FILM_MAP_PATH, rr.Tensor(map_k.astype(np.float32), dim_names=("row", "col")))
 
     def close(self) -> None:
         self.flush()

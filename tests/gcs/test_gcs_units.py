@@ -118,3 +118,24 @@ def test_flight_recorder_compacts_rows():
     fd = r.flight()
     assert len(fd) == 20000 and len(r._chunks) == 2
     assert np.array_equal(fd.es["altitude_m"], np.arange(20000.0)) and fd.t_s[-1] == 1999.9
+
+
+def test_tlog_readable_by_mavlogdump(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    clock = _Clock()
+    w = TlogWriter(tmp_path / "d.tlog", clock)
+    mav = mavlink.MAVLink(None, 1, 1)
+    for i in range(5):
+        w.record(mavlink.MAVLink_envelope_status_message(i * 100, *([350.0] * 16), 1000.0 + i, 0, 2).pack(mav))
+    w.close()
+    tool = Path(sys.executable).with_name("mavlogdump.py")
+    code = ("import sys, runpy, mavlink_dialect; sys.argv = ['mavlogdump.py', '--dialect', 'airship', sys.argv[1]]; "
+            f"runpy.run_path({str(tool)!r}, run_name='__main__')")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "d.tlog")], capture_output=True, text=True,
+                       timeout=60, env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2])))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("ENVELOPE_STATUS") == 5 and "altitude_m : 1004.0" in r.stdout
