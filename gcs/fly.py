@@ -206,6 +206,8 @@ def fly(a) -> int:
         print(f"  - {f}")
     if lost:
         print(f"  warning: {lost} telemetry frames lost (sequence gaps)")
+    if rc_sitl == 2 and client.seq.received == 0:
+        return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
     return 0 if summary["ok"] else 1
 
 

@@ -51,3 +51,8 @@ def test_summary_checks():
     assert summarize(_flight(dp, alt, phase), ceiling_m=20000)["ok"]
     low = summarize(_flight(np.full(n, 380.0), alt * 0.5, np.full(n, mavlink.AIRSHIP_PHASE_ASCENT)), ceiling_m=20000)
     assert not low["ok"] and "not reached" in low["failures"][0]
+
+
+def test_fly_bad_scenario_exits_2(tmp_path, capsys):
+    assert main(["fly", "--out", str(tmp_path), "--no-progress", "--scenario", str(tmp_path / "none.toml")]) == 2
+    assert "SITL exited with code 2" in capsys.readouterr().out
