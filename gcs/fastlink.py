@@ -20,6 +20,7 @@ from mavlink_dialect import mavlink
 
 log = logging.getLogger(__name__)
 SLOW = object()
+_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # None when pymavlink fell back to its pure-Python CRC
 
 
 class FastDecoder:
@@ -37,7 +38,7 @@ class FastDecoder:
                 "_link_id": None, "_instances": None,
             }
             getter = operator.itemgetter(*cls.orders) if len(cls.orders) > 1 else (lambda t, o=cls.orders[0]: (t[o],))
-            self.specs[msgid] = (cls, cls.crc_extra, cls.unpacker, cls.unpacker.size, getter, tuple(cls.fieldnames), base)
+            self.specs[msgid] = (cls, bytes((cls.crc_extra,)), cls.unpacker, cls.unpacker.size, getter, tuple(cls.fieldnames), base)
 
     def decode(self, buf: bytes):
         n = len(buf)
@@ -50,10 +51,14 @@ class FastDecoder:
         spec = self.specs.get(msgid)
         if spec is None:
             return SLOW
-        cls, crc_extra, unpacker, size, getter, names, base = spec
-        crc = mavlink.x25crc(buf[1 : 10 + mlen])
-        crc.accumulate(bytes((crc_extra,)))
-        if crc.crc != buf[10 + mlen] | (buf[11 + mlen] << 8):
+        cls, extra, unpacker, size, getter, names, base = spec
+        if _mcrf4xx is not None:  # fastcrc, as pymavlink itself uses when installed
+            crc = _mcrf4xx(extra, _mcrf4xx(buf[1 : 10 + mlen], 0xFFFF))
+        else:
+            x = mavlink.x25crc(buf[1 : 10 + mlen])
+            x.accumulate(extra)
+            crc = x.crc
+        if crc != buf[10 + mlen] | (buf[11 + mlen] << 8):
             return None  # corrupt frame
         payload = buf[10 : 10 + mlen]
         if mlen < size:
@@ -64,7 +69,7 @@ class FastDecoder:
         d["_values"] = values  # field values in fieldnames order, for listeners that batch rows
         d["_msgbuf"] = bytearray(buf)
         d["_payload"] = payload
-        d["_crc"] = crc.crc
+        d["_crc"] = crc
         d["_header"] = mavlink.MAVLink_header(msgid, 0, buf[3], mlen, buf[4], buf[5], buf[6])
         m = cls.__new__(cls)
         m.__dict__ = d
