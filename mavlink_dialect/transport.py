@@ -183,13 +183,20 @@ class InprocLink:
         self.inbox: collections.deque = collections.deque()
         self.peer: InprocLink | None = None
         self.on_bytes = None
+        self._headers: dict[type, object] = {}
 
     def send(self, msg) -> None:
         if self.peer is not None:
-            # Stamp the header as a real link would, so get_srcSystem() works on the far side.
-            msg._header = mavlink.MAVLink_header(
-                msg.id, srcSystem=self.mav.srcSystem, srcComponent=self.mav.srcComponent
-            )
+            # Stamp the header as a real link would, so get_srcSystem()/get_msgId() work on the far
+            # side. The id comes from the class: HIL_SENSOR and HIL_GPS have a field named `id` that
+            # shadows it on the instance. Headers are immutable once built, so one per type is shared.
+            cls = type(msg)
+            header = self._headers.get(cls)
+            if header is None:
+                header = self._headers[cls] = mavlink.MAVLink_header(
+                    cls.id, srcSystem=self.mav.srcSystem, srcComponent=self.mav.srcComponent
+                )
+            msg._header = header
             self.peer.inbox.append(msg)
 
     def recv(self, timeout_s: float = 0.0) -> list:

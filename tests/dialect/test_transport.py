@@ -1,0 +1,60 @@
+"""Transports picked by URL: in-process, UDP, serial (issue #3, the plant<->firmware boundary)."""
+
+import os
+import time
+
+import pytest
+
+from mavlink_dialect.transport import InprocHub, LinkError, open_link, mavlink
+
+
+def _hil_sensor():
+    return mavlink.MAVLink_hil_sensor_message(
+        1000, 0, 0, -9.8, 0, 0, 0, 0, 0, 0, 1013.25, 5.0, 0.0, 15.0, 0x1FFF, id=3
+    )
+
+
+def test_inproc_keeps_message_id_and_source_even_when_a_field_is_named_id():
+    hub = InprocHub()
+    a = open_link("inproc:hil", hub=hub, source_system=7, source_component=9)
+    b = open_link("inproc:hil", hub=hub)
+    a.send(_hil_sensor())
+    (msg,) = b.recv()
+    assert msg.get_msgId() == mavlink.MAVLINK_MSG_ID_HIL_SENSOR and msg.id == 3
+    assert (msg.get_srcSystem(), msg.get_srcComponent()) == (7, 9)
+
+
+def test_udp_pair_on_ephemeral_port_round_trip():
+    server = open_link("udpin:127.0.0.1:0", source_system=1)
+    client = open_link(f"udpout:127.0.0.1:{server.address[1]}", source_system=255)
+    try:
+        client.send(_hil_sensor())
+        got = server.recv(timeout_s=1.0)
+        assert [m.get_type() for m in got] == ["HIL_SENSOR"] and got[0].diff_pressure == pytest.approx(5.0)
+        server.send(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))  # udpin answers who spoke
+        assert client.recv(timeout_s=1.0)[0].get_srcSystem() == 1
+    finally:
+        server.close()
+        client.close()
+
+
+def test_serial_over_a_pty_parses_frames_and_skips_garbage():
+    master, slave = os.openpty()
+    link = open_link(f"serial:{os.ttyname(slave)}:115200")
+    try:
+        os.write(master, b"\x00garbage" + _hil_sensor().pack(mavlink.MAVLink(None, 2, 1)))
+        deadline, got = time.monotonic() + 2.0, []
+        while not got and time.monotonic() < deadline:
+            got = link.recv(timeout_s=0.1)
+        assert got and got[0].get_type() == "HIL_SENSOR"
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)
+
+
+@pytest.mark.parametrize("url", ["tcp:127.0.0.1:5760", "udpin:127.0.0.1", "udpout:host:notaport", "serial:", "nonsense"])
+def test_bad_urls_raise_one_line_link_error(url):
+    with pytest.raises(LinkError) as err:
+        open_link(url)
+    assert "\n" not in str(err.value)
