@@ -20,21 +20,31 @@ from mavlink_dialect import mavlink  # noqa: E402
 
 
 def frames_for_second(mav, t_s: float, env_hz: int) -> list[bytes]:
+    pack = _packer(mav)
     out = []
     for k in range(env_hz):
         t = t_s + k / env_hz
         ms = int(t * 1000)
-        out.append(mavlink.MAVLink_envelope_status_message(
+        out.append(pack(mavlink.MAVLink_envelope_status_message(
             ms, 380.0, 380.0, 50000.0, 49620.0, 250.0, 251.0, 252.0, 240.0, 250.0, 260.0, 500.0, -0.01,
-            0.2, 100.0, 1.0, 1.0, t, 0, 2).pack(mav))
+            0.2, 100.0, 1.0, 1.0, t, 0, 2)))
         if k % (env_hz // 2 or 1) == 0:
-            out.append(mavlink.MAVLink_global_position_int_message(ms, 0, 0, int(t * 1000), int(t * 1000), 0, 0, -100, 0).pack(mav))
-            out.append(mavlink.MAVLink_vfr_hud_message(0, 0, 0, 0, t, 1.0).pack(mav))
-            out.append(mavlink.MAVLink_scaled_pressure_message(ms, 496.2, 3.8, -21000, 0).pack(mav))
-            out.append(mavlink.MAVLink_altitude_message(ms * 1000, t, t, t, t, t, t).pack(mav))
-    out.append(mavlink.MAVLink_heartbeat_message(34, 0, 129, 2, 4, 3).pack(mav))
-    out.append(mavlink.MAVLink_sys_status_message(0, 0, 0, 100, 0, 0, -1, 0, 0, 0, 0, 0, 0).pack(mav))
+            out.append(pack(mavlink.MAVLink_global_position_int_message(ms, 0, 0, int(t * 1000), int(t * 1000), 0, 0, -100, 0)))
+            out.append(pack(mavlink.MAVLink_vfr_hud_message(0, 0, 0, 0, t, 1.0)))
+            out.append(pack(mavlink.MAVLink_scaled_pressure_message(ms, 496.2, 3.8, -21000, 0)))
+            out.append(pack(mavlink.MAVLink_altitude_message(ms * 1000, t, t, t, t, t, t)))
+    out.append(pack(mavlink.MAVLink_heartbeat_message(34, 0, 129, 2, 4, 3)))
+    out.append(pack(mavlink.MAVLink_sys_status_message(0, 0, 0, 100, 0, 0, -1, 0, 0, 0, 0, 0, 0)))
     return [bytes(f) for f in out]
+
+
+def _packer(mav):
+    """msg.pack(mav) uses mav.seq without advancing it; advance it as MAVLink.send() would."""
+    def pack(msg):
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        return buf
+    return pack
 
 
 def main() -> int:

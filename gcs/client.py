@@ -142,10 +142,16 @@ class VehicleClient:
         self.param_count = m.param_count
 
     def send(self, msg) -> None:
+        mav = self.link.mav
+        before = mav.seq
         self.link.send(msg)
+        if mav.seq == before:
+            # mavlink_dialect.transport packs with mav.seq but (unlike pymavlink's MAVLink.send) never
+            # advances it; advance it here so the vehicle can count our gaps. Harmless once it does.
+            mav.seq = (before + 1) % 256
 
     def send_heartbeat(self) -> None:
-        self.link.send(
+        self.send(
             mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
             )

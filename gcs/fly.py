@@ -205,7 +205,10 @@ def fly(a) -> int:
     for f in summary.get("failures", []):
         print(f"  - {f}")
     if lost:
-        print(f"  warning: {lost} telemetry frames lost (sequence gaps)")
+        print(f"  warning: {lost} telemetry frames lost")
+    for sender in client.seq.frozen_senders:
+        print(f"  warning: sender {sender} never advances its MAVLink sequence number, so sequence gaps "
+              "cannot be counted for it; ENVELOPE_STATUS time gaps are counted instead")
     if rc_sitl == 2 and client.seq.received == 0:
         return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
     return 0 if summary["ok"] else 1

@@ -23,6 +23,11 @@ class SenderStats:
         total = self.received + self.lost
         return self.received / total if total else 1.0
 
+    @property
+    def seq_frozen(self) -> bool:
+        """The sender does not advance its sequence numbers: gaps cannot be seen from them."""
+        return self.received > 10 and self.duplicates > 0.9 * (self.received - 1)
+
 
 class SequenceTracker:
     """Counts received/lost frames per (sysid, compid)."""
@@ -64,6 +69,10 @@ class SequenceTracker:
         total = self.received + self.lost
         return self.received / total if total else 1.0
 
+    @property
+    def frozen_senders(self) -> list[str]:
+        return [f"{k[0]}/{k[1]}" for k, s in sorted(self.senders.items()) if s.seq_frozen]
+
     def report(self) -> dict:
         """JSON-able summary: totals plus one entry per sender."""
         return {
@@ -76,6 +85,7 @@ class SequenceTracker:
                     "lost": s.lost,
                     "duplicates": s.duplicates,
                     "quality": s.quality,
+                    "seq_frozen": s.seq_frozen,
                 }
                 for k, s in sorted(self.senders.items())
             },

@@ -54,6 +54,7 @@ class FakeVehicle:
                           "FILM_TEMPERATURE_MAP": 1.0}
         self._next = {k: 0.0 for k in self.intervals}
         self.commands: list = []  # (command, signed) received
+        self.rx_seq: list[int] = []  # sequence numbers of every frame from the GCS
         self.sent = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -75,7 +76,11 @@ class FakeVehicle:
         self.stop()
 
     def _send(self, msg) -> None:
+        mav = self.link.mav
+        before = mav.seq
         self.link.send(msg)
+        if mav.seq == before:  # the transport does not advance it (see gcs.client.VehicleClient.send)
+            mav.seq = (before + 1) % 256
         self.sent += 1
 
     def _run(self) -> None:
@@ -86,8 +91,10 @@ class FakeVehicle:
             now = time.monotonic()
             dt = (now - last) * self.speedup
             last = now
-            self._step(dt)
-            self._streams()
+            n = max(1, int(dt / 0.05) + 1)  # sim substeps <= 50 ms so 10 Hz streams keep their timestamps
+            for _ in range(min(n, 200)):
+                self._step(dt / n)
+                self._streams()
 
     # ---------------------------------------------------------------- physics (trivial)
     def _ceiling(self) -> float:
@@ -155,6 +162,7 @@ class FakeVehicle:
 
     def _handle(self, m) -> None:
         t = m.get_type()
+        self.rx_seq.append(m.get_seq())
         if t == "COMMAND_LONG":
             self.commands.append((m.command, bool(getattr(m, "_signed", False))))
             if self.drop_commands > 0:

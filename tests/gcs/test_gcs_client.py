@@ -144,7 +144,17 @@ def test_no_loss_on_healthy_link(client, make_vehicle):
     client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10)
     client.wait_message(lambda m: False, 1.0)
     assert client.seq.received > 100
-    assert client.seq.lost == 0
+    assert client.seq.lost == 0 and not client.seq.frozen_senders
+    assert client.envelope_gaps.missing == 0
+
+
+def test_gcs_advances_its_sequence_numbers(client, make_vehicle):
+    v = make_vehicle()
+    client.wait_heartbeat(5)
+    for _ in range(5):
+        client.hold()  # denied, but each is one frame
+    seqs = v.rx_seq[-5:]
+    assert len(set(seqs)) == 5 and all((b - a) % 256 == 1 for a, b in zip(seqs, seqs[1:]))
 
 
 def test_time_gaps_catch_bursts_sequence_numbers_miss():
