@@ -19,8 +19,9 @@ NAMES = ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD", "ABORT")
 FLYING = frozenset((ASCENT, DECELERATION, HOLD))
 #: phases in which the FCS commands thrust
 THRUST_ACTIVE = FLYING
-#: phases in which the ECS holds ΔP
-ECS_ACTIVE = frozenset((ARMED, ASCENT, DECELERATION, HOLD, ABORT))
+#: phases in which the ECS holds ΔP: all of them. The envelope is protected whether or not the
+#: thrusters are armed; on the ground in the sun the gas warms and ΔP would otherwise climb past the band.
+ECS_ACTIVE = frozenset((IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT))
 
 TRANSITIONS: dict[int, frozenset[int]] = {
     IDLE: frozenset((ARMED,)),

@@ -335,12 +335,8 @@ class Vehicle:
         elif ph != ASCENT and ph != DECELERATION:
             self.r_v = self.rdot_v = 0.0
         self.r_dp = self.dpref.update(t - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
-        if ph != IDLE:  # phases.ECS_ACTIVE
-            self.valve_opening = self.ecs.step(self.s_dp, self.r_dp, self.s_p_in, self.s_t_air)
-        else:
-            self.valve_opening = 0.0
-            self.ecs.mdot = 0.0
-            self.ecs.saturated = False
+        # phases.ECS_ACTIVE is every phase: the valve protects the envelope also while disarmed.
+        self.valve_opening = self.ecs.step(self.s_dp, self.r_dp, self.s_p_in, self.s_t_air)
         if ph == ASCENT or ph == DECELERATION or ph == HOLD:  # phases.THRUST_ACTIVE
             self.thrust_n = fcs.step(self.s_climb, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:

@@ -155,3 +155,10 @@ def test_persistent_alarms_debounce_both_ways():
         t += 0.1
     assert raised_at == pytest.approx(5.0, abs=0.25)
     assert cleared_at == pytest.approx(25.0, abs=0.25)
+
+
+def test_ecs_protects_the_envelope_while_disarmed():
+    """issue #3: the valve is a safety function; in IDLE on a sunny field ΔP must not climb past the band."""
+    from firmware_sim import phases
+
+    assert phases.IDLE in phases.ECS_ACTIVE and phases.IDLE not in phases.THRUST_ACTIVE
