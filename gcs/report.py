@@ -89,6 +89,16 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         failures.append(f"dP outside {TARGET_BAND[0]:g}-{TARGET_BAND[1]:g} Pa for {float(dt[out_set].sum()):.1f} s after the first 10 min")
     if out_early.any():
         failures.append(f"dP outside {SAFE_BAND[0]:g}-{SAFE_BAND[1]:g} Pa for {float(dt[out_early].sum()):.1f} s in the first 10 min")
+    # ENVELOPE_STATUS missing by timestamp, from the first sample at the final rate on.
+    steps = np.diff(es["time_boot_ms"])
+    pos = steps[steps > 0]
+    env_missing = 0
+    if pos.size:
+        period = pos.min()
+        start = int(np.flatnonzero(steps == period)[0])
+        late = steps[start:]
+        big = late[late * 2 > 3 * period]
+        env_missing = int(np.sum(np.round(big / period) - 1))
     ballonet = _first(flying & ((es["alarms"].astype(int) & mavlink.AIRSHIP_ALARM_BALLONET_EMPTY) != 0))
     return {
         "ok": not failures,
@@ -117,7 +127,8 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         "alarms_seen": alarm_text(alarms),
         "ballonet_empty_at_m": None if ballonet is None else float(alt[ballonet]),
         "final_phase": PHASE_NAMES.get(int(phase[-1]), str(phase[-1])),
-        "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality},
+        "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality,
+                 "envelope_missing": env_missing, "seq_frozen_senders": fd.seq.frozen_senders},
         "power_model": {"model": "actuator disk, axial climb: P = T (v + v_i) / FM", **asdict(propeller)},
         "paper_claims": PAPER_CLAIMS,
     }
@@ -182,7 +193,8 @@ def _markdown(s: dict) -> str:
         ("Climb error after 10 min", f"rms {f(s['v_error_rms_mps'], '{:.3f}')} m/s, max {f(s['v_error_max_mps'], '{:.3f}')} m/s", ""),
         ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10"),
         ("Alarms", s["alarms_seen"], ""),
-        ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost", ""),
+        ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
+                 f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
     ]
     out = ["# Flight report", "", f"Result: **{'OK' if s['ok'] else 'FAILED'}**", ""]
     out += [f"- {x}" for x in s["failures"]]

@@ -88,3 +88,4 @@ def test_report_written(flight):
     assert sorted(p.name for p in rep.glob("fig*.png")) == [f"fig{n:02d}.png" for n in range(6, 17)]
     s = json.loads((rep / "summary.json").read_text())
     assert s["ok"] and s["thermal_regime"] in ("supercool", "superheat", "mixed")
+    assert s["link"]["envelope_missing"] == 0
