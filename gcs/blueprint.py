@@ -6,12 +6,14 @@ report and the tests, so the layout and the data cannot drift apart.
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import rerun.blueprint as rrb
 
 TIMELINE = "sim_time"
 
 # ENVELOPE_STATUS field -> entity path (reads as the physics).
-ENVELOPE_PATHS = {
+ENVELOPE_PATHS = MappingProxyType({
     "altitude_m": "/flight/altitude",
     "climb_mps": "/flight/climb",
     "climb_ref_mps": "/flight/climb_ref",
@@ -31,23 +33,23 @@ ENVELOPE_PATHS = {
     "film_t_max_k": "/thermal/film_t_max",
     "phase": "/status/phase",
     "alarms": "/status/alarms",
-}
+})
 # Derived series: path -> description (computed by the logger).
-DERIVED_PATHS = {
+DERIVED_PATHS = MappingProxyType({
     "/flight/climb_error": "climb - climb_ref (m/s)",
     "/envelope/dp_error": "dp - dp_ref (Pa)",
     "/actuators/power": "actuator power (W), gcs.power.PropellerModel",
     "/thermal/diff/air_minus_atm": "T_air - T_atm (K)",
     "/thermal/diff/he_minus_atm": "T_He - T_atm (K)",
     "/thermal/diff/air_minus_he": "T_air - T_He (K)",
-}
+})
 # Constant band lines for figure 9 (issue #3 §6): safe band before 10 min, target band after.
-BAND_PATHS = {
+BAND_PATHS = MappingProxyType({
     "/envelope/band/safe_min": 300.0,
     "/envelope/band/safe_max": 600.0,
     "/envelope/band/target_min": 340.0,
     "/envelope/band/target_max": 420.0,
-}
+})
 HULL_PATH = "/hull/mesh"
 FILM_MAP_PATH = "/hull/film_map_k"
 EVENTS_PATH = "/events"

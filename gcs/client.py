@@ -9,6 +9,8 @@ Every wait keeps pumping, so no telemetry is dropped while a request is pending.
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import logging
 import math
 from collections import deque
@@ -22,9 +24,8 @@ from mavlink_dialect import mavlink
 
 log = logging.getLogger(__name__)
 
-RESULT_NAMES = {v.name.replace("MAV_RESULT_", ""): k for k, v in mavlink.enums["MAV_RESULT"].items()}
-RESULT_NAMES = {k: n for n, k in RESULT_NAMES.items()}
-MISSION_RESULT_NAMES = {k: v.name for k, v in mavlink.enums["MAV_MISSION_RESULT"].items()}
+RESULT_NAMES = MappingProxyType({k: v.name.replace("MAV_RESULT_", "") for k, v in mavlink.enums["MAV_RESULT"].items()})
+MISSION_RESULT_NAMES = MappingProxyType({k: v.name for k, v in mavlink.enums["MAV_MISSION_RESULT"].items()})
 #: Seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch.
 _SIGNING_EPOCH_S = 1420070400
 

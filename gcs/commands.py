@@ -8,6 +8,8 @@ allowed), with ``timeout=`` in wall seconds and ``sim_timeout=`` in simulated se
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import math
 import os
 import re
@@ -194,10 +196,10 @@ BATCH_MIN = 64
 BATCH_SLEEP_S = 0.004
 
 _COND = re.compile(r"^([a-z_]+)\s*(>=|<=|==|!=|=|>|<)\s*(\S+)$")
-_OPS = {
+_OPS = MappingProxyType({
     ">=": lambda x, y: x >= y, "<=": lambda x, y: x <= y, ">": lambda x, y: x > y, "<": lambda x, y: x < y,
     "==": lambda x, y: x == y, "=": lambda x, y: x == y, "!=": lambda x, y: x != y,
-}
+})
 
 
 def parse_condition(expr: str) -> tuple[str, Callable[[float, float], bool], float]:
@@ -292,7 +294,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("help", "help", "this list", _help),
     Command("quit", "quit", "leave", _quit),
 )
-_BY_NAME = {c.name: c for c in COMMANDS}
+_BY_NAME = MappingProxyType({c.name: c for c in COMMANDS})
 
 
 def execute(s: Session, line: str) -> Outcome:

@@ -7,29 +7,32 @@ standard messages fill in when it is absent (e.g. a non-airship vehicle).
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mavlink_dialect import mavlink
 
-PHASE_NAMES = {
+PHASE_NAMES = MappingProxyType({
     mavlink.AIRSHIP_PHASE_IDLE: "IDLE",
     mavlink.AIRSHIP_PHASE_ARMED: "ARMED",
     mavlink.AIRSHIP_PHASE_ASCENT: "ASCENT",
     mavlink.AIRSHIP_PHASE_DECELERATION: "DECELERATION",
     mavlink.AIRSHIP_PHASE_HOLD: "HOLD",
     mavlink.AIRSHIP_PHASE_ABORT: "ABORT",
-}
-PHASE_VALUES = {v: k for k, v in PHASE_NAMES.items()}
+})
+PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
 
-ALARM_NAMES = {
+ALARM_NAMES = MappingProxyType({
     mavlink.AIRSHIP_ALARM_BALLONET_EMPTY: "BALLONET_EMPTY",
     mavlink.AIRSHIP_ALARM_DP_OUT_OF_BAND: "DP_OUT_OF_BAND",
     mavlink.AIRSHIP_ALARM_THRUST_SATURATED: "THRUST_SATURATED",
     mavlink.AIRSHIP_ALARM_VALVE_SATURATED: "VALVE_SATURATED",
     mavlink.AIRSHIP_ALARM_CLIMB_RUNAWAY: "CLIMB_RUNAWAY",
     mavlink.AIRSHIP_ALARM_SENSOR_TIMEOUT: "SENSOR_TIMEOUT",
-}
+})
 
 
 def alarm_text(mask: int) -> str:
@@ -47,7 +50,7 @@ class FieldDef:
 
 ES = "ENVELOPE_STATUS"
 #: name -> where it comes from. Order = order in `status`.
-FIELDS: dict[str, tuple[FieldDef, ...]] = {
+FIELDS: Mapping[str, tuple[FieldDef, ...]] = MappingProxyType({
     "time": (FieldDef(ES, "time_boot_ms", 1e-3, "s"), FieldDef("SYSTEM_TIME", "time_boot_ms", 1e-3, "s")),
     "phase": (FieldDef(ES, "phase"), FieldDef("HEARTBEAT", "custom_mode")),
     "altitude": (FieldDef(ES, "altitude_m", 1.0, "m"), FieldDef("GLOBAL_POSITION_INT", "relative_alt", 1e-3, "m")),
@@ -70,7 +73,7 @@ FIELDS: dict[str, tuple[FieldDef, ...]] = {
     "alarms": (FieldDef(ES, "alarms"),),
     "mission_seq": (FieldDef("MISSION_CURRENT", "seq"),),
     "mission_reached": (FieldDef("MISSION_ITEM_REACHED", "seq"),),
-}
+})
 #: Fields computed from the client rather than from one message.
 DERIVED = ("armed", "link_quality", "lost", "received")
 FIELD_NAMES = tuple(FIELDS) + DERIVED
