@@ -54,6 +54,8 @@ class Plant:
         self._t = 0.0
         self._x = (sc.initial.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas)
         self._film = np.full(self._membrane.mesh.count, sc.initial.t_atm_k + sc.initial.film_superheat_k)
+        self._film_stats = self._film_summary()
+        self._ideal_sensors = sens.all_ideal(sc.sensors)
         self._valve = 0.0
         self._thrust = min(max(0.0, sc.thrust.min_n), sc.thrust.max_n)
         self._day = sunmod.day_of_year(sc.site.launch_time_utc)
@@ -106,14 +108,13 @@ class Plant:
 
     def sensors(self) -> SensorFrame:
         r = self._terms()
-        truth = {
-            "p_atm_pa": r[5], "dp_pa": r[8] - r[5], "t_air_k": self._x[3], "t_he_k": self._x[4],
-            "t_atm_k": r[6], "gps_altitude_m": self._x[0], "gps_climb_mps": self._x[1],
-            "accel_up_mps2": r[1], "ballonet_volume_m3": r[9],
-            "film_t_min_k": float(self._film.min()), "film_t_mean_k": self._film_mean(),
-            "film_t_max_k": float(self._film.max()),
-        }
-        return sens.measure(self._t, truth, self.scenario.sensors, self._rng)
+        x = self._x
+        fmin, fmean, fmax = self._film_stats
+        if self._ideal_sensors:
+            return sens.frame((self._t, r[5], r[8] - r[5], x[3], x[4], r[6], x[0], x[1], r[1], r[9],
+                               fmin, fmean, fmax))
+        return sens.measure_values(self._t, (r[5], r[8] - r[5], x[3], x[4], r[6], x[0], x[1], r[1], r[9],
+                                             fmin, fmean, fmax), self.scenario.sensors, self._rng)
 
     @property
     def state(self) -> TrueState:
@@ -125,8 +126,8 @@ class Plant:
             mass_kg=m_air + sc.helium_kg + sc.masses.structure_kg, m_air_kg=m_air, m_air_rate_kgps=r[10],
             m_he_kg=sc.helium_kg, p_in_pa=r[8], p_atm_pa=r[5], dp_pa=r[8] - r[5], t_air_k=t_air,
             t_he_k=t_he, t_atm_k=r[6], rho_atm_kgm3=r[7], v_air_m3=r[9], v_he_m3=sc.volume_m3 - r[9],
-            ballonet_empty=self._ballonet_empty(r[9]), film_t_min_k=float(self._film.min()),
-            film_t_mean_k=self._film_mean(), film_t_max_k=float(self._film.max()),
+            ballonet_empty=self._ballonet_empty(r[9]), film_t_min_k=self._film_stats[0],
+            film_t_mean_k=self._film_stats[1], film_t_max_k=self._film_stats[2],
             buoyancy_n=r[11], drag_n=r[12], thrust_n=self._thrust, valve_opening=self._valve,
             sun_elevation_deg=self._sun_el, utc=sc.site.launch_time_utc + timedelta(seconds=self._t))
 
@@ -201,6 +202,7 @@ class Plant:
                                                   t_he_mean, r[6], r[5], speed, q_sun)
             self._film = mem.advance_film(self._film, inside, outside, lam, dt_th / n_sub,
                                           self._membrane.heat_capacity_jm2k)
+        self._film_stats = self._film_summary()  # the film changes only here: sensors() reads the cache
         self._update_coupling()
         self._acc_dt = self._acc_ta = self._acc_th = 0.0
         self._last_thermal_t = self._t
@@ -237,6 +239,10 @@ class Plant:
     def _film_mean(self) -> float:
         a = self._membrane.mesh.area_m2
         return float(self._film @ a) / self._membrane.area_total_m2
+
+    def _film_summary(self) -> tuple:
+        """(min, area-weighted mean, max) of the panel temperatures (K)."""
+        return float(self._film.min()), self._film_mean(), float(self._film.max())
 
 
 def _overlap(n_out: int, n_in: int) -> np.ndarray:
