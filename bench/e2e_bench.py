@@ -113,6 +113,9 @@ def main() -> int:
           f"(quality {100 * link['quality']:.3f} %)")
     print(f"  decode path          fast {s.get('fast_decoded')}, pymavlink {s.get('slow_decoded')}")
     print(f"  CPU                  gcs {s['cpu_s']['gcs']:.1f} s, sitl {s['cpu_s']['sitl']:.1f} s (machine has {os.cpu_count()} CPUs)")
+    marks = s.get("wall_marks_s", {})
+    if marks:
+        print("  wall marks           " + ", ".join(f"{k} {v:.1f} s" for k, v in marks.items()))
     print(f"  report (post)        {s['report_wall_s']:.1f} s")
     for name, size in s["files_bytes"].items():
         print(f"  {name:<20} {size / 1e6:.1f} MB")

@@ -151,6 +151,7 @@ def fly(a) -> int:
         "vehicle in ABORT" if client.telemetry.phase_name == "ABORT" else None)
     failure = None
     t_start = clock.monotonic_s()
+    s.extra["t_start"] = t_start
     try:
         s.start_tlog(out / "flight.tlog")
         logger = make_logger(a, out / "flight.rrd", always_save=True)
@@ -165,6 +166,7 @@ def fly(a) -> int:
                 if len(client.pump(0.05)) < 64:
                     clock.sleep_s(0.004)
             client.pump(0.2)
+            s.extra.setdefault("wall_marks", {})["sitl_exit"] = clock.monotonic_s() - t_start
             if sitl.proc.returncode not in (0, None):
                 failure = sitl.died()
     except ClientError as exc:
@@ -191,6 +193,7 @@ def fly(a) -> int:
                               "envelope_gaps": client.envelope_gaps.gaps},
                    sitl_exit_code=rc_sitl,
                    report_wall_s=clock.monotonic_s() - t_post,
+                   wall_marks_s=s.extra.get("wall_marks", {}),
                    cpu_s={"gcs": cpu_gcs.ru_utime + cpu_gcs.ru_stime, "sitl": cpu_sitl.ru_utime + cpu_sitl.ru_stime},
                    files_bytes={p.name: p.stat().st_size for p in (out / "flight.tlog", out / "flight.rrd") if p.exists()},
                    fast_decoded=getattr(link, "fast", None), slow_decoded=getattr(link, "slow", None))
@@ -216,6 +219,8 @@ def fly(a) -> int:
 
 def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -> str | None:
     c = s.client
+    marks = s.extra.setdefault("wall_marks", {})
+    t0 = s.extra.get("t_start", c.clock.monotonic_s())  # wall marks count from the SITL's start
     deadline_hb = c.clock.monotonic_s() + 60
     while c.target_system == 0:
         err = sitl.died()
@@ -224,6 +229,7 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
         if c.clock.monotonic_s() > deadline_hb:
             return "no heartbeat from the SITL within 60 s"
         c.pump(0.05)
+    marks["heartbeat"] = c.clock.monotonic_s() - t0
     streams = []
     for spec in getattr(a, "stream", []):
         name, sep, hz = spec.partition("=")
@@ -247,6 +253,10 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
     else:
         return f"arm refused: {res.text}"
     s.out("> arm\nACCEPTED")
-    if run_lines(s, [f"ascend {profile.ceiling_m:g}", f"wait phase==HOLD timeout={a.timeout:g}"]):
+    if run_lines(s, [f"ascend {profile.ceiling_m:g}"]):
+        return "takeoff refused"
+    marks["takeoff"] = c.clock.monotonic_s() - t0
+    if run_lines(s, [f"wait phase==HOLD timeout={a.timeout:g}"]):
         return "ascent did not reach HOLD"
+    marks["hold"] = c.clock.monotonic_s() - t0
     return None
