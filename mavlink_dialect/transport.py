@@ -18,7 +18,10 @@ URL                                    transport
 Every link has ``send(msg)``, ``recv()`` (all complete messages now pending,
 never blocking unless ``timeout_s`` is given), ``fileno()`` where there is one,
 and ``close()``. ``link.mav`` is the pymavlink ``MAVLink`` codec (sequence
-numbers, signing).
+numbers, signing). Byte links encode and decode through
+:mod:`mavlink_dialect.fastcodec` (pymavlink's bytes, a fraction of the cost;
+pymavlink itself for signing and anything unusual) and advance ``mav.seq`` per
+message sent, as ``MAVLink.send`` does; ``send_many`` writes several messages at once.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import socket
 from typing import Callable, Protocol
 
 from mavlink_dialect.bindings import load
+from mavlink_dialect.fastcodec import LinkCodec
 
 log = logging.getLogger(__name__)
 mavlink = load()
@@ -62,35 +66,44 @@ class _ByteLink:
 
     def __init__(self, source_system: int, source_component: int):
         self.mav = _codec(source_system, source_component)
+        self.codec = LinkCodec(self.mav)
         self.bad_frames = 0
         #: Optional hook(msg_bytes, direction) for tlog recording; direction is "in" or "out".
         self.on_bytes: Callable[[bytes, str], None] | None = None
 
     def _encode(self, msg) -> bytes:
-        return msg.pack(self.mav)
+        return self.codec.encode(msg)
+
+    def _bad(self) -> None:  # a corrupt frame must not kill the link
+        self.bad_frames += 1
 
     def _parse(self, data: bytes) -> list:
-        out = []
-        try:
-            msgs = self.mav.parse_buffer(data) or []
-        except mavlink.MAVError as exc:  # a corrupt frame must not kill the link
-            log.debug("parse error: %s", exc)
-            self.bad_frames += 1
-            return out
-        for m in msgs:
-            if m.get_type() == "BAD_DATA":
-                self.bad_frames += 1
-                continue
-            if self.on_bytes is not None:
-                self.on_bytes(m.get_msgbuf(), "in")
-            out.append(m)
+        out: list = []
+        hook = self.on_bytes
+        if hook is None:
+            self.codec.parse(data, out.append, self._bad)
+        else:
+            def keep(m):
+                hook(m.get_msgbuf(), "in")
+                out.append(m)
+            self.codec.parse(data, keep, self._bad)
         return out
 
     def send(self, msg) -> None:
-        buf = self._encode(msg)
+        buf = self.codec.encode(msg)
         self._write(buf)
         if self.on_bytes is not None:
             self.on_bytes(buf, "out")
+
+    def send_many(self, msgs) -> None:
+        """Several messages in one write (one datagram on UDP); the hook still sees each message."""
+        encode = self.codec.encode
+        bufs = [encode(m) for m in msgs]
+        self._write(b"".join(bufs))
+        hook = self.on_bytes
+        if hook is not None:
+            for b in bufs:
+                hook(b, "out")
 
 
 class UdpLink(_ByteLink):
@@ -198,6 +211,10 @@ class InprocLink:
                 )
             msg._header = header
             self.peer.inbox.append(msg)
+
+    def send_many(self, msgs) -> None:
+        for m in msgs:
+            self.send(m)
 
     def recv(self, timeout_s: float = 0.0) -> list:
         if not self.inbox:

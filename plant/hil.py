@@ -71,7 +71,8 @@ class HilBridge:
         self._hb = mavlink.MAVLink_heartbeat_message
         self._last_frame: list = []
         self._empty_flag = mavlink.ENVELOPE_SENSOR_FLAGS_BALLONET_EMPTY
-        self._write = getattr(link, "_write", None)  # byte links: one write per frame (see _send_frame)
+        # One write per frame on byte links (one datagram, one wake-up of the firmware); objects in-process.
+        self._send_many = getattr(link, "send_many", None) or (lambda msgs: [link.send(m) for m in msgs])
 
     def start(self) -> None:
         """Send frame 0 (after the firmware has spoken)."""
@@ -117,21 +118,7 @@ class HilBridge:
         self._send_frame(self._last_frame)
 
     def _send_frame(self, msgs) -> None:
-        """One write per frame on byte links (one datagram, one wake-up of the firmware); objects in-process."""
-        link = self.link
-        write = self._write
-        if write is None:
-            send = link.send
-            for m in msgs:
-                send(m)
-            return
-        mav = link.mav
-        bufs = [m.pack(mav) for m in msgs]
-        write(b"".join(bufs))
-        hook = link.on_bytes
-        if hook is not None:
-            for b in bufs:
-                hook(b, "out")
+        self._send_many(msgs)
 
     def _film_map(self, t_us: int):
         grid = self.plant.film_temperature_map(rows=self.film_rows, cols=self.film_cols)

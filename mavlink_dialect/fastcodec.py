@@ -1,0 +1,231 @@
+"""A fast MAVLink 2 codec for the byte links (issue #3 §7: UDP lockstep speed).
+
+pymavlink's ``msg.pack`` costs ~10 µs and ``parse_buffer`` ~20 µs per message
+(header objects, a byte-wise state machine, generic decode). Per message class
+this module builds, once, straight-line code from the class's own metadata
+(``ordered_fieldnames``, ``array_lengths``, ``orders``, ``lengths``,
+``unpacker``, ``crc_extra``), and produces exactly what pymavlink produces:
+
+* :meth:`LinkCodec.encode`: header + ``struct``-packed payload with MAVLink 2's
+  trailing-zero truncation + X.25 CRC with CRC_EXTRA (fastcrc's ``mcrf4xx`` when
+  pymavlink uses it), the same message state afterwards (``_header``,
+  ``_payload``, ``_msgbuf``, ``_crc``) and, as ``MAVLink.send`` does, the link's
+  sequence number advanced. A link that signs falls back to pymavlink's pack.
+* :meth:`LinkCodec.parse`: whole unsigned MAVLink 2 frames are CRC-checked and
+  unpacked here into the same pymavlink classes (get_type/get_msgId/get_seq/
+  get_msgbuf work; ``_values`` additionally holds the field values in fieldnames
+  order, as gcs.fastlink set it). Anything unusual goes to pymavlink's
+  ``parse_buffer``: signing enabled, a signed frame, MAVLink 1, unknown ids,
+  garbage, a partial frame (a serial read) and everything after it, or bytes
+  pymavlink still holds from an earlier partial frame.
+"""
+
+from __future__ import annotations
+
+from mavlink_dialect.bindings import load
+
+mavlink = load()
+_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # None when pymavlink fell back to its pure-Python CRC
+_new = object.__new__
+_Header = mavlink.MAVLink_header
+_MARKER_V2 = 0xFD
+
+
+def crc16(body, crc_extra: int) -> int:
+    """X.25 CRC of ``body`` (the frame from the length byte on) then CRC_EXTRA, as pymavlink computes it."""
+    if _mcrf4xx is not None:
+        return _mcrf4xx(bytes((crc_extra,)), _mcrf4xx(body, 0xFFFF))
+    x = mavlink.x25crc(body)
+    x.accumulate(bytes((crc_extra,)))
+    return x.crc
+
+
+def _has_strings(cls) -> bool:
+    return "char" in cls.fieldtypes
+
+
+def _base_dict(cls) -> dict:
+    """The private attributes MAVLink_message.__init__ + the generated __init__ set, in their order."""
+    return {"_header": None, "_payload": None, "_msgbuf": None, "_crc": None, "_fieldnames": cls.fieldnames,
+            "_type": cls.msgname, "_signed": False, "_link_id": None, "_instances": None,
+            "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
+
+
+def _payload_fn(cls):
+    """f(msg) -> unpadded payload bytes, the argument list of the class's generated ``pack``."""
+    args = []
+    for j, name in enumerate(cls.ordered_fieldnames):
+        n = cls.array_lengths[j]
+        ftype = cls.fieldtypes[cls.fieldnames.index(name)]
+        if ftype == "char":
+            args.append(f"m._{name}_raw" if n else f"m.{name}")
+        elif n:
+            args.extend(f"m.{name}[{k}]" for k in range(n))
+        else:
+            args.append(f"m.{name}")
+    src = f"def payload(m, _pack=_pack):\n    return _pack({', '.join(args)})\n"
+    ns = {"_pack": cls.unpacker.pack}
+    exec(src, ns)  # noqa: S102 - generated from the dialect's own field tables
+    return ns["payload"]
+
+
+def _values_fn(cls):
+    """f(unpacked wire tuple) -> field values in fieldnames order, as MAVLink.decode builds tlist."""
+    lengths = cls.lengths
+    items = []
+    for order in cls.orders:
+        size = lengths[order]
+        tip = sum(lengths[:order])
+        items.append(f"t[{tip}]" if size == 1 else f"list(t[{tip}:{tip + size}])")
+    src = f"def values(t):\n    return ({', '.join(items)},)\n"
+    ns: dict = {}
+    exec(src, ns)  # noqa: S102
+    return ns["values"]
+
+
+class _Tables:
+    """Per-class encode and decode tables for the whole dialect (built once per process)."""
+
+    _shared = None
+
+    def __init__(self):
+        self.enc: dict[type, tuple] = {}
+        self.dec: dict[int, tuple] = {}
+        for msgid, cls in mavlink.mavlink_map.items():
+            id3 = bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16))
+            self.enc[cls] = (_payload_fn(cls), id3, cls.crc_extra, msgid)
+            self.dec[msgid] = (cls, bytes((cls.crc_extra,)), cls.unpacker.unpack, cls.unpacker.size,
+                               _values_fn(cls), tuple(cls.fieldnames), _base_dict(cls), _has_strings(cls))
+
+    @classmethod
+    def get(cls) -> "_Tables":
+        if cls._shared is None:
+            cls._shared = cls()
+        return cls._shared
+
+
+class LinkCodec:
+    """Encoder/decoder bound to one link's pymavlink ``MAVLink`` object (seq, ids, signing, parse state)."""
+
+    def __init__(self, mav):
+        self.mav = mav
+        t = _Tables.get()
+        self._enc = t.enc
+        self._dec = t.dec
+        self.fast = 0  # frames decoded here
+        self.slow = 0  # parse_buffer hand-overs
+
+    # ------------------------------------------------------------- encode
+    def encode(self, msg) -> bytes:
+        """Wire bytes of ``msg`` (what ``msg.pack(mav)`` returns); advances ``mav.seq`` like ``MAVLink.send``."""
+        mav = self.mav
+        spec = self._enc.get(msg.__class__)
+        seq = mav.seq
+        if spec is None or mav.signing.sign_outgoing:
+            buf = msg.pack(mav)
+        else:
+            payload_fn, id3, crc_extra, msgid = spec
+            payload = payload_fn(msg)
+            payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation (keeps >= 1 byte)
+            mlen = len(payload)
+            src, comp = mav.srcSystem, mav.srcComponent
+            body = bytes((mlen, 0, 0, seq, src, comp)) + id3 + payload
+            crc = crc16(body, crc_extra)
+            buf = b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
+            msg._payload = payload
+            msg._header = _Header(msgid, 0, 0, mlen, seq, src, comp)
+            msg._msgbuf = bytearray(buf)
+            msg._crc = crc
+        mav.seq = (seq + 1) & 0xFF
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(buf)
+        return buf
+
+    # ------------------------------------------------------------- decode
+    def decode(self, buf, i: int = 0, n: int | None = None):
+        """One complete unsigned MAVLink 2 frame ``buf[i:i+n]`` -> message, None (bad CRC), or
+        NotImplemented (unknown id: let pymavlink decide)."""
+        mlen = buf[i + 1]
+        if n is None:
+            n = len(buf) - i
+        msgid = buf[i + 7] | (buf[i + 8] << 8) | (buf[i + 9] << 16)
+        spec = self._dec.get(msgid)
+        if spec is None:
+            return NotImplemented
+        cls, extra, unpack, size, values_fn, names, base, strings = spec
+        frame = buf[i:i + n]
+        if _mcrf4xx is not None:
+            crc = _mcrf4xx(extra, _mcrf4xx(frame[1:10 + mlen], 0xFFFF))
+        else:
+            crc = crc16(frame[1:10 + mlen], extra[0])
+        if crc != frame[10 + mlen] | (frame[11 + mlen] << 8):
+            return None
+        payload = frame[10:10 + mlen]
+        if mlen < size:
+            payload += bytes(size - mlen)  # MAVLink 2 trims trailing zeros
+        elif mlen > size:
+            payload = payload[:size]
+        values = values_fn(unpack(payload))
+        msgbuf = bytearray(frame)
+        header = _Header(msgid, 0, frame[3], mlen, frame[4], frame[5], frame[6])
+        if strings:
+            m = cls(*[v.rstrip(b"\x00") if v.__class__ is bytes else v for v in values])
+            m._signed = False
+            m._msgbuf = msgbuf
+            m._payload = msgbuf[6:-2]  # sic: what MAVLink.decode stores
+            m._crc = crc
+            m._header = header
+            return m
+        d = base.copy()
+        d.update(zip(names, values))
+        d["_header"] = header
+        d["_payload"] = msgbuf[6:-2]
+        d["_msgbuf"] = msgbuf
+        d["_crc"] = crc
+        d["_values"] = values
+        m = _new(cls)
+        m.__dict__ = d
+        return m
+
+    def parse(self, data: bytes, on_message, on_bad) -> None:
+        """Decode ``data`` (one read or datagram); ``on_message(m)`` per message, ``on_bad()`` per bad frame."""
+        mav = self.mav
+        if mav.signing.secret_key is not None or mav.buf_index < len(mav.buf) or mav.callback is not None:
+            self._slow(data, on_message, on_bad)
+            return
+        i, n = 0, len(data)
+        decode = self.decode
+        while i < n:
+            if data[i] != _MARKER_V2 or i + 3 > n or data[i + 2]:
+                break  # not an unsigned MAVLink 2 frame without other incompat flags: pymavlink from here on
+            ln = 12 + data[i + 1]
+            if i + ln > n:
+                break  # partial frame: pymavlink buffers it
+            m = decode(data, i, ln)
+            if m is NotImplemented:
+                break
+            mav.total_packets_received += 1
+            if m is None:
+                mav.total_receive_errors += 1
+                on_bad()
+            else:
+                self.fast += 1
+                on_message(m)
+            i += ln
+        mav.total_bytes_received += i  # parse_char counts the rest itself
+        if i < n:
+            self._slow(data[i:] if i else data, on_message, on_bad)
+
+    def _slow(self, data, on_message, on_bad) -> None:
+        self.slow += 1
+        try:
+            msgs = self.mav.parse_buffer(data) or []
+        except mavlink.MAVError:
+            on_bad()  # with robust_parsing off; the links keep it on
+            return
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                on_bad()
+            else:
+                on_message(m)
+
