@@ -49,6 +49,7 @@ import logging
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.fastcodec import factory
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +59,7 @@ _HIL_GPS = mavlink.MAVLink_hil_gps_message
 _ENV = mavlink.MAVLink_envelope_sensors_message
 _FILM = mavlink.MAVLink_film_temperature_map_message
 _ACT = mavlink.MAVLink_hil_actuator_controls_message
+_MAKE_ACT = factory(_ACT)  # equal to _ACT(...), half the cost (once per frame)
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
@@ -160,7 +162,7 @@ class HilLink:
             thr = 1.0
         elif thr < 0.0:
             thr = 0.0
-        msg = _ACT(time_us, [v.valve_opening, thr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        msg = _MAKE_ACT(time_us, [v.valve_opening, thr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                    _ARMED if v.machine.phase else 0, _LOCKSTEP)
         self.last_answer = msg
         self.link.send(msg)

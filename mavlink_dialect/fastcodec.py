@@ -11,6 +11,8 @@ this module builds, once, straight-line code from the class's own metadata
   pymavlink uses it), the same message state afterwards (``_header``,
   ``_payload``, ``_msgbuf``, ``_crc``) and, as ``MAVLink.send`` does, the link's
   sequence number advanced. A link that signs falls back to pymavlink's pack.
+* :func:`factory`: a constructor equal to ``cls(...)`` at half the cost, for
+  the messages built every frame (HIL) and for the decoder.
 * :meth:`LinkCodec.parse`: whole unsigned MAVLink 2 frames are CRC-checked and
   unpacked here into the same pymavlink classes (get_type/get_msgId/get_seq/
   get_msgbuf work; ``_values`` additionally holds the field values in fieldnames
@@ -21,6 +23,8 @@ this module builds, once, straight-line code from the class's own metadata
 """
 
 from __future__ import annotations
+
+import inspect
 
 from mavlink_dialect.bindings import load
 
@@ -42,13 +46,6 @@ def crc16(body, crc_extra: int) -> int:
 
 def _has_strings(cls) -> bool:
     return "char" in cls.fieldtypes
-
-
-def _base_dict(cls) -> dict:
-    """The private attributes MAVLink_message.__init__ + the generated __init__ set, in their order."""
-    return {"_header": None, "_payload": None, "_msgbuf": None, "_crc": None, "_fieldnames": cls.fieldnames,
-            "_type": cls.msgname, "_signed": False, "_link_id": None, "_instances": None,
-            "_instance_field": cls.instance_field, "_instance_offset": cls.instance_offset}
 
 
 def _payload_fn(cls):
@@ -83,35 +80,53 @@ def _values_fn(cls):
     return ns["values"]
 
 
-class _Tables:
-    """Per-class encode and decode tables for the whole dialect (built once per process)."""
+def factory(cls):
+    """A callable equal to ``cls(*args)`` (positional, defaults as the class has them) at about half the
+    cost: attribute stores in ``__init__``'s order instead of the generic ``__init__`` chain. Classes with
+    string fields get ``cls`` itself. All messages of a class share one default header, as the in-process
+    links share theirs: pymavlink never mutates a header, packing and links replace it.
+    """
+    if _has_strings(cls):
+        return cls
+    params = [p for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
+    names = [p.name for p in params]
+    if names != list(cls.fieldnames) or any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in params):
+        return cls
+    decl = ", ".join(n if p.default is p.empty else f"{n}={p.default!r}" for n, p in zip(names, params))
+    lines = [f"def make({decl}):", "    m__ = new__(cls__)", "    m__._header = hdr__", "    m__._payload = None",
+             "    m__._msgbuf = bytearray()", "    m__._crc = None", "    m__._fieldnames = fn__",
+             "    m__._type = type__", "    m__._signed = False", "    m__._link_id = None", "    m__._instances = None",
+             "    m__._instance_field = if__", "    m__._instance_offset = io__"]
+    lines += [f"    m__.{n} = {n}" for n in names] + ["    return m__"]
+    ns = {"new__": _new, "cls__": cls, "hdr__": _Header(cls.id), "fn__": cls.fieldnames, "type__": cls.msgname,
+          "if__": cls.instance_field, "io__": cls.instance_offset, "bytearray": bytearray}
+    try:
+        exec("\n".join(lines) + "\n", ns)  # noqa: S102 - generated from the dialect's own field tables
+    except SyntaxError:  # a field named like a Python keyword
+        return cls
+    return ns["make"]
 
-    _shared = None
 
-    def __init__(self):
-        self.enc: dict[type, tuple] = {}
-        self.dec: dict[int, tuple] = {}
-        for msgid, cls in mavlink.mavlink_map.items():
-            id3 = bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16))
-            self.enc[cls] = (_payload_fn(cls), id3, cls.crc_extra, msgid)
-            self.dec[msgid] = (cls, bytes((cls.crc_extra,)), cls.unpacker.unpack, cls.unpacker.size,
-                               _values_fn(cls), tuple(cls.fieldnames), _base_dict(cls), _has_strings(cls))
+def _enc_spec(cls):
+    msgid = cls.id
+    return (_payload_fn(cls), bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), cls.crc_extra, msgid)
 
-    @classmethod
-    def get(cls) -> "_Tables":
-        if cls._shared is None:
-            cls._shared = cls()
-        return cls._shared
+
+def _dec_spec(cls):
+    return (cls, bytes((cls.crc_extra,)), cls.unpacker.unpack, cls.unpacker.size, _values_fn(cls),
+            factory(cls), _has_strings(cls))
 
 
 class LinkCodec:
-    """Encoder/decoder bound to one link's pymavlink ``MAVLink`` object (seq, ids, signing, parse state)."""
+    """Encoder/decoder bound to one link's pymavlink ``MAVLink`` object (seq, ids, signing, parse state).
+
+    Per-class code is generated on a class's first use on this link (~1 ms; a link uses a few classes).
+    """
 
     def __init__(self, mav):
         self.mav = mav
-        t = _Tables.get()
-        self._enc = t.enc
-        self._dec = t.dec
+        self._enc: dict = {}
+        self._dec: dict = {}
         self.fast = 0  # frames decoded here
         self.slow = 0  # parse_buffer hand-overs
 
@@ -119,9 +134,12 @@ class LinkCodec:
     def encode(self, msg) -> bytes:
         """Wire bytes of ``msg`` (what ``msg.pack(mav)`` returns); advances ``mav.seq`` like ``MAVLink.send``."""
         mav = self.mav
-        spec = self._enc.get(msg.__class__)
+        cls = msg.__class__
+        spec = self._enc.get(cls)
+        if spec is None:
+            spec = self._enc[cls] = _enc_spec(cls) if mavlink.mavlink_map.get(cls.id) is cls else False
         seq = mav.seq
-        if spec is None or mav.signing.sign_outgoing:
+        if not spec or mav.signing.sign_outgoing:
             buf = msg.pack(mav)
         else:
             payload_fn, id3, crc_extra, msgid = spec
@@ -151,8 +169,11 @@ class LinkCodec:
         msgid = buf[i + 7] | (buf[i + 8] << 8) | (buf[i + 9] << 16)
         spec = self._dec.get(msgid)
         if spec is None:
-            return NotImplemented
-        cls, extra, unpack, size, values_fn, names, base, strings = spec
+            cls = mavlink.mavlink_map.get(msgid)
+            if cls is None:
+                return NotImplemented
+            spec = self._dec[msgid] = _dec_spec(cls)
+        cls, extra, unpack, size, values_fn, make, strings = spec
         frame = buf[i:i + n]
         if _mcrf4xx is not None:
             crc = _mcrf4xx(extra, _mcrf4xx(frame[1:10 + mlen], 0xFFFF))
@@ -176,15 +197,12 @@ class LinkCodec:
             m._crc = crc
             m._header = header
             return m
-        d = base.copy()
-        d.update(zip(names, values))
-        d["_header"] = header
-        d["_payload"] = msgbuf[6:-2]
-        d["_msgbuf"] = msgbuf
-        d["_crc"] = crc
-        d["_values"] = values
-        m = _new(cls)
-        m.__dict__ = d
+        m = make(*values)
+        m._header = header
+        m._payload = msgbuf[6:-2]  # sic: what MAVLink.decode stores
+        m._msgbuf = msgbuf
+        m._crc = crc
+        m._values = values  # field values in fieldnames order, for listeners that batch rows (gcs)
         return m
 
     def parse(self, data: bytes, on_message, on_bad) -> None:

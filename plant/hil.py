@@ -46,6 +46,7 @@ class HilBridge:
                  film_cols: int = 12, lat_deg: float = 0.0, lon_deg: float = 0.0, thrust_max_n: float = 1000.0,
                  actuator_type=None):
         from mavlink_dialect import mavlink
+        from mavlink_dialect.fastcodec import factory
         from plant.state import ActuatorInput
 
         self.mav = mavlink
@@ -63,10 +64,11 @@ class HilBridge:
         self.flags = 0
         self.steps = 0
         self.resends = 0
-        self._hs = mavlink.MAVLink_hil_sensor_message
-        self._gps = mavlink.MAVLink_hil_gps_message
-        self._env = mavlink.MAVLink_envelope_sensors_message
-        self._film = mavlink.MAVLink_film_temperature_map_message
+        # The per-frame messages, built as the classes build them at half the cost (fastcodec.factory).
+        self._hs = factory(mavlink.MAVLink_hil_sensor_message)
+        self._gps = factory(mavlink.MAVLink_hil_gps_message)
+        self._env = factory(mavlink.MAVLink_envelope_sensors_message)
+        self._film = factory(mavlink.MAVLink_film_temperature_map_message)
         self._actc = mavlink.MAVLink_hil_actuator_controls_message
         self._hb = mavlink.MAVLink_heartbeat_message
         self._last_frame: list = []

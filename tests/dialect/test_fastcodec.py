@@ -15,7 +15,7 @@ import struct
 import pytest
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.fastcodec import LinkCodec
+from mavlink_dialect.fastcodec import LinkCodec, factory
 
 CLASSES = sorted(mavlink.mavlink_map.values(), key=lambda c: c.id)
 _INT = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767), "uint16_t": (0, 65535),
@@ -90,6 +90,23 @@ def test_decode_round_trip_equals_mavlink_decode(cls):
         extra = {k: v for k, v in vars(ref).items()}
         mine = {k: v for k, v in vars(got).items() if k != "_values"}
         assert list(mine) == list(extra) and all(mine[k] == extra[k] for k in extra if k != "_header")
+
+
+def test_factory_equals_constructor():
+    rnd = random.Random(5)
+    for cls in CLASSES:
+        make = factory(cls)
+        if "char" in cls.fieldtypes:
+            assert make is cls
+            continue
+        args = _random_args(cls, rnd)
+        a, b = cls(*args), make(*args)
+        assert type(b) is cls and b == a and list(vars(a)) == list(vars(b))
+        assert all(vars(a)[k] == vars(b)[k] for k in vars(a) if k != "_header")
+        assert b.get_msgId() == cls.id and b.get_type() == cls.msgname
+        assert LinkCodec(mavlink.MAVLink(None)).encode(b) == a.pack(mavlink.MAVLink(None))
+    hs = factory(mavlink.MAVLink_hil_sensor_message)
+    assert hs(*range(15)).id == 0  # extension field default
 
 
 def _frames(n: int, mav) -> list[bytes]:

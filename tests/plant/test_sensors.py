@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from plant.scenario import SensorSpec
-from plant.sensors import add_bias, add_noise, measure, measure_channel, quantise
-from plant.state import SENSOR_NAMES
+from plant.sensors import add_bias, add_noise, frame, measure, measure_channel, measure_values, quantise
+from plant.state import SENSOR_NAMES, SensorFrame
 
 
 def test_steps_are_identities_when_ideal():
@@ -39,3 +39,14 @@ def test_measure_builds_a_frame_with_every_channel():
     b = measure(1.0, truth, specs, np.random.default_rng(5))
     assert a == b and a.time_s == 1.0 and a.p_atm_pa == truth["p_atm_pa"]
     assert a.dp_pa != truth["dp_pa"]
+
+
+def test_fast_frame_paths_equal_the_dataclass():
+    """issue #3 §7: the plant's per-frame fast paths build the same frame (and the same draws)."""
+    values = tuple(float(i) + 0.5 for i in range(len(SENSOR_NAMES) + 1))
+    f = frame(values)
+    assert f == SensorFrame(*values) and hash(f) == hash(SensorFrame(*values)) and f.as_dict()["dp_pa"] == 2.5
+    specs = {"dp_pa": SensorSpec(noise_std=1.0), "t_air_k": SensorSpec(bias=0.5, quantum=0.25)}
+    truth = dict(zip(SENSOR_NAMES, values[1:]))
+    assert measure_values(3.0, values[1:], specs, np.random.default_rng(9)) == measure(
+        3.0, truth, specs, np.random.default_rng(9))
