@@ -25,6 +25,7 @@ this module builds, once, straight-line code from the class's own metadata
 from __future__ import annotations
 
 import inspect
+import struct
 
 from mavlink_dialect.bindings import load
 
@@ -33,6 +34,8 @@ _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # None when pymavlink fell back to
 _new = object.__new__
 _Header = mavlink.MAVLink_header
 _MARKER_V2 = 0xFD
+_head6 = struct.Struct("<6B").pack  # len, incompat, compat, seq, sysid, compid
+_crc_le = struct.Struct("<H").pack
 
 
 def crc16(body, crc_extra: int) -> int:
@@ -109,7 +112,8 @@ def factory(cls):
 
 def _enc_spec(cls):
     msgid = cls.id
-    return (_payload_fn(cls), bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), cls.crc_extra, msgid)
+    return (_payload_fn(cls), bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), bytes((cls.crc_extra,)),
+            msgid)
 
 
 def _dec_spec(cls):
@@ -142,14 +146,14 @@ class LinkCodec:
         if not spec or mav.signing.sign_outgoing:
             buf = msg.pack(mav)
         else:
-            payload_fn, id3, crc_extra, msgid = spec
+            payload_fn, id3, extra, msgid = spec
             payload = payload_fn(msg)
             payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation (keeps >= 1 byte)
             mlen = len(payload)
             src, comp = mav.srcSystem, mav.srcComponent
-            body = bytes((mlen, 0, 0, seq, src, comp)) + id3 + payload
-            crc = crc16(body, crc_extra)
-            buf = b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
+            body = _head6(mlen, 0, 0, seq, src, comp) + id3 + payload
+            crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
+            buf = b"\xfd" + body + _crc_le(crc)
             msg._payload = payload
             msg._header = _Header(msgid, 0, 0, mlen, seq, src, comp)
             msg._msgbuf = bytearray(buf)
@@ -174,14 +178,12 @@ class LinkCodec:
                 return NotImplemented
             spec = self._dec[msgid] = _dec_spec(cls)
         cls, extra, unpack, size, values_fn, make, strings = spec
-        frame = buf[i:i + n]
-        if _mcrf4xx is not None:
-            crc = _mcrf4xx(extra, _mcrf4xx(frame[1:10 + mlen], 0xFFFF))
-        else:
-            crc = crc16(frame[1:10 + mlen], extra[0])
+        frame = buf[i:i + n] if i or n != len(buf) else buf
+        body = frame[1:10 + mlen]
+        crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
         if crc != frame[10 + mlen] | (frame[11 + mlen] << 8):
             return None
-        payload = frame[10:10 + mlen]
+        payload = body[9:]
         if mlen < size:
             payload += bytes(size - mlen)  # MAVLink 2 trims trailing zeros
         elif mlen > size:
@@ -213,8 +215,9 @@ class LinkCodec:
             return
         i, n = 0, len(data)
         decode = self.decode
+        good = 0
         while i < n:
-            if data[i] != _MARKER_V2 or i + 3 > n or data[i + 2]:
+            if data[i] != 0xFD or i + 3 > n or data[i + 2]:
                 break  # not an unsigned MAVLink 2 frame without other incompat flags: pymavlink from here on
             ln = 12 + data[i + 1]
             if i + ln > n:
@@ -222,14 +225,17 @@ class LinkCodec:
             m = decode(data, i, ln)
             if m is NotImplemented:
                 break
-            mav.total_packets_received += 1
             if m is None:
+                mav.total_packets_received += 1
                 mav.total_receive_errors += 1
                 on_bad()
             else:
-                self.fast += 1
+                good += 1
                 on_message(m)
             i += ln
+        if good:
+            self.fast += good
+            mav.total_packets_received += good
         mav.total_bytes_received += i  # parse_char counts the rest itself
         if i < n:
             self._slow(data[i:] if i else data, on_message, on_bad)

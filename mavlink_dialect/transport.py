@@ -126,6 +126,9 @@ class UdpLink(_ByteLink):
             self.sock.close()
             raise LinkError(f"{mode}:{host}:{port}: {exc.strerror or exc}") from None
         self.sock.setblocking(False)
+        poller = select.poll()
+        poller.register(self.sock, select.POLLIN)
+        self._poll = poller.poll
 
     @property
     def address(self) -> tuple[str, int]:
@@ -145,16 +148,21 @@ class UdpLink(_ByteLink):
 
     def recv(self, timeout_s: float = 0.0) -> list:
         out: list = []
-        if timeout_s > 0:
-            select.select([self.sock], [], [], timeout_s)
-        while True:
+        # A registered poll object answers "anything pending?" in ~0.6 us; a failing recvfrom costs ~2.3 us
+        # and select.select ~1.5 us. Lockstep asks twice per frame on each side.
+        poll = self._poll
+        ready = poll(timeout_s * 1000.0 if timeout_s > 0 else 0)
+        sock = self.sock
+        while ready:
             try:
-                data, addr = self.sock.recvfrom(_MAX_DATAGRAM)
+                data, addr = sock.recvfrom(_MAX_DATAGRAM)
             except (BlockingIOError, ConnectionRefusedError):
                 return out
             if self.mode == "udpin" and addr not in self.peers:
                 self.peers.append(addr)
             out.extend(self._parse(data))
+            ready = poll(0)
+        return out
 
     def close(self) -> None:
         self.sock.close()
