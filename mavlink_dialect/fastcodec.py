@@ -83,6 +83,25 @@ def _values_fn(cls):
     return ns["values"]
 
 
+def _builder_fn(cls):
+    """f(unpacked wire tuple, header, msgbuf, crc) -> the message MAVLink.decode builds (no string fields),
+    plus ``_values``; attribute stores in the order pymavlink's ``__init__`` and ``decode`` leave them."""
+    lengths = cls.lengths
+    lines = ["def build(t, hdr, mb, crc):", "    m = new__(cls__)", "    m._header = hdr", "    m._payload = mb[6:-2]",
+             "    m._msgbuf = mb", "    m._crc = crc", "    m._fieldnames = fn__", "    m._type = type__",
+             "    m._signed = False", "    m._link_id = None", "    m._instances = None",
+             "    m._instance_field = if__", "    m._instance_offset = io__"]
+    for k, (name, order) in enumerate(zip(cls.fieldnames, cls.orders)):
+        size = lengths[order]
+        tip = sum(lengths[:order])
+        lines.append(f"    m.{name} = v{k} = " + (f"t[{tip}]" if size == 1 else f"list(t[{tip}:{tip + size}])"))
+    lines += [f"    m._values = ({', '.join(f'v{k}' for k in range(len(cls.fieldnames)))},)", "    return m"]
+    ns = {"new__": _new, "cls__": cls, "fn__": cls.fieldnames, "type__": cls.msgname, "if__": cls.instance_field,
+          "io__": cls.instance_offset}
+    exec("\n".join(lines) + "\n", ns)  # noqa: S102 - generated from the dialect's own field tables
+    return ns["build"]
+
+
 def factory(cls):
     """A callable equal to ``cls(*args)`` (positional, defaults as the class has them) at about half the
     cost: attribute stores in ``__init__``'s order instead of the generic ``__init__`` chain. Classes with
@@ -118,7 +137,7 @@ def _enc_spec(cls):
 
 def _dec_spec(cls):
     return (cls, bytes((cls.crc_extra,)), cls.unpacker.unpack, cls.unpacker.size, _values_fn(cls),
-            factory(cls), _has_strings(cls))
+            None if _has_strings(cls) else _builder_fn(cls))
 
 
 class LinkCodec:
@@ -177,7 +196,7 @@ class LinkCodec:
             if cls is None:
                 return NotImplemented
             spec = self._dec[msgid] = _dec_spec(cls)
-        cls, extra, unpack, size, values_fn, make, strings = spec
+        cls, extra, unpack, size, values_fn, build = spec
         frame = buf[i:i + n] if i or n != len(buf) else buf
         body = frame[1:10 + mlen]
         crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
@@ -188,23 +207,17 @@ class LinkCodec:
             payload += bytes(size - mlen)  # MAVLink 2 trims trailing zeros
         elif mlen > size:
             payload = payload[:size]
-        values = values_fn(unpack(payload))
         msgbuf = bytearray(frame)
         header = _Header(msgid, 0, frame[3], mlen, frame[4], frame[5], frame[6])
-        if strings:
-            m = cls(*[v.rstrip(b"\x00") if v.__class__ is bytes else v for v in values])
-            m._signed = False
-            m._msgbuf = msgbuf
-            m._payload = msgbuf[6:-2]  # sic: what MAVLink.decode stores
-            m._crc = crc
-            m._header = header
-            return m
-        m = make(*values)
-        m._header = header
-        m._payload = msgbuf[6:-2]  # sic: what MAVLink.decode stores
+        if build is not None:
+            return build(unpack(payload), header, msgbuf, crc)
+        # String fields: the class's own __init__ does the bytes -> str handling.
+        m = cls(*[v.rstrip(b"\x00") if v.__class__ is bytes else v for v in values_fn(unpack(payload))])
+        m._signed = False
         m._msgbuf = msgbuf
+        m._payload = msgbuf[6:-2]  # sic: what MAVLink.decode stores
         m._crc = crc
-        m._values = values  # field values in fieldnames order, for listeners that batch rows (gcs)
+        m._header = header
         return m
 
     def parse(self, data: bytes, on_message, on_bad) -> None:

@@ -90,6 +90,8 @@ def test_decode_round_trip_equals_mavlink_decode(cls):
         extra = {k: v for k, v in vars(ref).items()}
         mine = {k: v for k, v in vars(got).items() if k != "_values"}
         assert list(mine) == list(extra) and all(mine[k] == extra[k] for k in extra if k != "_header")
+        if "char" not in cls.fieldtypes:  # row-batching listeners (gcs) read the values in fieldnames order
+            assert got._values == tuple(getattr(ref, n) for n in cls.fieldnames)
 
 
 def test_factory_equals_constructor():
