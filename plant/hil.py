@@ -33,6 +33,8 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 log = logging.getLogger(__name__)
 
 G0 = 9.80665
@@ -125,10 +127,9 @@ class HilBridge:
     def _film_map(self, t_us: int):
         grid = self.plant.film_temperature_map(rows=self.film_rows, cols=self.film_cols)
         rows, cols = grid.shape
-        ck = [0] * 96
-        flat = grid.ravel()
-        for i in range(rows * cols):
-            ck[i] = max(0, min(65535, int(round(float(flat[i]) * 100.0))))
+        # cK, rounded half to even as round() does, clipped to uint16; padded to the 96 slots.
+        ck = np.clip(np.rint(grid.ravel() * 100.0), 0, 65535).astype(np.int64).tolist()
+        ck += [0] * (96 - len(ck))
         return self._film(t_us // 1000, rows, cols, ck)
 
     def handle(self, msgs: list) -> int:

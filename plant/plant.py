@@ -55,6 +55,7 @@ class Plant:
         self._x = (sc.initial.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas)
         self._film = np.full(self._membrane.mesh.count, sc.initial.t_atm_k + sc.initial.film_superheat_k)
         self._film_stats = self._film_summary()
+        self._map_binning: dict = {}
         self._ideal_sensors = sens.all_ideal(sc.sensors)
         self._valve = 0.0
         self._thrust = min(max(0.0, sc.thrust.min_n), sc.thrust.max_n)
@@ -139,10 +140,14 @@ class Plant:
     def film_temperature_map(self, rows: int = 8, cols: int = 12) -> np.ndarray:
         """Area-weighted coarse map [rows, cols] (K): rows nose -> tail, cols from the top around."""
         m = self._membrane.mesh
-        pr, pc = _overlap(rows, m.rows), _overlap(cols, m.cols)
-        area = m.area_m2.reshape(m.rows, m.cols)
-        num = pr @ (area * self._film.reshape(m.rows, m.cols)) @ pc.T
-        den = pr @ area @ pc.T
+        key = (rows, cols)
+        binning = self._map_binning.get(key)
+        if binning is None:  # depends on the mesh only: built once per map shape
+            pr, pc = _overlap(rows, m.rows), _overlap(cols, m.cols)
+            area = m.area_m2.reshape(m.rows, m.cols)
+            binning = self._map_binning[key] = (pr, pc.T, area, pr @ area @ pc.T)
+        pr, pc_t, area, den = binning
+        num = pr @ (area * self._film.reshape(m.rows, m.cols)) @ pc_t
         return num / den
 
     # -- internals --------------------------------------------------------------
