@@ -2,7 +2,7 @@
 
 pymavlink's ``msg.pack`` costs ~10 µs and ``parse_buffer`` ~20 µs per message
 (header objects, a byte-wise state machine, generic decode). Per message class
-this module builds, once, straight-line code from the class's own metadata
+this module generates, on a link's first use of the class, straight-line code from its metadata
 (``ordered_fieldnames``, ``array_lengths``, ``orders``, ``lengths``,
 ``unpacker``, ``crc_extra``), and produces exactly what pymavlink produces:
 
@@ -33,7 +33,6 @@ mavlink = load()
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # None when pymavlink fell back to its pure-Python CRC
 _new = object.__new__
 _Header = mavlink.MAVLink_header
-_MARKER_V2 = 0xFD
 _head6 = struct.Struct("<6B").pack  # len, incompat, compat, seq, sysid, compid
 _crc_le = struct.Struct("<H").pack
 

@@ -36,7 +36,7 @@ class Plant:
         sc = scenario
         self.scenario = sc
         self._rng = np.random.default_rng(seed)
-        self._atm = _last_value_memo(atmosphere.model_function(sc.atmosphere.model))
+        self._atm = atmosphere.model_function(sc.atmosphere.model)
         self._membrane = mem.build_membrane(
             mem.HullGeometry(sc.hull.b_m, sc.hull.a1_m, sc.hull.a2_m), sc.membrane.rows, sc.membrane.cols,
             sc.film.areal_density_kgm2, sc.film.specific_heat_jkgk, sc.film.solar_absorptivity,
@@ -248,23 +248,6 @@ class Plant:
     def _film_summary(self) -> tuple:
         """(min, area-weighted mean, max) of the panel temperatures (K)."""
         return float(self._film.min()), self._film_mean(), float(self._film.max())
-
-
-def _last_value_memo(fn):
-    """fn with a one-entry memo: sensors() and the next step's first stage ask for the same altitude.
-
-    The atmosphere functions are pure, so the memo changes no result; the state lives in this
-    closure, one per Plant.
-    """
-    last = [math.nan, None]
-
-    def memo(x):
-        if x == last[0]:
-            return last[1]
-        r = fn(x)
-        last[0], last[1] = x, r
-        return r
-    return memo
 
 
 def _overlap(n_out: int, n_in: int) -> np.ndarray:

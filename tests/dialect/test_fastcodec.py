@@ -182,3 +182,20 @@ def test_signing_links_use_pymavlink_both_ways():
     plain = LinkCodec(mavlink.MAVLink(None))
     got, _ = _parse(plain, buf)  # a signed frame on an unsigned link: pymavlink accepts it unverified
     assert got[0].get_type() == "HEARTBEAT" and plain.fast == 0 and plain.slow == 1
+
+
+def test_pure_python_crc_path(monkeypatch):
+    """Without fastcrc (pymavlink's own fallback) the codec uses mavlink.x25crc: same bytes, same checks."""
+    from mavlink_dialect import fastcodec
+
+    monkeypatch.setattr(fastcodec, "_mcrf4xx", None)
+    codec = LinkCodec(mavlink.MAVLink(None, 3, 4))
+    msg = mavlink.MAVLink_hil_actuator_controls_message(10, [0.5, 0.25] + [0.0] * 14, 128, 1)
+    buf = codec.encode(msg)
+    assert buf == mavlink.MAVLink_hil_actuator_controls_message(10, [0.5, 0.25] + [0.0] * 14, 128, 1).pack(
+        mavlink.MAVLink(None, 3, 4))
+    got = LinkCodec(mavlink.MAVLink(None)).decode(buf)
+    assert got.controls[:2] == [0.5, 0.25] and got.get_crc() == msg.get_crc()
+    bad = bytearray(buf)
+    bad[-1] ^= 1
+    assert LinkCodec(mavlink.MAVLink(None)).decode(bytes(bad)) is None
