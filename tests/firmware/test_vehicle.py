@@ -159,6 +159,14 @@ def test_persistent_alarms_debounce_both_ways():
 
 def test_ecs_protects_the_envelope_while_disarmed():
     """issue #3: the valve is a safety function; in IDLE on a sunny field ΔP must not climb past the band."""
-    from firmware_sim import phases
-
-    assert phases.IDLE in phases.ECS_ACTIVE and phases.IDLE not in phases.THRUST_ACTIVE
+    v = Vehicle()
+    feed(v, 0.0, dp=580.0)  # gas warmed on the field, far above the 500 Pa start of eq 34
+    v.control_tick(0)
+    feed(v, 0.1, dp=580.0)
+    v.control_tick(100_000)
+    assert v.phase == IDLE and not v.armed
+    assert v.valve_opening > 0.0  # exhausting although disarmed
+    assert v.thrust_n == 0.0  # thrust stays off until armed and flying
+    feed(v, 0.2, dp=450.0)
+    v.control_tick(200_000)
+    assert v.valve_opening == 0.0  # below the reference: closed
