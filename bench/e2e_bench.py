@@ -25,7 +25,6 @@ def gcs_capacity(rate: float, seconds: float) -> dict:
     import subprocess
     import time
 
-    from gcs import fastlink
     from gcs.client import VehicleClient
     from gcs.clock import WallClock
     from gcs.flightdata import FlightRecorder
@@ -34,7 +33,7 @@ def gcs_capacity(rate: float, seconds: float) -> dict:
     from mavlink_dialect.transport import open_link
 
     tmp = Path(tempfile.mkdtemp(prefix="gcs-capacity-"))
-    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     clock = WallClock()
     c = VehicleClient(link, clock)
     s = Session(c, out=lambda t: None)

@@ -11,7 +11,6 @@ import logging
 import sys
 from pathlib import Path
 
-from gcs import fastlink
 from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
@@ -101,7 +100,7 @@ def make_logger(a, default_save: Path | None, *, always_save: bool = False):
 
 
 def _open_session(a) -> Session:
-    link = fastlink.wrap(open_link(a.connect, source_system=a.sysid, source_component=a.compid))
+    link = open_link(a.connect, source_system=a.sysid, source_component=a.compid)
     client = VehicleClient(link, WallClock(), target_system=a.target_system, target_component=1 if a.target_system else 0)
     s = Session(client, signing_key_path=a.signing_key)
     if a.tlog:

@@ -58,7 +58,7 @@ class FlightRecorder:
         self.frames += 1
         t = m.get_type()
         if t == "ENVELOPE_STATUS":
-            vals = m.__dict__.get("_values")  # set by gcs.fastlink, in _ES order
+            vals = m.__dict__.get("_values")  # set by mavlink_dialect.fastcodec, in _ES order
             self.rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
             if len(self.rows) >= 8192:
                 self._chunks.append(np.asarray(self.rows, dtype=np.float64))

@@ -21,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from gcs import fastlink, trajectory
+from gcs import trajectory
 from gcs.client import ClientError, VehicleClient, load_signing_key
 from gcs.clock import WallClock
 from gcs.commands import execute
@@ -131,7 +131,7 @@ def fly(a) -> int:
     profile = trajectory.load_profile(a.profile)
     (out / "profile.toml").write_text(trajectory.to_toml(profile))
     clock = WallClock()
-    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     port = link.address[1]
     extra = list(a.sitl_arg)
     key = None
@@ -196,7 +196,7 @@ def fly(a) -> int:
                    wall_marks_s=s.extra.get("wall_marks", {}),
                    cpu_s={"gcs": cpu_gcs.ru_utime + cpu_gcs.ru_stime, "sitl": cpu_sitl.ru_utime + cpu_sitl.ru_stime},
                    files_bytes={p.name: p.stat().st_size for p in (out / "flight.tlog", out / "flight.rrd") if p.exists()},
-                   fast_decoded=getattr(link, "fast", None), slow_decoded=getattr(link, "slow", None))
+                   fast_decoded=link.codec.fast, slow_decoded=link.codec.slow)
     if failure:
         summary["ok"] = False
         summary["failures"] = [failure] + summary.get("failures", [])

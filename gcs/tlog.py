@@ -81,14 +81,15 @@ def iter_frames(path: Path) -> Iterator[tuple[int, bytes]]:
 
 def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
     """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
-    from gcs.fastlink import SLOW, FastDecoder
+    from mavlink_dialect.fastcodec import LinkCodec
 
     mav = mavlink.MAVLink(None)
     mav.robust_parsing = True
-    fast = FastDecoder().decode
+    fast = LinkCodec(mav).decode
     for t_us, frame in iter_frames(path):
-        msg = fast(frame)
-        if msg is SLOW:
+        # The codec takes unsigned MAVLink 2 frames with known ids; pymavlink the rest.
+        msg = fast(frame) if frame[0] == 0xFD and not frame[2] else NotImplemented
+        if msg is NotImplemented:
             try:
                 msg = mav.decode(bytearray(frame))
             except mavlink.MAVError:

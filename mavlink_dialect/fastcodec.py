@@ -16,7 +16,7 @@ this module generates, on a link's first use of the class, straight-line code fr
 * :meth:`LinkCodec.parse`: whole unsigned MAVLink 2 frames are CRC-checked and
   unpacked here into the same pymavlink classes (get_type/get_msgId/get_seq/
   get_msgbuf work; ``_values`` additionally holds the field values in fieldnames
-  order, as gcs.fastlink set it). Anything unusual goes to pymavlink's
+  order, which the GCS batches into Rerun columns). Anything unusual goes to pymavlink's
   ``parse_buffer``: signing enabled, a signed frame, MAVLink 1, unknown ids,
   garbage, a partial frame (a serial read) and everything after it, or bytes
   pymavlink still holds from an earlier partial frame.

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from gcs import fastlink
 from gcs.client import VehicleClient
 from gcs.clock import WallClock
 from mavlink_dialect.transport import open_link
@@ -13,7 +12,7 @@ from fake_vehicle import FakeVehicle
 
 @pytest.fixture
 def gcs_link():
-    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     try:
         yield link
     finally:

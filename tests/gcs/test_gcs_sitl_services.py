@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs import fastlink, mission, trajectory
+from gcs import mission, trajectory
 from gcs.client import VehicleClient
 from gcs.clock import WallClock
 from gcs.commands import execute
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture
 def sitl_client(tmp_path):
-    link = fastlink.wrap(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     key = tmp_path / "key"
     key.write_bytes(bytes(range(1, 33)))
     cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--max-sim-s", "300",

@@ -1,10 +1,12 @@
-"""issue #5 §7: the GCS's fast UDP receive path decodes exactly what pymavlink decodes."""
+"""issue #5 §7: the GCS's receive path (transport + fastcodec) decodes exactly what pymavlink decodes,
+and the tlog reader does too."""
 
 from __future__ import annotations
 
 import socket
 
-from gcs.fastlink import SLOW, FastDecoder, FastUdpLink
+from gcs.tlog import read_tlog
+from mavlink_dialect.fastcodec import LinkCodec
 from mavlink_dialect import mavlink
 from mavlink_dialect.transport import open_link
 
@@ -24,14 +26,11 @@ def _samples():
 
 def test_fast_decode_equals_pymavlink():
     mav = mavlink.MAVLink(None, 7, 9)
-    dec = FastDecoder()
+    dec = LinkCodec(mavlink.MAVLink(None))
     for m in _samples():
         buf = bytes(m.pack(mav))
         ref = mavlink.MAVLink(None).decode(bytearray(buf))
         got = dec.decode(buf)
-        if got is SLOW:
-            assert m.get_type() in ("STATUSTEXT", "FILM_TEMPERATURE_MAP")
-            continue
         assert got.get_type() == ref.get_type() and got.to_dict() == ref.to_dict()
         assert (got.get_srcSystem(), got.get_srcComponent(), got.get_seq()) == (7, 9, ref.get_seq())
         assert got.get_msgbuf() == ref.get_msgbuf()
@@ -40,8 +39,21 @@ def test_fast_decode_equals_pymavlink():
         assert dec.decode(bytes(bad)) is None  # CRC catches corruption
 
 
+def test_tlog_reader_decodes_every_record(tmp_path):
+    import struct
+
+    mav = mavlink.MAVLink(None, 1, 1)
+    path = tmp_path / "t.tlog"
+    with open(path, "wb") as f:
+        for k, m in enumerate(_samples()):
+            f.write(struct.pack(">Q", 1_700_000_000_000_000 + k) + bytes(m.pack(mav)))
+    got = list(read_tlog(path))
+    assert [m.get_type() for _, m in got] == [m.get_type() for m in _samples()]
+    assert [t for t, _ in got] == [1_700_000_000_000_000 + k for k in range(len(_samples()))]
+
+
 def test_fast_link_over_udp_mixed_datagrams():
-    link = FastUdpLink(open_link("udpin:127.0.0.1:0", source_system=255, source_component=190))
+    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     seen = []
     link.on_bytes = lambda buf, d: seen.append(d)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -60,9 +72,9 @@ def test_fast_link_over_udp_mixed_datagrams():
         types = [m.get_type() for m in got]
         assert types[: len(frames)] == [m.get_type() for m in _samples()]
         assert types.count("ENVELOPE_STATUS") == 3
-        assert link.fast > 0 and link.slow > 0
+        assert link.codec.fast > 0 and link.codec.slow > 0
         assert seen.count("in") == len(got)
-        assert link.inner.peers  # udpin learnt the sender
+        assert link.peers  # udpin learnt the sender
     finally:
         tx.close()
         link.close()
