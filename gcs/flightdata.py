@@ -59,16 +59,20 @@ class FlightRecorder:
         t = m.get_type()
         if t == "ENVELOPE_STATUS":
             vals = m.__dict__.get("_values")  # set by mavlink_dialect.fastcodec, in _ES order
-            self.rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
-            if len(self.rows) >= 8192:
-                self._chunks.append(np.asarray(self.rows, dtype=np.float64))
-                self.rows = []
-            self._last_t = m.time_boot_ms * 1e-3
+            self.add_envelope_row(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
         elif t == "STATUSTEXT":
             self.texts.append((self._last_t, m.severity, m.text))
         elif t == "FILM_TEMPERATURE_MAP" and 0 < m.rows * m.cols <= 96:
             a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
             self.maps.append((m.time_boot_ms * 1e-3, a))
+
+    def add_envelope_row(self, row: tuple) -> None:
+        """One ENVELOPE_STATUS as its field values in _ES order (time_boot_ms first)."""
+        self.rows.append(row)
+        if len(self.rows) >= 8192:
+            self._chunks.append(np.asarray(self.rows, dtype=np.float64))
+            self.rows = []
+        self._last_t = row[0] * 1e-3
 
     def flight(self) -> FlightData:
         return FlightData(_columns(self.rows, tuple(self._chunks)), self.texts, self.maps, self.seq, self.frames)
@@ -85,10 +89,8 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
     reorder = operator.itemgetter(*es_cls.orders)
     rare = {mavlink.MAVLINK_MSG_ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP}
     mav = mavlink.MAVLink(None)
-    rows, texts, maps = [], [], []
-    seq = SequenceTracker()
-    update = seq.update
-    last_t = 0.0
+    rec = FlightRecorder(SequenceTracker())
+    update, add_row = rec.seq.update, rec.add_envelope_row
     n = 0
     for _, f in iter_frames(path):
         n += 1
@@ -104,17 +106,12 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
             payload = f[off : off + mlen]
             if mlen < size:
                 payload += bytes(size - mlen)
-            row = reorder(unpacker.unpack_from(payload))
-            rows.append(row)
-            last_t = row[0] * 1e-3
+            add_row(reorder(unpacker.unpack_from(payload)))
         elif msgid in rare:
             try:
                 m = mav.decode(bytearray(f))
             except mavlink.MAVError:
                 continue
-            if m.get_type() == "STATUSTEXT":
-                texts.append((last_t, m.severity, m.text))
-            elif 0 < m.rows * m.cols <= 96:
-                a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
-                maps.append((m.time_boot_ms * 1e-3, a))
-    return FlightData(_columns(rows), texts, maps, seq, n)
+            rec.on_message(m)  # the live recorder's handling of STATUSTEXT and film maps
+    rec.frames = n
+    return rec.flight()
