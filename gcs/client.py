@@ -20,7 +20,7 @@ from typing import Callable
 
 from gcs.linkstats import SequenceTracker, TimeGapTracker
 from gcs.telemetry import TelemetryState
-from mavlink_dialect import mavlink
+from mavlink_dialect import mavlink, signing_key
 
 log = logging.getLogger(__name__)
 
@@ -59,17 +59,11 @@ class ParamValue:
 
 
 def load_signing_key(path: Path) -> bytes:
-    """A 32-byte key file (raw bytes, or 64 hex digits)."""
-    data = Path(path).read_bytes()
-    text = data.strip()
-    if len(text) == 64:
-        try:
-            data = bytes.fromhex(text.decode())
-        except ValueError:
-            pass
-    if len(data) != 32:
-        raise ClientError(f"{path}: a signing key must be 32 bytes (got {len(data)})")
-    return data
+    """A key file in the shared format (mavlink_dialect.signing_key), errors as ClientError."""
+    try:
+        return signing_key.load_signing_key(path)
+    except signing_key.SigningKeyError as exc:
+        raise ClientError(str(exc)) from None
 
 
 class VehicleClient:
@@ -294,8 +288,8 @@ class VehicleClient:
     # ------------------------------------------------------------------ signing
     def setup_signing(self, key: bytes, *, send_to_vehicle: bool = True, link_id: int = 0) -> None:
         """Sign everything we send from now on (MAVLink 2); optionally give the key to the vehicle."""
-        if len(key) != 32:
-            raise ClientError("a signing key must be 32 bytes")
+        if len(key) != signing_key.KEY_LEN:
+            raise ClientError(f"a signing key must be {signing_key.KEY_LEN} bytes")
         timestamp = (self.clock.epoch_us() - _SIGNING_EPOCH_S * 1_000_000) // 10
         if send_to_vehicle:
             self.send(

@@ -37,7 +37,8 @@ from firmware_sim.services.clock import WallClock
 from firmware_sim.services.commands import CommandService
 from firmware_sim.services.missions import MissionService
 from firmware_sim.services.params import ParamService
-from firmware_sim.services.signing import STAT_KEYS, SigningGuard, check_key
+from firmware_sim.services.signing import STAT_KEYS, SigningGuard
+from mavlink_dialect.signing_key import check_key
 from firmware_sim.services.streams import Streams
 
 M = mavlink

@@ -25,14 +25,12 @@ from __future__ import annotations
 import hashlib
 import logging
 import struct
-from pathlib import Path
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.transport import LinkError
+from mavlink_dialect.signing_key import check_key
 
 log = logging.getLogger(__name__)
 
-KEY_LEN = 32
 #: Signing timestamps count 10 µs since 2015-01-01T00:00:00Z.
 _EPOCH_2015_US = 1_420_070_400_000_000
 #: A new stream may start at most this far behind our timestamp (MAVLink spec: 1 minute).
@@ -59,37 +57,6 @@ STAT_KEYS = (
     "rejected_other",
     "accepted_unsigned",
 )
-
-
-class SigningKeyError(LinkError):
-    """Unreadable key or wrong length; one-line message for the user. A LinkError (a
-    ValueError) so that code opening links reports it like a bad URL."""
-
-
-def check_key(key: bytes) -> bytes:
-    key = bytes(key)
-    if len(key) != KEY_LEN:
-        raise SigningKeyError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
-    return key
-
-
-def load_signing_key(path: str | Path) -> bytes:
-    """Read a key file: 32 raw bytes, or 64 hex digits (whitespace ignored)."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise SigningKeyError(f"signing key {path}: {exc.strerror or exc}") from None
-    if len(data) != KEY_LEN:
-        text = b"".join(data.split())
-        try:
-            if len(text) == 2 * KEY_LEN:
-                return bytes.fromhex(text.decode("ascii"))
-        except (UnicodeDecodeError, ValueError):
-            pass
-        raise SigningKeyError(
-            f"signing key {path}: expected {KEY_LEN} raw bytes or {2 * KEY_LEN} hex digits, got {len(data)} bytes"
-        )
-    return data
 
 
 def signing_timestamp(unix_us: int) -> int:
