@@ -71,9 +71,6 @@ class _ByteLink:
         #: Optional hook(msg_bytes, direction) for tlog recording; direction is "in" or "out".
         self.on_bytes: Callable[[bytes, str], None] | None = None
 
-    def _encode(self, msg) -> bytes:
-        return self.codec.encode(msg)
-
     def _bad(self) -> None:  # a corrupt frame must not kill the link
         self.bad_frames += 1
 
