@@ -20,7 +20,6 @@ The firmware never reads plant truth. From each sensor frame:
 from __future__ import annotations
 
 R_AIR = 287.0  # J/(kg K)
-G0 = 9.80665  # m/s², the HIL_SENSOR specific-force convention
 
 
 class MassForceEstimator:

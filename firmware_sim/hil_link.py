@@ -48,12 +48,12 @@ from __future__ import annotations
 import logging
 from typing import Callable
 
+from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the plant
 from mavlink_dialect import mavlink
 from mavlink_dialect.fastcodec import factory
 
 log = logging.getLogger(__name__)
 
-G0 = 9.80665
 _HIL_SENSOR = mavlink.MAVLink_hil_sensor_message
 _HIL_GPS = mavlink.MAVLink_hil_gps_message
 _ENV = mavlink.MAVLink_envelope_sensors_message

@@ -35,9 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
+
 log = logging.getLogger(__name__)
 
-G0 = 9.80665
 _FIELDS = 0x7 | (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)  # acc xyz, abs/diff pressure, p-alt, temperature
 
 
