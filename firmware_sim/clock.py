@@ -5,7 +5,9 @@
   the run is as fast as the machine allows and deterministic.
 * :class:`WallClock` is the only reader of the wall clock in firmware_sim. It
   paces real-time runs (``--speedup N``: N simulated seconds per wall second),
-  times out waits for an external plant and measures ``wall_s``.
+  times out waits for an external plant, measures ``wall_s``, and gives the
+  ground link its protocol timeouts and UNIX time (SYSTEM_TIME, signing).
+* :class:`ManualClock` stands in for it where tests advance time by hand.
 """
 
 from __future__ import annotations
@@ -47,6 +49,10 @@ class WallClock:
     def monotonic_s(self) -> float:
         return time.perf_counter()
 
+    def unix_us(self) -> int:
+        """UNIX time in µs (SYSTEM_TIME, MAVLink 2 signing timestamps)."""
+        return time.time_ns() // 1000
+
     def anchor(self, sim_us: int) -> None:
         """Map 'now' onto simulation time ``sim_us`` (start of a paced stretch)."""
         self._anchor_wall = time.perf_counter()
@@ -71,3 +77,20 @@ class WallClock:
 
     def sleep(self, seconds: float) -> None:
         time.sleep(seconds)
+
+
+class ManualClock:
+    """The ground link's clock interface (``monotonic_s``, ``unix_us``), advanced by hand in tests."""
+
+    def __init__(self, monotonic_s: float = 0.0, unix_us: int = 1_767_225_600_000_000):
+        self.now_s = monotonic_s
+        self.unix0_us = unix_us
+
+    def advance(self, dt_s: float) -> None:
+        self.now_s += dt_s
+
+    def monotonic_s(self) -> float:
+        return self.now_s
+
+    def unix_us(self) -> int:
+        return self.unix0_us + int(self.now_s * 1e6)

@@ -19,7 +19,7 @@ second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
 wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
 
 ``clock`` (keyword, optional) provides ``monotonic_s()`` and ``unix_us()``; the
-default reads the wall clock (``services.clock.WallClock``). ``link`` (keyword,
+default reads the wall clock (``firmware_sim.clock.WallClock``). ``link`` (keyword,
 optional) injects an already open transport instead of a URL (tests, inproc).
 """
 
@@ -33,7 +33,7 @@ from pathlib import Path
 from mavlink_dialect import mavlink
 from mavlink_dialect.transport import open_link
 
-from firmware_sim.services.clock import WallClock
+from firmware_sim.clock import WallClock
 from firmware_sim.services.commands import CommandService
 from firmware_sim.services.missions import MissionService
 from firmware_sim.services.params import ParamService

@@ -11,7 +11,7 @@ import socket
 from firmware_sim.mission import AscentProfile
 from firmware_sim.params import default_table
 from firmware_sim.services import GroundLink
-from firmware_sim.services.clock import ManualClock
+from firmware_sim.clock import ManualClock
 from firmware_sim.vehicle import VehicleTelemetry
 from mavlink_dialect import mavlink
 
