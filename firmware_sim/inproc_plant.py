@@ -7,31 +7,42 @@ external plant would (HIL_SENSOR, HIL_GPS, ENVELOPE_SENSORS, FILM_TEMPERATURE_MA
 in; HIL_ACTUATOR_CONTROLS out), passed as objects without serialising.
 
 :func:`vehicle_config` reads the vehicle constants a ground crew would load into
-the flight computer (thrust range, valve, masses, hull volume) from a scenario
-file. It reads configuration, never the plant's state.
+the flight computer (thrust range, valve, masses, hull volume) from a scenario.
+It reads configuration, never the plant's state.
+
+Wherever a scenario is taken, it may be a path (None = the default scenario) or
+a :class:`plant.Scenario` object built in memory (e.g. by
+:func:`plant.overrides.with_overrides`); :mod:`firmware_sim.flight` builds on this.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the import stays lazy at run time
+    from plant import Scenario
 
 
 class ConfigError(ValueError):
     """The scenario could not be loaded (one line)."""
 
 
-def _load(path: Path | None):
-    from plant import ScenarioError, load_scenario
+def load(source: "Path | str | Scenario | None") -> "Scenario":
+    """A validated scenario from a path, None (default scenario) or a Scenario object (returned as is)."""
+    from plant import Scenario, ScenarioError, load_scenario
 
+    if isinstance(source, Scenario):
+        return source
     try:
-        return load_scenario(path)
+        return load_scenario(source)
     except (ScenarioError, OSError) as exc:
         raise ConfigError(str(exc).splitlines()[0] if str(exc) else repr(exc)) from None
 
 
-def vehicle_config(path: Path | None) -> dict[str, float]:
+def vehicle_config(source: "Path | str | Scenario | None") -> dict[str, float]:
     """Parameter values (firmware_sim.params names) that describe the scenario's vehicle."""
-    s = _load(path)
+    s = load(source)
     return {
         "THR_MIN_N": s.thrust.min_n,
         "THR_MAX_N": s.thrust.max_n,
@@ -46,12 +57,12 @@ def vehicle_config(path: Path | None) -> dict[str, float]:
 class InprocPlant:
     """A plant + HilBridge on the far end of ``inproc:NAME`` of ``hub``."""
 
-    def __init__(self, scenario_path: Path | None, seed: int, hub, name: str, dt_s: float = 0.1,
+    def __init__(self, scenario: "Path | str | Scenario | None", seed: int, hub, name: str, dt_s: float = 0.1,
                  film_every_s: float = 10.0):
         from mavlink_dialect.transport import open_link
         from plant.hil import bridge_for_scenario
 
-        self.scenario = _load(scenario_path)
+        self.scenario = load(scenario)
         self.link = open_link(f"inproc:{name}", source_system=1, source_component=200, hub=hub)
         self.bridge = bridge_for_scenario(self.scenario, self.link, seed=seed, dt_s=dt_s, film_every_s=film_every_s)
         self._recv = self.link.recv
@@ -64,3 +75,14 @@ class InprocPlant:
 
     def close(self) -> None:
         self.link.close()
+
+
+def apply_overrides(scenario: "Scenario", overrides) -> "Scenario":
+    """``scenario`` with dotted keys replaced and validated again (see :mod:`plant.overrides`)."""
+    from plant import ScenarioError
+    from plant.overrides import with_overrides
+
+    try:
+        return with_overrides(scenario, overrides)
+    except ScenarioError as exc:
+        raise ConfigError(str(exc).splitlines()[0]) from None
