@@ -1,0 +1,366 @@
+"""The campaign file: a validated TOML description of many flights.
+
+Top-level keys (all optional except ``name``)::
+
+    name, description
+    scenario = "default"        # default | paper | a scenario TOML path (relative to this file)
+    seed = 0                    # sampler and per-flight sensor-noise seeds derive from it
+    samples = 16                # flights (random, lhs); base count N for sobol (N (d + 2) flights)
+    sampler = "lhs"             # random | lhs | sobol
+    vehicle_config = "nominal"  # nominal: the firmware's vehicle constants come from the base scenario
+                                # (the crew does not know the drawn truth); drawn: from the flown scenario
+    max_sim_s = 43200.0         # stop a flight that never settles
+    track_period_s = 60.0       # decimated time series kept per flight (sim s)
+    control_rate_hz, plant_dt_s # as the airship-sitl options (default: theirs)
+    [overrides]                 # fixed scenario keys for every flight, dotted: "membrane.rows" = 8
+    [params]                    # fixed firmware parameters: ASC_CEIL_M = 3000
+    [success]                   # ceiling_within_h, dp_band_pa = [lo, hi] (after the first 10 min), no_abort,
+                                # climb_error_max_mps (after the first 10 min); each optional
+    [[inputs]]                  # key = "film.solar_absorptivity" (scenario) or param = "VALVE_CD",
+                                # name (optional), dist + its keys (campaign.distributions)
+    [[faults]]                  # name, probability, entry = {...} (one scenario [[faults]] table) and/or
+                                # params = {NAME = value}: applied to a flight when its draw < probability
+
+Every error is one line naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from campaign.distributions import Distribution, DistributionError, parse_distribution
+from campaign.sampling import SAMPLERS, rows_for, unit_samples
+from firmware_sim.params import default_table
+from plant import DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, Scenario, ScenarioError, load_scenario
+from plant.overrides import check_key, scenario_to_dict, with_overrides
+
+EXAMPLES_DIR = Path(__file__).resolve().parent / "examples"
+FORMAT_VERSION = 1
+_TOP = ("name", "description", "scenario", "seed", "samples", "sampler", "vehicle_config", "max_sim_s",
+        "track_period_s", "control_rate_hz", "plant_dt_s", "overrides", "params", "success", "inputs", "faults")
+_SUCCESS = ("ceiling_within_h", "dp_band_pa", "no_abort", "climb_error_max_mps")
+
+
+class CampaignError(ValueError):
+    """A campaign file failed validation (one line)."""
+
+
+@dataclass(frozen=True)
+class Input:
+    name: str
+    scenario_key: str | None  # dotted scenario key, or
+    param: str | None  # firmware parameter name
+    dist: Distribution
+
+
+@dataclass(frozen=True)
+class FaultDraw:
+    name: str
+    probability: float
+    entry: dict | None  # appended to the scenario's [[faults]] list
+    params: dict  # firmware/SIM parameters set when drawn
+
+
+@dataclass(frozen=True)
+class Success:
+    ceiling_within_s: float | None
+    dp_band_pa: tuple[float, float] | None
+    no_abort: bool
+    climb_error_max_mps: float | None  # largest |v - r_v| after the first 10 minutes
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One flight of the campaign: what it changes relative to the base."""
+
+    index: int
+    seed: int
+    overrides: dict  # scenario keys
+    params: dict  # firmware parameters (fixed + drawn)
+    inputs: dict  # input name -> drawn value
+    faults: dict  # fault name -> drawn (bool)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    name: str
+    description: str
+    source: str
+    scenario: Scenario  # base scenario with the fixed overrides applied
+    nominal: Scenario  # base scenario as loaded (vehicle constants when vehicle_config = nominal)
+    overrides: dict
+    params: dict
+    inputs: tuple[Input, ...]
+    faults: tuple[FaultDraw, ...]
+    samples: int
+    sampler: str
+    seed: int
+    vehicle_config: str
+    max_sim_s: float
+    track_period_s: float
+    control_rate_hz: float | None
+    plant_dt_s: float | None
+    success: Success
+    digest: str  # campaign hash: every input that changes a flight
+
+    @property
+    def flights(self) -> int:
+        return rows_for(self.sampler, self.samples, len(self.inputs) + len(self.faults))
+
+    def draws(self) -> list[Draw]:
+        """The campaign's flights, in sample order (deterministic in the seed)."""
+        d = len(self.inputs) + len(self.faults)
+        u = unit_samples(self.sampler, self.samples, d, self.seed)
+        base_faults = list(scenario_to_dict(self.scenario).get("faults", []))
+        out = []
+        for i, row in enumerate(u):
+            overrides, params, values = {}, dict(self.params), {}
+            for inp, x in zip(self.inputs, row):
+                v = _plain(inp.dist.ppf(x))
+                values[inp.name] = v
+                if inp.param is not None:
+                    params[inp.param] = v
+                else:
+                    overrides[inp.scenario_key] = v
+            drawn, entries = {}, []
+            for f, x in zip(self.faults, row[len(self.inputs):]):
+                drawn[f.name] = bool(x < f.probability)
+                if drawn[f.name]:
+                    params.update(f.params)
+                    if f.entry is not None:
+                        entries.append(f.entry)
+            if entries:
+                overrides["faults"] = base_faults + entries
+            seed = int(np.random.SeedSequence([self.seed, i]).generate_state(1)[0])
+            out.append(Draw(i, seed, overrides, params, values, drawn))
+        return out
+
+
+def _plain(v: Any) -> Any:
+    return float(v) if isinstance(v, (np.floating, float)) and not isinstance(v, bool) else v
+
+
+def _fail(src: str, msg: str) -> CampaignError:
+    return CampaignError(f"{src}: {msg}".replace("\n", " "))
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """A campaign file path, or a built-in example by name (``quick``, ``paper-claims``)."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    ex = EXAMPLES_DIR / f"{name_or_path}.toml"
+    if ex.is_file():
+        return ex
+    names = ", ".join(sorted(f.stem for f in EXAMPLES_DIR.glob("*.toml")))
+    raise CampaignError(f"{name_or_path}: no such campaign file and no built-in example of that name; "
+                        f"built-in: {names}")
+
+
+def load_campaign(name_or_path: str | Path) -> CampaignSpec:
+    path = resolve(name_or_path)
+    src = str(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _fail(src, f"cannot read ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(src, f"TOML syntax error ({exc})") from None
+    return campaign_from_dict(raw, src, path.parent)
+
+
+def _get(src: str, raw: dict, key: str, typ, default, lo=None, hi=None):
+    v = raw.get(key, default)
+    if v is None:
+        return None
+    if typ is str:
+        if not isinstance(v, str) or (lo is not None and v not in lo):
+            allowed = "|".join(lo) if lo is not None else "a string"
+            raise _fail(src, f"{key} = {v!r} is not valid; allowed {allowed}")
+        return v
+    ok = isinstance(v, int) if typ is int else isinstance(v, (int, float))
+    if isinstance(v, bool) or not ok or (typ is float and not math.isfinite(v)):
+        raise _fail(src, f"{key} = {v!r} has the wrong type; allowed {typ.__name__} in [{lo:g}, {hi:g}]")
+    if not lo <= v <= hi:
+        raise _fail(src, f"{key} = {v!r} is out of range; allowed {typ.__name__} in [{lo:g}, {hi:g}]")
+    return typ(v)
+
+
+def _table(src: str, raw: dict, key: str) -> dict:
+    v = raw.get(key, {})
+    if not isinstance(v, dict):
+        raise _fail(src, f"{key} = {v!r} must be a table")
+    return v
+
+
+def _scenario(src: str, ref: str, here: Path) -> Scenario:
+    path = {"default": DEFAULT_SCENARIO_PATH, "paper": PAPER_SCENARIO_PATH}.get(ref) or (here / ref)
+    try:
+        return load_scenario(path)
+    except ScenarioError as exc:
+        raise _fail(src, f"scenario = {ref!r}: {str(exc).splitlines()[0]}") from None
+
+
+def _check_params(src: str, where: str, params: dict, table) -> dict:
+    out = {}
+    for name, value in params.items():
+        ok, why = table.check(name, value)
+        if not ok:
+            raise _fail(src, f"{where}.{name} = {value!r}: {why}")
+        out[name] = float(value)
+    return out
+
+
+def _parse_input(src: str, i: int, t: Any, base: Scenario, table) -> Input:
+    where = f"inputs[{i}]"
+    if not isinstance(t, dict):
+        raise _fail(src, f"{where} = {t!r} must be a table")
+    allowed = {"name", "key", "param", "dist", "low", "high", "mean", "std", "median", "sigma", "values",
+               "weights", "start", "end", "daily_window_h"}
+    for k in t:
+        if k not in allowed:
+            raise _fail(src, f"unknown key {where}.{k}; allowed {', '.join(sorted(allowed))}")
+    key, param = t.get("key"), t.get("param")
+    if (key is None) == (param is None):
+        raise _fail(src, f"{where}: give exactly one of key (scenario) or param (firmware parameter)")
+    try:
+        dist = parse_distribution(f"{src}: {where}", t)
+        if key is not None:
+            check_key(str(key))
+    except DistributionError as exc:
+        raise CampaignError(str(exc)) from None
+    except ScenarioError as exc:
+        raise _fail(src, f"{where}.key: {exc}") from None
+    if param is not None and param not in table.names():
+        raise _fail(src, f"{where}.param = {param!r} is not a firmware parameter")
+    name = t.get("name", key or param)
+    if not isinstance(name, str) or not name:
+        raise _fail(src, f"{where}.name = {name!r} must be a non-empty string")
+    for u in (1e-6, 0.5, 1.0 - 1e-6):  # the range of the target holds the distribution's bulk and tails
+        v = dist.ppf(u)
+        if param is not None:
+            ok, why = table.check(param, v)
+            if not ok:
+                raise _fail(src, f"{where} ({name}): the distribution reaches {v!r}, out of range: {why}")
+        else:
+            try:
+                with_overrides(base, {key: _plain(v)})
+            except ScenarioError as exc:
+                raise _fail(src, f"{where} ({name}): the distribution reaches {v!r}, which the scenario "
+                                 f"refuses: {str(exc).split(': ', 1)[-1]}") from None
+    return Input(name, key, param, dist)
+
+
+def _parse_fault(src: str, i: int, t: Any, base: Scenario, table) -> FaultDraw:
+    where = f"faults[{i}]"
+    if not isinstance(t, dict):
+        raise _fail(src, f"{where} = {t!r} must be a table")
+    for k in t:
+        if k not in ("name", "probability", "entry", "params"):
+            raise _fail(src, f"unknown key {where}.{k}; allowed name, probability, entry, params")
+    name = t.get("name")
+    if not isinstance(name, str) or not name:
+        raise _fail(src, f"{where}.name = {name!r} must be a non-empty string")
+    p = _get(src, t, "probability", float, None, 0.0, 1.0)
+    if p is None:
+        raise _fail(src, f"missing key {where}.probability; allowed float in [0, 1]")
+    entry = t.get("entry")
+    if entry is not None:
+        if not isinstance(entry, dict):
+            raise _fail(src, f"{where}.entry = {entry!r} must be a table (one scenario [[faults]] entry)")
+        existing = list(scenario_to_dict(base).get("faults", []))
+        try:
+            with_overrides(base, {"faults": existing + [entry]})
+        except ScenarioError as exc:
+            raise _fail(src, f"{where}.entry refused by the scenario: {str(exc).split(': ', 1)[-1]}") from None
+    params = _check_params(src, f"{where}.params", _table(src, t, "params"), table)
+    if entry is None and not params:
+        raise _fail(src, f"{where} ({name}) changes nothing; give entry and/or params")
+    return FaultDraw(name, p, entry, params)
+
+
+def _success(src: str, raw: dict) -> Success:
+    t = _table(src, raw, "success")
+    for k in t:
+        if k not in _SUCCESS:
+            raise _fail(src, f"unknown key success.{k}; allowed {', '.join(_SUCCESS)}")
+    h = _get(src, t, "ceiling_within_h", float, None, 0.0, 1000.0)
+    band = t.get("dp_band_pa")
+    if band is not None:
+        if not (isinstance(band, list) and len(band) == 2
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in band) and band[0] < band[1]):
+            raise _fail(src, f"success.dp_band_pa = {band!r} must be [low, high] in Pa with low < high")
+        band = (float(band[0]), float(band[1]))
+    no_abort = t.get("no_abort", True)
+    if not isinstance(no_abort, bool):
+        raise _fail(src, f"success.no_abort = {no_abort!r} must be true or false")
+    v_err = _get(src, t, "climb_error_max_mps", float, None, 0.0, 100.0)
+    return Success(h * 3600.0 if h is not None else None, band, no_abort, v_err)
+
+
+def _canonical(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _canonical(v) for k, v in sorted(x.items())}
+    if isinstance(x, (list, tuple)):
+        return [_canonical(v) for v in x]
+    if isinstance(x, datetime):
+        return x.isoformat()
+    return x
+
+
+def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -> CampaignSpec:
+    for k in raw:
+        if k not in _TOP:
+            raise _fail(src, f"unknown key {k}; allowed keys {', '.join(_TOP)}")
+    name = _get(src, raw, "name", str, None)
+    if not name:
+        raise _fail(src, "missing key name; allowed a non-empty string")
+    ref = _get(src, raw, "scenario", str, "default")
+    nominal = _scenario(src, ref, here)
+    overrides = _table(src, raw, "overrides")
+    try:
+        base = with_overrides(nominal, overrides, label=f"{nominal.path} + {src} overrides")
+    except ScenarioError as exc:
+        raise _fail(src, f"overrides: {str(exc).split(': ', 1)[-1]}") from None
+    table = default_table()
+    params = _check_params(src, "params", _table(src, raw, "params"), table)
+    inputs_raw, faults_raw = raw.get("inputs", []), raw.get("faults", [])
+    for key, v in (("inputs", inputs_raw), ("faults", faults_raw)):
+        if not isinstance(v, list):
+            raise _fail(src, f"{key} must be an array of tables ([[{key}]])")
+    inputs = tuple(_parse_input(src, i, t, base, table) for i, t in enumerate(inputs_raw))
+    faults = tuple(_parse_fault(src, i, t, base, table) for i, t in enumerate(faults_raw))
+    names = [x.name for x in inputs] + [f.name for f in faults]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise _fail(src, f"input/fault names must be unique; repeated: {', '.join(sorted(dup))}")
+    sampler = _get(src, raw, "sampler", str, "lhs", SAMPLERS)
+    if sampler == "sobol" and not names:
+        raise _fail(src, "sampler = 'sobol' needs at least one input or fault")
+    spec = dict(
+        name=name, description=_get(src, raw, "description", str, ""), source=src, scenario=base, nominal=nominal,
+        overrides=dict(overrides), params=params, inputs=inputs, faults=faults,
+        samples=_get(src, raw, "samples", int, 16, 1, 1_000_000), sampler=sampler,
+        seed=_get(src, raw, "seed", int, 0, 0, 2**63 - 1),
+        vehicle_config=_get(src, raw, "vehicle_config", str, "nominal", ("nominal", "drawn")),
+        max_sim_s=_get(src, raw, "max_sim_s", float, 12 * 3600.0, 1.0, 30 * 86400.0),
+        track_period_s=_get(src, raw, "track_period_s", float, 60.0, 0.0, 86400.0),
+        control_rate_hz=_get(src, raw, "control_rate_hz", float, None, 0.5, 100.0),
+        plant_dt_s=_get(src, raw, "plant_dt_s", float, None, 1e-3, 10.0),
+        success=_success(src, raw),
+    )
+    hashed = {k: v for k, v in raw.items() if k not in ("name", "description", "scenario")}
+    blob = json.dumps(_canonical({"format": FORMAT_VERSION, "campaign": hashed,
+                                  "scenario": {k: v for k, v in scenario_to_dict(nominal).items()
+                                               if k not in ("name", "description")}}),
+                      sort_keys=True, default=str)
+    return CampaignSpec(**spec, digest=hashlib.sha256(blob.encode()).hexdigest()[:16])

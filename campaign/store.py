@@ -1,0 +1,131 @@
+"""A campaign's results folder: Parquet parts written as flights complete, read back for resume and report.
+
+Layout of DIR::
+
+    campaign.json              what ran: name, hash, sampler, inputs, success criteria
+    flights/part-00000.parquet one row per flight (inputs, summary, outcome, wall time)
+    tracks/part-00000.parquet  the same flights' decimated time series (long format)
+
+A part is written to a temporary name and renamed, tracks before flights, so a
+killed run leaves only whole parts; a flight counts as done once its row is in a
+flights part. Rows whose status is ``lost`` (the worker died on every retry) are
+flown again on resume; the newest row of a sample wins.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from campaign.spec import CampaignError, CampaignSpec
+
+
+def _describe(spec: CampaignSpec) -> dict:
+    return {
+        "name": spec.name, "description": spec.description, "source": spec.source, "hash": spec.digest,
+        "sampler": spec.sampler, "samples": spec.samples, "flights": spec.flights, "seed": spec.seed,
+        "scenario": spec.scenario.path, "vehicle_config": spec.vehicle_config, "params": spec.params,
+        "overrides": {k: str(v) for k, v in spec.overrides.items()},
+        "inputs": [{"name": i.name, "key": i.scenario_key, "param": i.param, "dist": i.dist.kind,
+                    "args": {k: (v if isinstance(v, (int, float, list)) else str(v)) for k, v in i.dist.args}}
+                   for i in spec.inputs],
+        "faults": [{"name": f.name, "probability": f.probability} for f in spec.faults],
+        "success": asdict(spec.success),
+    }
+
+
+class ResultStore:
+    def __init__(self, out_dir: Path, spec: CampaignSpec):
+        self.dir = Path(out_dir)
+        self.spec = spec
+        meta = self.dir / "campaign.json"
+        if meta.exists():
+            try:
+                old = json.loads(meta.read_text())
+            except (OSError, ValueError) as exc:
+                raise CampaignError(f"{meta}: unreadable ({exc}); use another --out") from None
+            if old.get("hash") != spec.digest:
+                raise CampaignError(f"{self.dir} holds campaign {old.get('name')!r} (hash {old.get('hash')}), "
+                                    f"not this one (hash {spec.digest}); use another --out")
+        for sub in ("flights", "tracks"):
+            (self.dir / sub).mkdir(parents=True, exist_ok=True)
+        if not meta.exists():
+            tmp = meta.with_suffix(".json.tmp")
+            tmp.write_text(json.dumps(_describe(spec), indent=2, default=str) + "\n")
+            os.replace(tmp, meta)
+        self._next = 1 + max((int(p.stem.split("-")[1]) for p in self._parts("flights")), default=-1)
+        self._next = max(self._next, 1 + max((int(p.stem.split("-")[1]) for p in self._parts("tracks")), default=-1))
+
+    def _parts(self, sub: str) -> list[Path]:
+        return sorted((self.dir / sub).glob("part-*.parquet"))
+
+    def completed(self) -> set[int]:
+        """Sample indices with a row that need not be flown again."""
+        df = read_flights(self.dir)
+        if df.empty:
+            return set()
+        df = df[(df["campaign_hash"] == self.spec.digest) & (df["status"] != "lost")]
+        return set(int(i) for i in df["sample_index"])
+
+    def write(self, rows: list[dict], tracks: list[dict]) -> None:
+        if not rows:
+            return
+        n = self._next
+        self._next += 1
+        if tracks:
+            cols: dict[str, list] = {}
+            for t in tracks:
+                for k, v in t.items():
+                    cols.setdefault(k, []).extend(v)
+            _write(pa.table(cols), self.dir / "tracks" / f"part-{n:05d}.parquet")
+        _write(pa.Table.from_pylist(rows), self.dir / "flights" / f"part-{n:05d}.parquet")
+
+
+def _write(table: pa.Table, path: Path) -> None:
+    tmp = path.with_suffix(".parquet.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def _read(dir_: Path, sub: str) -> pd.DataFrame:
+    frames = []
+    for p in sorted((Path(dir_) / sub).glob("part-*.parquet")):
+        df = pq.read_table(p).to_pandas()
+        df["part"] = int(p.stem.split("-")[1])
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def read_flights(dir_: Path) -> pd.DataFrame:
+    """One row per sample (the newest), sorted by sample index."""
+    df = _read(dir_, "flights")
+    if df.empty:
+        return df
+    df = df.sort_values(["sample_index", "part"]).drop_duplicates("sample_index", keep="last")
+    return df.reset_index(drop=True)
+
+
+def read_tracks(dir_: Path, flights: pd.DataFrame | None = None) -> pd.DataFrame:
+    """The time series of the kept flight rows (tracks of superseded parts dropped)."""
+    flights = read_flights(dir_) if flights is None else flights
+    tr = _read(dir_, "tracks")
+    if tr.empty or flights.empty:
+        return pd.DataFrame()
+    keep = flights[["sample_index", "part"]]
+    return tr.merge(keep, on=["sample_index", "part"]).sort_values(["sample_index", "time_s"]).reset_index(drop=True)
+
+
+def load_meta(dir_: Path) -> dict:
+    p = Path(dir_) / "campaign.json"
+    try:
+        return json.loads(p.read_text())
+    except FileNotFoundError:
+        raise CampaignError(f"{dir_}: no campaign.json; not a campaign results folder") from None
+    except (OSError, ValueError) as exc:
+        raise CampaignError(f"{p}: unreadable ({exc})") from None
