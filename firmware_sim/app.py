@@ -35,11 +35,7 @@ class SitlError(Exception):
 
 @dataclass
 class SitlConfig:
-    # a path (None = default scenario) or a plant.Scenario object, resolved only in firmware_sim.inproc_plant
-    scenario: Path | object | None = None
-    # where the vehicle constants (THR_*, VALVE_*, M_*, HULL_VOL_M3) come from; None = ``scenario``.
-    # A campaign flies a drawn scenario with the constants the crew loaded from the nominal one.
-    vehicle_scenario: Path | object | None = None
+    scenario: Path | object | None = None  # a path, or a plant.Scenario object (resolved in inproc_plant)
     seed: int = 0
     hil_url: str | None = None  # None = in-process plant
     lockstep: bool = True
@@ -113,14 +109,13 @@ class Sitl:
             raise SitlError(why)
 
     def _apply_vehicle_config(self) -> None:
-        """Vehicle constants from the scenario, as a ground crew loads them (never plant state)."""
-        source = self.cfg.vehicle_scenario if self.cfg.vehicle_scenario is not None else self.cfg.scenario
-        if source is None:
+        """Vehicle constants from the scenario file, as a ground crew loads them (never plant state)."""
+        if self.cfg.scenario is None:
             return
         from firmware_sim.inproc_plant import ConfigError, vehicle_config
 
         try:
-            values = vehicle_config(source)
+            values = vehicle_config(self.cfg.scenario)
         except ConfigError as exc:
             raise SitlError(str(exc)) from None
         for name, value in values.items():

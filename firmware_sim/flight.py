@@ -19,7 +19,7 @@ from typing import Any, Mapping
 
 from firmware_sim import phases
 from firmware_sim.app import SitlConfig, SitlError, run_sitl
-from firmware_sim.inproc_plant import ConfigError, apply_overrides, load
+from firmware_sim.inproc_plant import ConfigError, apply_overrides, load, vehicle_config
 from firmware_sim.summary import FIELDS
 
 DEFAULT_MAX_SIM_S = 12 * 3600.0
@@ -98,15 +98,16 @@ def run_flight(scenario: "Path | str | Any | None" = None, params: Mapping[str, 
         flown = load(scenario)
         if overrides:
             flown = apply_overrides(flown, overrides)
-        vehicle = load(vehicle_scenario) if vehicle_scenario is not None else None
+        # the crew's constants override the flown scenario's; explicit params override both
+        fw_params = {**(vehicle_config(vehicle_scenario) if vehicle_scenario is not None else {}), **(params or {})}
     except ConfigError as exc:
         raise SitlError(str(exc)) from None
     if not (track_period_s >= 0 and math.isfinite(track_period_s)):
         raise SitlError(f"track_period_s must be >= 0 (got {track_period_s})")
-    cfg = SitlConfig(scenario=flown, vehicle_scenario=vehicle, seed=seed, lockstep=True, until_done=until_done,
+    cfg = SitlConfig(scenario=flown, seed=seed, lockstep=True, until_done=until_done,
                      max_sim_s=max_sim_s, control_rate_hz=control_rate_hz, plant_dt_s=plant_dt_s, manual=False,
                      gcs_urls=[], param_file=None, record_hz=1.0 / track_period_s if track_period_s > 0 else 0.0,
-                     param_overrides=dict(params or {}))
+                     param_overrides=fw_params)
     result = run_sitl(cfg)
     track = Track.from_telemetry(result.records) if track_period_s > 0 else None
     superheat = None
