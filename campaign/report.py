@@ -77,13 +77,22 @@ def _stats(x: pd.Series) -> dict:
 
 
 def _sobol(df: pd.DataFrame, meta: dict) -> dict:
+    """Indices from the complete Saltelli blocks: a design of N base samples starts with the design of
+    any smaller N (same seed), so an interrupted campaign still yields the indices of its first k blocks."""
     names = [i["name"] for i in meta.get("inputs", [])] + [f["name"] for f in meta.get("faults", [])]
     d, n = len(names), meta["samples"]
-    if meta.get("sampler") != "sobol" or len(df) != n * (d + 2) or list(df["sample_index"]) != list(range(len(df))):
-        return {"skipped": "not a complete Sobol/Saltelli campaign"}
-    out = {}
+    if meta.get("sampler") != "sobol":
+        return {"skipped": "not a Sobol/Saltelli campaign"}
+    have = set(int(i) for i in df.loc[df["status"] != "lost", "sample_index"])
+    k = 0
+    while k < n and all(j in have for j in range(k * (d + 2), (k + 1) * (d + 2))):
+        k += 1
+    if k < 2:
+        return {"skipped": f"fewer than 2 complete Saltelli blocks of {d + 2} flights"}
+    rows = df.set_index("sample_index").loc[list(range(k * (d + 2)))]
+    out = {"base_samples": k, "flights": k * (d + 2)}
     for col, _label in OUTPUTS:
-        y = pd.to_numeric(df[col], errors="coerce").astype(float)
+        y = pd.to_numeric(rows[col], errors="coerce").astype(float)
         note = None
         if col == "time_to_ceiling_s" and y.isna().any():  # never reached: censored at the flight limit
             note = f"{int(y.isna().sum())} flights never reached the ceiling: counted at max_sim_s"
@@ -92,7 +101,8 @@ def _sobol(df: pd.DataFrame, meta: dict) -> dict:
             out[col] = {"skipped": "missing values" if y.isna().any() else "constant output"}
             continue
         res = sobol_indices(y.to_numpy(), d, seed=int(meta.get("seed", 0)))
-        out[col] = {name: {k: res[k][j] for k in ("S1", "S1_conf", "ST", "ST_conf")} for j, name in enumerate(names)}
+        out[col] = {name: {key: res[key][j] for key in ("S1", "S1_conf", "ST", "ST_conf")}
+                    for j, name in enumerate(names)}
         if note:
             out[col]["note"] = note
     return out
@@ -150,7 +160,7 @@ def _plots(df: pd.DataFrame, tracks: pd.DataFrame, xs: dict, sobol: dict, out: P
         fig.savefig(out / "scatter.png", dpi=80)
         plt.close(fig)
         files.append("scatter.png")
-    done = {k: v for k, v in sobol.items() if isinstance(v, dict) and "skipped" not in v}
+    done = {k: v for k, v in sobol.items() if isinstance(v, dict) and "skipped" not in v and k in dict(OUTPUTS)}
     if done:
         fig, axes = plt.subplots(1, len(done), figsize=(4.2 * len(done), 4), squeeze=False)
         for ax, (col, res) in zip(axes[0], done.items()):
@@ -217,6 +227,9 @@ def _markdown(s: dict, files: list[str]) -> str:
         if st["n"]:
             lines.append(f"| {col} | {st['n']} | {f(st['min'])} | {f(st['p5'])} | {f(st['median'])} | "
                          f"{f(st['p95'])} | {f(st['max'])} |")
+    if "base_samples" in s["sobol"]:
+        lines += ["", f"Sobol indices from the first {s['sobol']['base_samples']} Saltelli base samples "
+                      f"({s['sobol']['flights']} flights)."]
     for col, res in s["sobol"].items():
         if not isinstance(res, dict) or "skipped" in res:
             continue
@@ -224,7 +237,7 @@ def _markdown(s: dict, files: list[str]) -> str:
                   "", "| input | S1 | ST |", "| --- | --- | --- |"]
         lines += [f"| {k} | {v['S1']:.2f} ± {v['S1_conf']:.2f} | {v['ST']:.2f} ± {v['ST_conf']:.2f} |"
                   for k, v in res.items() if k != "note"]
-    if "skipped" in s["sobol"]:
+    if isinstance(s["sobol"].get("skipped"), str):
         lines += ["", f"Sobol indices: {s['sobol']['skipped']}."]
     lines += ["", "Spearman rank correlation of each outcome with each input:", "",
               "| input | " + " | ".join(s["spearman"]) + " |", "| --- |" + " --- |" * len(s["spearman"])]

@@ -44,8 +44,8 @@ def _open_client(stack: ExitStack, workers: int | None, scheduler: str | None):
     if scheduler is not None:
         return stack.enter_context(Client(scheduler, timeout="30s"))
     n = workers or os.cpu_count() or 1
-    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=logging.ERROR))
+    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR))
     return stack.enter_context(Client(cluster))
 
 

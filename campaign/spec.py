@@ -328,7 +328,7 @@ def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -
     nominal = _scenario(src, ref, here)
     overrides = _table(src, raw, "overrides")
     try:
-        base = with_overrides(nominal, overrides, label=f"{nominal.path} + {src} overrides")
+        base = with_overrides(nominal, overrides, label=f"{ref} scenario + campaign overrides")
     except ScenarioError as exc:
         raise _fail(src, f"overrides: {str(exc).split(': ', 1)[-1]}") from None
     table = default_table()

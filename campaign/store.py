@@ -102,13 +102,26 @@ def _read(dir_: Path, sub: str) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def _normalise(df: pd.DataFrame) -> pd.DataFrame:
+    """One dtype per column whatever the batching: a part of failed flights stores its numbers as nulls."""
+    for col in df.columns:
+        if not (df[col].dtype == object or isinstance(df[col].dtype, pd.StringDtype)):
+            continue
+        values = df[col].dropna()
+        if len(values) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            df[col] = pd.to_numeric(df[col], errors="coerce").astype(float)
+        else:  # strings, dates, flags: missing is None, never a float NaN
+            df[col] = df[col].astype(object).where(df[col].notna(), None)
+    return df
+
+
 def read_flights(dir_: Path) -> pd.DataFrame:
     """One row per sample (the newest), sorted by sample index."""
     df = _read(dir_, "flights")
     if df.empty:
         return df
     df = df.sort_values(["sample_index", "part"]).drop_duplicates("sample_index", keep="last")
-    return df.reset_index(drop=True)
+    return _normalise(df.reset_index(drop=True))
 
 
 def read_tracks(dir_: Path, flights: pd.DataFrame | None = None) -> pd.DataFrame:
