@@ -6,7 +6,8 @@ Prints, measured side by side in one run (figures only; nothing here is a test):
   2. the same flight as campaign tasks on a 1-worker LocalCluster: wall per flight, flights per hour
      per core, and the overhead per flight against (1) (target <= 5 %);
   3. the same flights on 2 workers: the scaling 1 -> 2 workers (target >= 1.8x on 2 idle cores);
-  4. the scheduler's overhead per task (no-op tasks, 2 workers);
+  4. the scheduler's overhead per task (no-op tasks, 2 workers), and what Dask's statistical profiler
+     (on by default, off in campaign clusters) would cost per flight;
   5. a convergence check of the coarser membrane grids and longer thermal steps a campaign may choose
      (``[overrides]`` "membrane.rows"/"membrane.cols"/"membrane.thermal_step_s"): how far each moves the
      outcomes from the default 24 x 48 / 5 s grid, and what it saves. The default stays the default.
@@ -105,7 +106,9 @@ def main() -> int:
     ap.add_argument("--no-convergence", action="store_true")
     args = ap.parse_args()
     max_sim_s = 3600.0 if args.quick else None
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from campaign.runner import local_cluster
 
     print(f"campaign bench: {'one simulated hour' if args.quick else 'default ascent to HOLD'} per flight, "
           f"{args.flights} flights per campaign, {os.cpu_count()} cores")
@@ -116,12 +119,17 @@ def main() -> int:
           f"(sim {cli[0][2].get('real_time_factor', 0) * cli_flight_s:.0f} s)")
     walls = {}
     for n in (1, 2):
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+        with local_cluster(n) as cluster, Client(cluster) as client:
             client.run(lambda: __import__("campaign.task"))  # imports are paid once per worker, as in a campaign
             walls[n] = campaign_wall(client, args.flights, max_sim_s)
             if n == 2:
                 per_task = scheduler_overhead(client)
+    import dask
+
+    with dask.config.set({"distributed.worker.profile.enabled": True}):  # Dask's default, for comparison
+        with local_cluster(1) as cluster, Client(cluster) as client:
+            client.run(lambda: __import__("campaign.task"))
+            walls["profiled"] = campaign_wall(client, args.flights, max_sim_s)
     per_flight = walls[1] / args.flights
     print(f"  campaign, 1 worker: {per_flight:.2f} s per flight -> {3600 / per_flight:.0f} flights/hour/core; "
           f"overhead per flight {100 * (per_flight / cli_flight_s - 1):+.1f} % vs the SITL's own flight time, "
@@ -129,6 +137,8 @@ def main() -> int:
     print(f"  campaign, 2 workers: {walls[2] / args.flights:.2f} s per flight; scaling 1 -> 2 workers "
           f"x{walls[1] / walls[2]:.2f} (target >= 1.8 on 2 idle cores)")
     print(f"  scheduler overhead: {per_task * 1e3:.2f} ms per task (no-op tasks, 2 workers)")
+    print(f"  with Dask's statistical profiler on (its default): {walls['profiled'] / args.flights:.2f} s per flight, "
+          f"x{walls['profiled'] / walls[1]:.2f} the campaign's (profiler off)")
     if not args.no_convergence:
         convergence(max_sim_s)
     return 0

@@ -4,7 +4,8 @@
     airship-campaign report DIR
     airship-campaign check FILE      (validate the campaign file and print what it would fly)
 
-Exit codes: 0 done, 1 the run finished with lost flights (rerun to resume), 2 bad input (one line on stderr).
+Exit codes: 0 done, 1 the run finished with lost flights (rerun to resume), 2 bad input (one line on stderr),
+130 interrupted (Ctrl-C or SIGTERM: the flights finished so far are kept; rerun to resume).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -34,6 +36,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("campaign")
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _fail(msg: str) -> int:
@@ -67,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             return _fail(f"--scheduler expects tcp://HOST:PORT (got {args.scheduler!r})")
         from campaign.runner import run_campaign
 
+        signal.signal(signal.SIGTERM, _interrupt)  # like Ctrl-C: finished flights are flushed, the cluster closed
         out = args.out or Path("campaign-out") / spec.name
         stats = run_campaign(spec, out, workers=args.workers, scheduler=args.scheduler,
                              progress=not args.no_progress)

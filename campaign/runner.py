@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,14 +38,29 @@ class RunStats:
     wall_s: float
 
 
+#: worker settings for flights: the statistical profiler samples the task thread's stack every 10 ms,
+#: which slows a pure-Python flight far more than numeric code (bench/campaign_bench.py measures it)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
+@contextmanager
+def local_cluster(n_workers: int):
+    """A loopback LocalCluster of single-threaded worker processes, configured for flights."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(WORKER_CONFIG):  # nannies keep the config for the workers they (re)start
+        with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                          dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster:
+            yield cluster
+
+
 def _open_client(stack: ExitStack, workers: int | None, scheduler: str | None):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         return stack.enter_context(Client(scheduler, timeout="30s"))
-    n = workers or os.cpu_count() or 1
-    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR))
+    cluster = stack.enter_context(local_cluster(workers or os.cpu_count() or 1))
     return stack.enter_context(Client(cluster))
 
 

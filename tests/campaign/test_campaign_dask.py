@@ -10,7 +10,7 @@ import pytest
 
 from campaign.cli import main as campaign_main
 from campaign.report import wilson_interval, write_report
-from campaign.runner import run_campaign
+from campaign.runner import local_cluster, run_campaign
 from campaign.spec import CampaignError, campaign_from_dict
 from campaign.store import read_flights, read_tracks
 from campaign.task import NONDETERMINISTIC
@@ -60,10 +60,9 @@ def _table(d) -> pd.DataFrame:
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0") as cluster:
+    with local_cluster(2) as cluster:
         with Client(cluster) as c:
             yield c
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from campaign.runner import run_campaign
+from campaign.runner import local_cluster, run_campaign
 from campaign.spec import campaign_from_dict
 from campaign.store import read_flights, read_tracks
 from firmware_sim.flight import run_flight
@@ -11,14 +11,13 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]
 
 
 def test_full_ascents_on_a_local_cluster(tmp_path):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     raw = {"name": "full", "samples": 2, "sampler": "lhs", "seed": 4, "track_period_s": 300.0,
            "success": {"ceiling_within_h": 8.0, "dp_band_pa": [340.0, 420.0], "no_abort": True},
            "inputs": [{"key": "film.solar_absorptivity", "dist": "uniform", "low": 0.12, "high": 0.14}]}
     spec = campaign_from_dict(raw, "full.toml")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
+    with local_cluster(2) as cluster, Client(cluster) as client:
         stats = run_campaign(spec, tmp_path, client=client, progress=False)
     assert stats.flown == 2 and stats.errors == 0
     df = read_flights(tmp_path)
