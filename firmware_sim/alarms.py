@@ -20,8 +20,17 @@ from __future__ import annotations
 from firmware_sim import phases
 
 BALLONET_EMPTY, DP_OUT_OF_BAND, THRUST_SATURATED, VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = 1, 2, 4, 8, 16, 32
+# Plausibility checks (firmware_sim.plausibility) and failsafes (firmware_sim.failsafe): set from outside.
+DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP = 128, 256, 512, 1024
+VALVE_INEFFECTIVE, THRUST_INEFFECTIVE, GCS_LINK_LOST, FAILSAFE = 2048, 4096, 8192, 16384
 NAMES = {BALLONET_EMPTY: "ballonet empty", DP_OUT_OF_BAND: "dP out of band", THRUST_SATURATED: "thrust saturated",
-         VALVE_SATURATED: "valve saturated", CLIMB_RUNAWAY: "climb runaway", SENSOR_TIMEOUT: "sensor timeout"}
+         VALVE_SATURATED: "valve saturated", CLIMB_RUNAWAY: "climb runaway", SENSOR_TIMEOUT: "sensor timeout",
+         DP_SENSOR_FAULT: "dP sensor fault", ALT_MISMATCH: "GPS/baro altitude mismatch",
+         TEMP_IMPLAUSIBLE: "temperature implausible", TIME_JUMP: "frame time jump",
+         VALVE_INEFFECTIVE: "valve ineffective", THRUST_INEFFECTIVE: "thrust ineffective",
+         GCS_LINK_LOST: "GCS link lost", FAILSAFE: "failsafe"}
+EXTERNAL = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
+    | GCS_LINK_LOST | FAILSAFE
 SEV_WARNING, SEV_INFO = 4, 6
 
 
@@ -68,7 +77,7 @@ class AlarmMonitor:
         return t - self._since[bit] >= self.delay_s
 
     def update(self, t: float, v) -> None:
-        flags = self.flags & SENSOR_TIMEOUT
+        flags = self.flags & (SENSOR_TIMEOUT | EXTERNAL)
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
         elif ((v.s_flags & 1) or v.s_v_bal <= self.bal_empty_m3) and v.s_time_us >= 0:
@@ -99,6 +108,12 @@ class AlarmMonitor:
             self._since[CLIMB_RUNAWAY] = None
         if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
             self._since[VALVE_SATURATED] = None
+        if flags != self.flags:
+            self._changed(self.flags, flags, v)
+
+    def set_external(self, mask: int, bits: int, v) -> None:
+        """Set the bits under ``mask`` (plausibility, failsafe) to ``bits``, with the raise/clear events."""
+        flags = (self.flags & ~mask) | (bits & mask)
         if flags != self.flags:
             self._changed(self.flags, flags, v)
 

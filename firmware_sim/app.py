@@ -19,9 +19,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from firmware_sim import phases
+from firmware_sim.alarms import DP_SENSOR_FAULT
 from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.failsafe import FailsafeManager
+from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
 from firmware_sim.params import default_table
+from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
 from firmware_sim.vehicle import Vehicle
@@ -81,6 +85,8 @@ class Sitl:
         if cfg.control_rate_hz is not None:
             self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
         self.vehicle = Vehicle(self.params)
+        self.plausibility = PlausibilityMonitor(self.params)
+        self.failsafe = FailsafeManager(self.params, self.vehicle)
         self.events: list[tuple[float, int, str]] = []
         self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
         self.clock = LockstepClock()
@@ -146,6 +152,8 @@ class Sitl:
         self.link = link
         self.hil = HilLink(link, self.vehicle, self._on_frame, self._on_reset,
                            sensor_timeout_us=int(self.params.get("SENS_TIMEOUT_S") * 1e6))
+        relay = self.vehicle.fault_relay = FaultRelay(link, self.vehicle._emit)
+        self.hil.on_text = relay.on_plant_text
         self.ground = []
         if cfg.gcs_urls:
             from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
@@ -194,8 +202,43 @@ class Sitl:
             return True
         return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
 
+    def _monitor(self, t_us: int) -> None:
+        """Plausibility checks and failsafes on the frame just received, before control runs."""
+        v = self.vehicle
+        pls = self.plausibility
+        bits = pls.on_frame(v, t_us, self.hil.last_seq)
+        if pls.reanchor:  # time went backwards: re-anchor the tasks instead of freezing until it catches up
+            pls.reanchor = False
+            self.sched.reset()
+        if bits != pls.reported:
+            pls.reported = bits
+            v.alarms.set_external(PLAUSIBILITY_MASK, bits, v)
+        if bits & DP_SENSOR_FAULT:  # the ECS flies on the gas-state ΔP; unknown -> 0 Pa: valve closed
+            dp = pls.dp_gas_pa
+            v.s_dp = dp if dp == dp and abs(dp) < 1e5 else 0.0
+            v.s_p_in = v.s_p_atm + v.s_dp
+        self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
+
+    def _gcs_silence_s(self) -> float | None:
+        """Sim seconds since the last GCS heartbeat on any ground link; None before the first. In lockstep a
+        1 Hz GCS is far apart in sim time, so silence counts only once the wall clock agrees (>= 3 s)."""
+        best_sim = best_wall = None
+        for g in self.ground:
+            sim_us, wall_s = g.gcs_last_seen()
+            if sim_us is not None and (best_sim is None or sim_us > best_sim):
+                best_sim = sim_us
+            if wall_s is not None and (best_wall is None or wall_s > best_wall):
+                best_wall = wall_s
+        if best_sim is None:
+            return None
+        silence = (self.clock.now_us - best_sim) * 1e-6
+        wall_silence = self.wall.monotonic_s() - best_wall
+        floor = min(self.params.get("FS_GCS_TIMEOUT"), 3.0)
+        return silence if wall_silence > floor else min(silence, wall_silence)
+
     def _on_frame(self, t_us: int) -> None:
         self.clock.now_us = t_us
+        self._monitor(t_us)
         if not self._free_run and self._paced():
             self._pace(t_us)
         elif self.wall.anchored:
@@ -222,6 +265,8 @@ class Sitl:
     def _on_reset(self) -> None:
         self.sched.reset()
         self.vehicle.on_plant_reset()
+        self.plausibility.reset()
+        self.failsafe.reset()
         self.auto_started = False
 
     # ------------------------------------------------------------- run
@@ -275,10 +320,23 @@ class Sitl:
                 last_hb = now
             if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
                 self.vehicle.set_sensor_timeout(True)
+                self.failsafe.update(self.clock.now_us * 1e-6, self._gcs_silence_s)
             if now - last_rx > cfg.hil_timeout_s:
                 log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
                 self.plant_lost = True
+                self._tell_ground_plant_lost(now - last_rx)
                 return
+
+    def _tell_ground_plant_lost(self, silent_s: float) -> None:
+        """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
+        v = self.vehicle
+        v._emit(0, f"plant lost: no sensor frames for {silent_s:.0f} s at {v.s_alt:.0f} m; stopping")
+        from mavlink_dialect import mavlink
+
+        for g in self.ground:
+            g.service(self.clock.now_us)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 
     def _result(self) -> RunResult:
         wall_s = self.wall.elapsed_s()

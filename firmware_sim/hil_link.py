@@ -59,6 +59,7 @@ _HIL_GPS = mavlink.MAVLink_hil_gps_message
 _ENV = mavlink.MAVLink_envelope_sensors_message
 _FILM = mavlink.MAVLink_film_temperature_map_message
 _ACT = mavlink.MAVLink_hil_actuator_controls_message
+_TEXT = mavlink.MAVLink_statustext_message
 _MAKE_ACT = factory(_ACT)  # equal to _ACT(...), half the cost (once per frame)
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
@@ -74,6 +75,7 @@ class HilLink:
         self.vehicle = vehicle
         self.on_frame = on_frame
         self.on_reset = on_reset
+        self.on_text: Callable | None = None  # the plant's STATUSTEXT (fault-injection answers)
         self.sensor_timeout_us = sensor_timeout_us
         self.last_seq = -1
         self.last_time_us = -1
@@ -104,6 +106,8 @@ class HilLink:
                     n += 1
             elif cls is _FILM:
                 v.film_map = (m.rows, m.cols, tuple(m.temperature_ck))
+            elif cls is _TEXT and self.on_text is not None:
+                self.on_text(m)
         return n
 
     def _frame(self, m) -> bool:

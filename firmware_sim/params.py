@@ -175,6 +175,27 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("BAL_EMPTY_M3", "m^3", 0, 1000, 0.5, "Ballonet volume at or below this reads as empty."),
     P("SENS_TIMEOUT_S", "s", 0.1, 60, 2.0, "Sensor frames older than this (sim time) are stale: SENSOR_TIMEOUT."),
     P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet in flight (ascent, deceleration, hold) aborts the mission.", "int"),
+    # --- plausibility checks (firmware_sim.plausibility)
+    P("PLS_DP_RES_PA", "Pa", 1, 5000, 60, "DP_SENSOR_FAULT: largest |dP measured - dP from the gas state (M_HE_KG, T_He, ballonet volume, P_atm)|."),
+    P("PLS_DP_RES_S", "s", 0, 600, 5, "DP_SENSOR_FAULT: the residual must persist this long."),
+    P("PLS_ALT_ERR_M", "m", 10, 50000, 1500, "ALT_MISMATCH: largest |GPS altitude - pressure altitude of P_atm (US 1976)|; covers a non-standard atmosphere."),
+    P("PLS_T_MIN_K", "K", 0, 300, 150, "TEMP_IMPLAUSIBLE: lowest plausible gas, air or film temperature."),
+    P("PLS_T_MAX_K", "K", 250, 1000, 400, "TEMP_IMPLAUSIBLE: highest plausible gas, air or film temperature."),
+    P("PLS_TJUMP_S", "s", 0.01, 60, 1.0, "TIME_JUMP: a frame time step larger than this (or any backward step, or frame_seq disagreeing with time)."),
+    P("PLS_VLV_RES_PA", "Pa", 1, 5000, 40, "VALVE_INEFFECTIVE: largest |P_in change - change predicted from the commanded exhaust and gas temperatures| summed over PLS_VLV_S."),
+    P("PLS_VLV_S", "s", 0.5, 600, 10, "VALVE_INEFFECTIVE: window (leaky sum) of the P_in residual."),
+    P("PLS_THR_RES_N", "N", 1, 1e5, 40, "THRUST_INEFFECTIVE: largest departure of the B-D estimate from its PLS_THR_S low-pass."),
+    P("PLS_THR_S", "s", 0.5, 600, 5, "THRUST_INEFFECTIVE: time constant of the slow B-D low-pass."),
+    # --- failsafes (firmware_sim.failsafe); actions: 0 continue, 1 hold altitude, 2 abort the ascent
+    P("FS_GCS_ENABLE", "", 0, 1, 0, "1: GCS link loss triggers FS_GCS_ACTION (counted after a first GCS heartbeat).", "int"),
+    P("FS_GCS_TIMEOUT", "s", 1, 3600, 5, "GCS link lost after this long without a GCS heartbeat (sim time, and wall time)."),
+    P("FS_GCS_ACTION", "", 0, 2, 1, "Action on GCS link loss: 0 continue, 1 hold altitude, 2 abort the ascent.", "int"),
+    P("FS_SENS_ACTION", "", 0, 2, 2, "Action on sensor/plant loss (SENSOR_TIMEOUT): 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_PLS_ACTION", "", 0, 2, 1, "Action on implausible sensor data (DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE): 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_DP_ACTION", "", 0, 2, 1, "Action when dP stays outside [DP_BAND_MIN, DP_BAND_MAX] for FS_DP_TIMEOUT: 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_DP_TIMEOUT", "s", 0, 3600, 20, "dP out of the safe band this long triggers FS_DP_ACTION."),
+    P("FS_VLV_ACTION", "", 0, 2, 1, "Action on VALVE_INEFFECTIVE: 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_THR_ACTION", "", 0, 2, 2, "Action on THRUST_INEFFECTIVE: 0 continue, 1 hold, 2 abort.", "int"),
 )
 
 

@@ -1,4 +1,4 @@
-"""Plant-side HIL adapter: the plant behind the MAVLink boundary (issue #3 section 2).
+"""Plant-side HIL adapter: the plant behind the MAVLink boundary .
 
 :class:`HilBridge` turns each plant frame into messages and steps the plant only
 when the flight computer has answered that frame (PX4-style lockstep). The
@@ -14,6 +14,15 @@ k × dt in µs):
 The answer HIL_ACTUATOR_CONTROLS(time_usec of frame k) gives valve opening =
 controls[0] and thrust = controls[1] × thrust.max_n; the plant then steps dt and
 sends frame k + 1. An answer for any other time_usec is ignored.
+
+Faults (:mod:`plant.faults`): the bridge owns the plant's :class:`FaultInjector`.
+Sensor faults change the frame it sends, actuator faults the input it steps the
+plant with, leaks go to ``Plant.set_disturbance``. HIL faults act here: a lost
+frame is not sent and the plant runs on for one step with the held actuators (the
+firmware sees a frame_seq and time gap); a delay sends frames that are that old
+(the answer still drives the current plant); time_offset and seq_jump shift the
+sent time_usec / frame_seq. AIRSHIP_FAULT requests from the firmware add, clear
+or list faults at run time; the plant answers each with STATUSTEXT.
 
 ``airship-plant hil URL`` (:func:`add_arguments`, :func:`run`) serves one flight
 on a link: it waits for the firmware's first message (a HEARTBEAT tells a
@@ -33,6 +42,8 @@ import math
 import sys
 from pathlib import Path
 
+from collections import deque
+
 import numpy as np
 
 from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
@@ -47,9 +58,10 @@ class HilBridge:
 
     def __init__(self, plant, link, *, dt_s: float = 0.1, film_every: int = 100, film_rows: int = 8,
                  film_cols: int = 12, lat_deg: float = 0.0, lon_deg: float = 0.0, thrust_max_n: float = 1000.0,
-                 actuator_type=None):
+                 actuator_type=None, faults=None):
         from mavlink_dialect import mavlink
         from mavlink_dialect.fastcodec import factory
+        from plant.faults import FaultInjector
         from plant.state import ActuatorInput
 
         self.mav = mavlink
@@ -78,6 +90,13 @@ class HilBridge:
         self._empty_flag = mavlink.ENVELOPE_SENSOR_FLAGS_BALLONET_EMPTY
         # One write per frame on byte links (one datagram, one wake-up of the firmware); objects in-process.
         self._send_many = getattr(link, "send_many", None) or (lambda msgs: [link.send(m) for m in msgs])
+        self.faults = faults if faults is not None else FaultInjector()
+        self._expect_us = 0  # time_usec of the frame last sent (shifted/delayed under HIL faults)
+        self._cmd = self._act(0.0, 0.0)  # last commanded actuators, held while frames are lost
+        self._delayed: deque = deque()
+        self._leak = (0.0, 0.0)
+        self._fault_req = getattr(mavlink, "MAVLink_airship_fault_message", None)
+        self.fault_stats = {"frames_lost": 0, "frames_delayed": 0}
 
     def start(self) -> None:
         """Send frame 0 (after the firmware has spoken)."""
@@ -93,25 +112,99 @@ class HilBridge:
             self.send_frame()
 
     def send_frame(self) -> None:
-        s = self.plant.sensors()
-        t = self.time_us
+        if not self.faults.idle:
+            self._send_faulty_frame()
+            return
+        self._expect_us = self.time_us
+        frame = self._build_frame(self.plant.sensors(), self.time_us, self.frame_seq)
+        self._last_frame = frame
+        self._send_frame(frame)
+
+    def _build_frame(self, s, t: int, seq: int, drop: frozenset = frozenset()) -> tuple:
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
-        hs = self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                      p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0)
-        gps = self._gps(t, 3, self.lat_e7, self.lon_e7, int(round(s.gps_altitude_m * 1000.0)), 100, 100, 0, 0, 0,
-                        int(round(-s.gps_climb_mps * 100.0)), 65535, 10, 0, 0)
+        msgs = []
+        if not drop or not drop.intersection(("p_atm_pa", "dp_pa", "accel_up_mps2")):
+            msgs.append(self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                 p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0))
+        if not drop or not drop.intersection(("gps_altitude_m", "gps_climb_mps")):
+            msgs.append(self._gps(t, 3, self.lat_e7, self.lon_e7, _int_field(s.gps_altitude_m * 1000.0, 2**31 - 1),
+                                  100, 100, 0, 0, 0, _int_field(-s.gps_climb_mps * 100.0, 32767), 65535, 10, 0, 0))
         flags = self.flags
         if s.ballonet_volume_m3 <= 0.0:
             flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
-        env = self._env(t, self.frame_seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
-                        s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags)
         if self.film_every and self.frame_seq % self.film_every == 0:
-            frame = (hs, gps, self._film_map(t), env)
-        else:
-            frame = (hs, gps, env)
+            msgs.append(self._film_map(t))
+        msgs.append(self._env(t, seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
+                              s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags))
+        return tuple(msgs)
+
+    # -- faults ------------------------------------------------------------------
+    def _update_faults(self) -> None:
+        fi = self.faults
+        if fi.update(self.time_us * 1e-6, lambda: self.plant.state.altitude_m):
+            if fi.leak_kgps != self._leak:
+                self._leak = fi.leak_kgps
+                self._set_leak(*fi.leak_kgps)
+
+    def _set_leak(self, he_kgps: float, air_kgps: float) -> None:
+        # The record lives beside Plant.set_disturbance (plant.plant imports or defines it).
+        disturbance = getattr(sys.modules.get(type(self.plant).__module__), "PlantDisturbance", None)
+        if disturbance is None or not hasattr(self.plant, "set_disturbance"):
+            log.error("this plant models no leaks (no Plant.set_disturbance): leak ignored")
+            return
+        self.plant.set_disturbance(disturbance(he_leak_kgps=he_kgps, air_leak_kgps=air_kgps))
+
+    def _free_step(self) -> None:
+        """The plant runs on for one frame without an answer (held actuators)."""
+        self.plant.step(self.dt_s, self.faults.actuators(self._cmd))
+        self.steps += 1
+        self.frame_seq += 1
+        self.time_us += self.dt_us
+        self._update_faults()
+
+    def _faulty_frame(self) -> tuple:
+        fi = self.faults
+        off = fi.hil("time_offset")
+        t = self.time_us + (int(round(off.spec.magnitude * 1e6)) if off is not None else 0)
+        jump = fi.hil("seq_jump")
+        seq = self.frame_seq + (int(jump.spec.magnitude) if jump is not None else 0)
+        s = fi.sensors(self.plant.sensors())
+        return self._build_frame(s, max(0, t), min(max(0, seq), 0xFFFFFFFF), fi.dropped_channels()), max(0, t)
+
+    def _send_faulty_frame(self) -> None:
+        fi = self.faults
+        self._update_faults()
+        for _ in range(1_000_000):  # bounded: a loss probability of 1 ends with its duration
+            loss = fi.hil("loss")
+            if loss is None or not loss.rng.random() < loss.spec.magnitude:
+                break
+            self.fault_stats["frames_lost"] += 1
+            self._free_step()
+        frame, t = self._faulty_frame()
+        delay = fi.hil("delay")
+        if delay is not None:
+            n = max(1, int(round(delay.spec.magnitude / self.dt_s)))
+            self._delayed.append((frame, t))
+            while len(self._delayed) <= n:
+                self._free_step()
+                self._delayed.append(self._faulty_frame())
+            while len(self._delayed) > n + 1:
+                self._delayed.popleft()
+            frame, t = self._delayed.popleft()
+            self.fault_stats["frames_delayed"] += 1
+        elif self._delayed:
+            self._delayed.clear()  # the delay ended: the newest frame goes out (the firmware sees a jump)
+        self._expect_us = t
         self._last_frame = frame
         self._send_frame(frame)
+
+    def _on_fault_request(self, m) -> None:
+        from plant.faults_link import answer_request
+
+        for text in answer_request(self.faults, m, self.time_us * 1e-6):
+            self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE,
+                                                               text.encode()[:50]))
 
     def send_heartbeat(self) -> None:
         mav = self.mav
@@ -139,13 +232,17 @@ class HilBridge:
         for m in msgs:
             cls = m.__class__
             if cls is self._actc:
-                if self.started and m.time_usec == self.time_us:
+                if self.started and m.time_usec == self._expect_us:
                     c = m.controls
                     valve = c[0]
                     thr = c[1]
                     valve = 0.0 if not valve > 0.0 else (1.0 if valve > 1.0 else valve)  # NaN -> closed
                     thr = 0.0 if not thr > 0.0 else (1.0 if thr > 1.0 else thr)
-                    self.plant.step(self.dt_s, self._act(valve, thr * self.thrust_max_n))
+                    act = self._act(valve, thr * self.thrust_max_n)
+                    if not self.faults.idle:
+                        self._cmd = act
+                        act = self.faults.actuators(act)
+                    self.plant.step(self.dt_s, act)
                     self.steps += 1
                     self.frame_seq += 1
                     self.time_us += self.dt_us
@@ -154,16 +251,27 @@ class HilBridge:
                     n += 1
             elif cls is self._hb and not self.started:
                 self.start()
+            elif cls is self._fault_req:
+                self._on_fault_request(m)
         return n
+
+
+def _int_field(x: float, limit: int) -> int:
+    """An integer message field from a float reading: saturated; NaN (no valid reading) reads as +limit."""
+    if x != x or x >= limit:
+        return limit
+    return -limit if x <= -limit else int(round(x))
 
 
 def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0) -> HilBridge:
     from plant import Plant
+    from plant.faults import FaultInjector
 
     plant = Plant(scenario, seed=seed)
     return HilBridge(plant, link, dt_s=dt_s, film_every=int(round(film_every_s / dt_s)) if film_every_s > 0 else 0,
                      lat_deg=scenario.site.latitude_deg, lon_deg=scenario.site.longitude_deg,
-                     thrust_max_n=scenario.thrust.max_n)
+                     thrust_max_n=scenario.thrust.max_n,
+                     faults=FaultInjector(getattr(scenario, "faults", ()), seed=seed))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

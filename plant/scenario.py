@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Dict, Optional, Union
@@ -238,6 +238,7 @@ class Scenario:
     initial: Initial
     dynamics: Dynamics
     sensors: Dict[str, SensorSpec] = field(default_factory=dict)
+    faults: tuple = ()  # plant.faults.FaultSpec entries of [[faults]]
     volume_m3: float = 0.0  # eq 2 (copy of hull.volume_m3)
     helium_kg: float = 0.0  # copy of masses.helium_kg
     air_initial_kg: float = 0.0  # eq 10 (copy)
@@ -333,7 +334,7 @@ def load_scenario(path: Union[str, Path, None] = None) -> Scenario:
 
 
 def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
-    allowed = list(_TOP_KEYS) + list(_SCHEMA) + ["sensors"]
+    allowed = list(_TOP_KEYS) + list(_SCHEMA) + ["sensors", "faults"]
     for key, value in raw.items():
         if key not in allowed:
             raise _fail(path, f"unknown key {key} = {value!r}; allowed keys {', '.join(allowed)}")
@@ -347,7 +348,14 @@ def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
         if name not in SENSOR_NAMES:
             raise _fail(path, f"unknown key sensors.{name} = {spec!r}; allowed keys {', '.join(SENSOR_NAMES)}")
         sensors[name] = SensorSpec(**_section(path, f"sensors.{name}", spec, _SENSOR_KEYS))
-    return _build(path, top, s, sensors)
+    from plant.faults import FaultError, parse_faults
+
+    try:
+        faults = parse_faults(raw.get("faults", []))
+    except FaultError as exc:
+        raise _fail(path, str(exc)) from None
+    sc = _build(path, top, s, sensors)
+    return replace(sc, faults=faults) if faults else sc
 
 
 def _build(path: str, top: dict, s: dict, sensors: dict) -> Scenario:

@@ -73,6 +73,7 @@ class CommandService:
             M.MAV_CMD_NAV_LOITER_UNLIM: (lambda r: self._vehicle_call("Hold", v.hold), True),
             M.MAV_CMD_AIRSHIP_SET_DP_TARGET: (self._dp_target, True),
             M.MAV_CMD_AIRSHIP_ABORT: (lambda r: self._vehicle_call("Abort", v.abort), True),
+            M.MAV_CMD_AIRSHIP_FAULT: (self._fault, True),  # a retransmitted inject must not inject twice
             M.MAV_CMD_SET_MESSAGE_INTERVAL: (self._set_interval, False),
             M.MAV_CMD_GET_MESSAGE_INTERVAL: (self._get_interval, False),
             M.MAV_CMD_REQUEST_MESSAGE: (self._request_message, False),
@@ -200,6 +201,12 @@ class CommandService:
         if not math.isfinite(tau) or tau < 0:
             return M.MAV_RESULT_DENIED, f"dP target denied: time constant {tau:g} s invalid", None
         return self._vehicle_call("dP target", self.gl.vehicle.set_dp_target, dp, tau)
+
+    def _fault(self, req: Request):
+        relay = getattr(self.gl.vehicle, "fault_relay", None)
+        if relay is None:
+            return M.MAV_RESULT_UNSUPPORTED, "Fault injection: no plant link", None
+        return self._vehicle_call("Fault", relay.request, req.params)
 
     def _set_interval(self, req: Request):
         msg_id = req.params[0]

@@ -118,6 +118,10 @@ class GroundLink:
             return True
         return self._gcs_seen_wall_s is not None and self.clock.monotonic_s() - self._gcs_seen_wall_s <= LINK_WALL_S
 
+    def gcs_last_seen(self) -> tuple[int | None, float | None]:
+        """(sim µs, monotonic s) of the last GCS heartbeat, None before the first (failsafe input)."""
+        return self._gcs_seen_sim_us, self._gcs_seen_wall_s
+
     @property
     def time_boot_ms(self) -> int:
         return (self.time_us // 1000) & 0xFFFFFFFF

@@ -1,0 +1,228 @@
+"""Plausibility checks in flight: each one a named alarm (dialect AIRSHIP_ALARM) with its own PLS_* parameters.
+
+They run once per sensor frame, from measured values and configuration only (never
+the plant's thermal model):
+
+* DP_SENSOR_FAULT: the helium fills the hull volume the ballonet leaves, so
+  P_in = M_HE_KG R_He T_He / (HULL_VOL_M3 - V_ballonet) (eq 31 solved for the helium
+  side) and ΔP_gas = P_in - P_atm, independent of the ΔP sensor. |ΔP_meas - ΔP_gas|
+  above PLS_DP_RES_PA for PLS_DP_RES_S raises it (a stuck or drifting ΔP sensor, a
+  faulty T_He / ballonet sensor, or a helium leak). It is latched for the flight (a
+  stuck sensor may read right again by chance while the truth moves on). While it is raised the ECS flies
+  on ΔP_gas (the vehicle's ΔP becomes ΔP_gas); if ΔP_gas is not finite, the valve's
+  safe state applies (closed).
+* ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
+  atmosphere)| above PLS_ALT_ERR_M, immediately. The margin covers a real atmosphere
+  that differs from the standard one.
+* TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K]
+  or not finite, immediately.
+* TIME_JUMP: the frame time went backwards, jumped forward by more than PLS_TJUMP_S,
+  or frame_seq and time disagree (Δseq frame periods != Δt). Held for ALM_DELAY_S.
+  A backward jump re-anchors the control schedule so that control does not freeze.
+* VALVE_INEFFECTIVE: P_in changes by what the valve's commanded exhaust and the
+  measured gas temperatures predict, from P_in V = m_air R_air T_air + m_He R_He T_He:
+  dP_in = (R_air T_air dm_air + m_air R_air dT_air + m_He R_He dT_He) / V with
+  dm_air = -u dt (the ECS's commanded flow). The residual, summed over PLS_VLV_S
+  (leaky), beyond ±PLS_VLV_RES_PA raises it: ΔP rising although the valve was
+  commanded open (stuck closed) or falling faster than commanded (stuck open, air leak).
+  Not judged while the ΔP sensor itself is in doubt.
+* THRUST_INEFFECTIVE: in flight the B - D estimate (M a - T_commanded) changes only
+  slowly (venting ~0.5 N/s); when it departs from its own PLS_THR_S low-pass by more
+  than PLS_THR_RES_N, the commanded thrust did not act (lost or capped).
+Each alarm clears after its condition has been absent for ALM_DELAY_S.
+"""
+
+from __future__ import annotations
+
+import math
+
+from firmware_sim import phases
+from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, TIME_JUMP,
+                                 VALVE_INEFFECTIVE)
+
+R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
+R_HE = 2078.0  # J/(kg K)
+ON_GROUND_M = 2.0
+MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE
+
+
+def pressure_altitude_m(p_pa: float) -> float:
+    """US 1976 standard atmosphere, inverted for geopotential altitude up to 32 km (NaN if p <= 0)."""
+    if not p_pa > 0.0:
+        return math.nan
+    if p_pa >= 22632.06:  # troposphere, lapse -6.5 K/km
+        return 288.15 / 0.0065 * (1.0 - (p_pa / 101325.0) ** 0.190263)
+    if p_pa >= 5474.889:  # tropopause, isothermal 216.65 K
+        return 11000.0 - 6341.62 * math.log(p_pa / 22632.06)
+    return 20000.0 + 216.65 / 0.001 * ((p_pa / 5474.889) ** (-0.0341632) - 1.0)  # +1 K/km
+
+
+class _Debounce:
+    """On after on_s of the condition, off after off_s without it."""
+
+    __slots__ = ("on", "since", "off_since")
+
+    def __init__(self):
+        self.on = False
+        self.since = self.off_since = None
+
+    def update(self, cond: bool, t: float, on_s: float, off_s: float) -> bool:
+        if cond:
+            self.off_since = None
+            if self.since is None:
+                self.since = t
+            if not self.on and t - self.since >= on_s:
+                self.on = True
+        else:
+            self.since = None
+            if self.on:
+                if self.off_since is None:
+                    self.off_since = t
+                if t - self.off_since >= off_s:
+                    self.on = False
+        return self.on
+
+
+class PlausibilityMonitor:
+    def __init__(self, params):
+        self.params = params
+        self.flags = 0
+        self.reported = -1  # the bits last written into the vehicle's alarms (the app keeps it)
+        self.dp_gas_pa = math.nan  # the gas-state ΔP of the last frame
+        self.dp_raw_pa = math.nan  # the ΔP sensor's last reading
+        self.dp_residual_pa = 0.0
+        self.valve_residual_pa = 0.0
+        self.frame_us: int | None = None  # learned frame period
+        self.reanchor = False  # set on a backward time jump: the app re-anchors its scheduler
+        self._deb = {bit: _Debounce() for bit in (DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP,
+                                                  VALVE_INEFFECTIVE, THRUST_INEFFECTIVE)}
+        self._last_t_us: int | None = None
+        self._last_seq: int | None = None
+        self._prev: tuple | None = None  # (p_in, t_air, t_he)
+        self._bd_slow: float | None = None  # B - D estimate low-passed with PLS_THR_S
+        self._bd_t = 0.0
+        self._reload()
+        params.add_listener(lambda name, value: self._reload())
+
+    def _reload(self) -> None:
+        g = self.params.get
+        self.dp_res, self.dp_res_s = g("PLS_DP_RES_PA"), g("PLS_DP_RES_S")
+        self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
+        self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
+        self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
+        self.m_he, self.volume = g("M_HE_KG"), g("HULL_VOL_M3")
+
+    def reset(self) -> None:
+        """A new flight (plant reset)."""
+        self.reported = -1
+        for deb in self._deb.values():
+            deb.on, deb.since, deb.off_since = False, None, None
+        self._last_t_us = self._last_seq = self._prev = None
+        self._bd_slow = None
+        self.frame_us = None
+        self.valve_residual_pa = 0.0
+
+    # ------------------------------------------------------------------ per frame
+    def on_frame(self, v, t_us: int, seq: int) -> int:
+        """Evaluate every check on the vehicle's freshly written sensor values; returns the alarm bits.
+
+        Runs every frame of every flight, so each check is a plain comparison first and its
+        debounce is called only while the condition holds or the alarm is on.
+        """
+        t = t_us * 1e-6
+        jump = self._time_jump(t_us, seq)
+        d = self._deb
+        delay = self.delay_s
+        flags = 0
+        # ΔP against the gas state (eq 31 on the helium side).
+        v_he = self.volume - v.s_v_bal
+        dp_gas = (self.m_he * R_HE * v.s_t_he / v_he if v_he > 0.0 else math.nan) - v.s_p_atm
+        self.dp_gas_pa = dp_gas
+        dp = self.dp_raw_pa = v.s_dp
+        res = self.dp_residual_pa = dp - dp_gas
+        deb = d[DP_SENSOR_FAULT]
+        if deb.on:
+            flags |= DP_SENSOR_FAULT  # latched: a sensor found wrong stays distrusted for the flight
+        elif not -self.dp_res <= res <= self.dp_res or deb.since is not None:
+            if deb.update(not -self.dp_res <= res <= self.dp_res, t, self.dp_res_s, math.inf):
+                flags |= DP_SENSOR_FAULT
+        deb = d[ALT_MISMATCH]
+        err = v.s_alt - pressure_altitude_m(v.s_p_atm)
+        bad = not -self.alt_err <= err <= self.alt_err
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= ALT_MISMATCH
+        lo, hi = self.t_min, self.t_max
+        bad = not (lo <= v.s_t_air <= hi and lo <= v.s_t_he <= hi and lo <= v.s_t_atm <= hi
+                   and lo <= v.s_film_min <= hi and lo <= v.s_film_mean <= hi and lo <= v.s_film_max <= hi)
+        deb = d[TEMP_IMPLAUSIBLE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= TEMP_IMPLAUSIBLE
+        deb = d[TIME_JUMP]
+        if (jump or deb.on) and deb.update(jump, t, 0.0, delay):
+            flags |= TIME_JUMP
+        bad = self._valve_check(v, t_us, flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump)
+        deb = d[VALVE_INEFFECTIVE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= VALVE_INEFFECTIVE
+        bad = self._thrust_check(v, t)
+        deb = d[THRUST_INEFFECTIVE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= THRUST_INEFFECTIVE
+        self.flags = flags
+        return flags
+
+    def _time_jump(self, t_us: int, seq: int) -> bool:
+        last_t, last_seq = self._last_t_us, self._last_seq
+        self._last_t_us, self._last_seq = t_us, seq
+        if last_t is None:
+            return False
+        dt_us, dseq = t_us - last_t, seq - last_seq
+        if dt_us < 0:
+            self.reanchor = True
+            return True
+        if dt_us > self.tjump_s * 1e6 and dseq <= 1:
+            return True
+        if dseq == 1 and dt_us > 0 and self.frame_us is None:
+            self.frame_us = dt_us
+        fu = self.frame_us
+        if fu is None or dseq < 1:
+            return dseq < 0 or (dseq == 0 and dt_us > 0)
+        return abs(dt_us - dseq * fu) > max(fu // 2, 1000) and (dseq > 1 or dt_us > self.tjump_s * 1e6)
+
+    def _valve_check(self, v, t_us: int, dp_doubt) -> bool:
+        p_in, t_air, t_he = v.s_p_atm + v.s_dp, v.s_t_air, v.s_t_he
+        prev = self._prev
+        self._prev = (p_in, t_air, t_he, t_us)
+        if prev is None or dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0):
+            self.valve_residual_pa = 0.0
+            return False
+        dt = (t_us - prev[3]) * 1e-6
+        if not 0.0 < dt <= 1.0:
+            return abs(self.valve_residual_pa) > self.vlv_res
+        m_air = v.est.m_air_kg
+        dm_air = -v.ecs.u * dt  # the exhaust the ECS commanded over this frame
+        pred = (R_AIR * t_air * dm_air + m_air * R_AIR * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) \
+            / self.volume
+        keep = 1.0 - dt / self.vlv_s if self.vlv_s > dt else 0.0
+        r = self.valve_residual_pa * keep + ((p_in - prev[0]) - pred)
+        self.valve_residual_pa = r if math.isfinite(r) else 0.0
+        return abs(self.valve_residual_pa) > self.vlv_res
+
+    def _thrust_check(self, v, t: float) -> bool:
+        if v.machine.phase not in phases.THRUST_ACTIVE or v.s_alt <= ON_GROUND_M or not v.est.initialised \
+                or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
+            self._bd_slow = None
+            return False
+        bd = v.est.bd_n
+        if not math.isfinite(bd):
+            return True
+        slow = self._bd_slow
+        if slow is None:
+            self._bd_slow, self._bd_t = bd, t
+            return False
+        dt = t - self._bd_t
+        self._bd_t = t
+        if dt > 0.0:
+            slow += dt / (self.thr_s + dt) * (bd - slow)
+            self._bd_slow = slow
+        return abs(bd - slow) > self.thr_res
