@@ -37,7 +37,7 @@ def vehicle_config(path: Path | None) -> dict[str, float]:
         "THR_MAX_N": s.thrust.max_n,
         "VALVE_DIAM_M": s.valve.diameter_m,
         "VALVE_CD": s.valve.flow_coefficient,
-        "M_HE_KG": s.masses.helium_kg,
+        "M_HE_KG": s.helium_kg,
         "M_S_KG": s.masses.structure_kg,
         "HULL_VOL_M3": s.volume_m3,
     }

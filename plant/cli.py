@@ -111,15 +111,14 @@ def _sun(args) -> dict:
 
 
 def _budget(args) -> dict:
-    from plant import atmosphere
     from plant.dynamics import net_buoyancy_n
     from plant.scenario import load_scenario
     sc = load_scenario(args.scenario)
-    _, _, rho0 = atmosphere.model_function(sc.atmosphere.model)(sc.initial.altitude_m)
+    rho0 = sc.initial_atmosphere[2]
     return {"scenario": sc.name, "volume_m3": sc.volume_m3, "helium_kg": sc.helium_kg,
-            "helium_eq9_kg": sc.masses.helium_eq9_kg, "structure_kg": sc.masses.structure_kg,
-            "air_initial_kg": sc.air_initial_kg, "total_initial_kg": sc.masses.total_initial_kg,
-            "net_buoyancy_initial_n": net_buoyancy_n(rho0, sc.volume_m3, sc.masses.total_initial_kg,
+            "helium_eq9_kg": sc.helium_eq9_kg, "structure_kg": sc.masses.structure_kg,
+            "air_initial_kg": sc.air_initial_kg, "total_initial_kg": sc.total_initial_kg,
+            "net_buoyancy_initial_n": net_buoyancy_n(rho0, sc.volume_m3, sc.total_initial_kg,
                                                      sc.dynamics.gravity_mps2)}
 
 

@@ -23,22 +23,14 @@ from __future__ import annotations
 
 import math
 
+from plant.atmosphere import air_conductivity_wmk, sutherland_viscosity_pas as air_viscosity_pas
+
 G_MPS2 = 9.80665
 MIN_DT_K = 0.05  # natural convection vanishes with dT; the floor keeps h finite and smooth
 
 OUTER_FORCED = ("whitaker", "adiabatic")  # "adiabatic": no outside convection (tests, what-if)
 OUTER_NATURAL = ("farley2005", "churchill1983", "adiabatic")
 INNER_NATURAL = ("carlson_horn",)
-
-
-def air_viscosity_pas(t_k: float) -> float:
-    """Sutherland's law, US76 constants."""
-    return 1.458e-6 * t_k * math.sqrt(t_k) / (t_k + 110.4)
-
-
-def air_conductivity_wmk(t_k: float) -> float:
-    """US76 eq 53."""
-    return 2.64638e-3 * t_k * math.sqrt(t_k) / (t_k + 245.4 * 10.0 ** (-12.0 / t_k))
 
 
 def helium_viscosity_pas(t_k: float) -> float:
@@ -70,7 +62,8 @@ def outer_coefficient_wm2k(dt_k: float, t_film_mean_k: float, t_atm_k: float, p_
     """Outside k_atm of eq 24: forced + natural, cubic blending (whole-body correlations).
 
     ``dt_k``: area-mean |film - atmosphere|; properties at the film temperature
-    (mean film + atmosphere)/2.
+    (mean film + atmosphere)/2. ``r_air_jkgk`` and ``cp_air_jkgk`` are the outside
+    air's (scenario ``heat_transfer.outer_air_*``), not the ballonet gas's.
     """
     t_f = 0.5 * (t_film_mean_k + t_atm_k)
     mu = air_viscosity_pas(t_f)
@@ -91,12 +84,15 @@ def outer_coefficient_wm2k(dt_k: float, t_film_mean_k: float, t_atm_k: float, p_
 
 
 def inner_coefficient_wm2k(dt_k: float, t_film_mean_k: float, t_gas_k: float, p_in_pa: float,
-                           r_gas_jkgk: float, cp_gas_jkgk: float, helium: bool) -> float:
+                           r_gas_jkgk: float, cp_gas_jkgk: float, helium: bool,
+                           correlation: str = "carlson_horn") -> float:
     """Inside k_in (eq 24) and k_air / k_He (eq 30): Carlson-Horn natural convection.
 
     Nu = 0.13 (Gr Pr)^(1/3) with Gr = g beta dT L^3 / nu^2, so h = Nu k / L does not
     depend on L; ``dt_k`` is the area-mean |film (or diaphragm) - gas|.
     """
+    if correlation != "carlson_horn":
+        raise ValueError(f"unknown inner natural-convection correlation {correlation!r}; allowed {INNER_NATURAL}")
     t_f = 0.5 * (t_film_mean_k + t_gas_k)
     if helium:
         mu, k = helium_viscosity_pas(t_f), helium_conductivity_wmk(t_f)

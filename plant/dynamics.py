@@ -1,8 +1,6 @@
 """Dynamics: vertical motion of the airship, eq 20-23, with Cd(Re) from corrected eq 22."""
 from __future__ import annotations
 
-from typing import Tuple
-
 RE_LOW = 1.0e5
 RE_HIGH = 1.0e6
 CD_LOW = 0.5
@@ -32,7 +30,6 @@ def drag_n(rho_atm_kgm3: float, climb_mps: float, ref_area_m2: float, cd: float)
     return 0.5 * rho_atm_kgm3 * climb_mps * abs(climb_mps) * ref_area_m2 * cd
 
 
-def vertical_rates(climb_mps: float, buoyancy_n: float, drag: float, thrust_n: float,
-                   mass_kg: float, mdot_air_kgps: float) -> Tuple[float, float, float]:
-    """Eq 23: (dh/dt, dv/dt, dM/dt) = (v, (B - D + T)/M, mdot_air)."""
-    return climb_mps, (buoyancy_n - drag + thrust_n) / mass_kg, mdot_air_kgps
+def vertical_acceleration_mps2(buoyancy_n: float, drag: float, thrust_n: float, mass_kg: float) -> float:
+    """Eq 23: dv/dt = (B - D + T) / M (dh/dt = v, dM/dt = mdot_air)."""
+    return (buoyancy_n - drag + thrust_n) / mass_kg

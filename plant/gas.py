@@ -14,6 +14,8 @@ from typing import Tuple
 
 import numpy as np
 
+EMPTY_FRACTION = 1e-3  # the ballonet counts as empty below this fraction of the hull volume V
+
 
 @dataclass(frozen=True)
 class GasProperties:
@@ -29,28 +31,56 @@ def internal_pressure_pa(m_air_kg: float, t_air_k: float, m_he_kg: float, t_he_k
     return (m_air_kg * gas.r_air_jkgk * t_air_k + m_he_kg * gas.r_he_jkgk * t_he_k) / volume_m3
 
 
+def air_volume_m3(m_air_kg: float, t_air_k: float, p_in_pa: float, gas: GasProperties) -> float:
+    """Ballonet volume from the ideal-gas law at the common pressure: V_air = m_air R_air T_air / P_in."""
+    return m_air_kg * gas.r_air_jkgk * t_air_k / p_in_pa
+
+
 def gas_rates(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: float,
               m_air_kg: float, m_he_kg: float, v_air_m3: float, v_he_m3: float,
-              volume_m3: float, r_air: float, r_he: float, cp_air: float, cp_he: float
-              ) -> Tuple[float, float, float]:
+              volume_m3: float, r_air: float, r_he: float, cp_air: float, cp_he: float,
+              t_he_k: float = 0.0, mdot_he_kgps: float = 0.0) -> Tuple[float, float, float]:
     """(dT_air/dt, dT_He/dt, dP_in/dt) from the corrected eq 29-31 (ERRATA).
 
     Linear system in (Ta', Th', P'):
       cp_air m_air Ta' - V_air P'                        = Q_air            (eq 29, corrected)
       cp_He  m_He  Th' - V_He  P'                        = Q_He             (eq 29)
-      m_air R_air Ta' + m_He R_He Th' - V P'             = -mdot R_air T_air (eq 31, corrected)
+      m_air R_air Ta' + m_He R_He Th' - V P'             = -mdot R_air T_air - mdot_He R_He T_He (eq 31, corrected)
+    Gas leaving a volume at its own state carries its enthalpy with it, so a mass
+    flow appears only in eq 31 (``mdot_he_kgps`` is a helium leak, <= 0).
     Eliminating Ta' and Th' from the first two rows gives
       P' (cp_He R_air V_air + cp_air R_He V_He - cp_He cp_air V)
-         = -(cp_He R_air Q_air + cp_air R_He Q_He + cp_He cp_air R_air T_air mdot),
+         = -(cp_He R_air Q_air + cp_air R_He Q_He + cp_He cp_air (R_air T_air mdot + R_He T_He mdot_He)),
     which is eq 32; tests compare it with a numeric solve and the ERRATA closed forms.
     Plain floats on purpose: this runs twice per 0.1 s step.
     """
     d = cp_he * r_air * v_air_m3 + cp_air * r_he * v_he_m3 - cp_he * cp_air * volume_m3
     p_dot = -(cp_he * r_air * q_air_w + cp_air * r_he * q_he_w
-              + cp_he * cp_air * r_air * t_air_k * mdot_air_kgps) / d
+              + cp_he * cp_air * r_air * t_air_k * mdot_air_kgps + cp_he * cp_air * r_he * t_he_k * mdot_he_kgps) / d
     ta_dot = (q_air_w + v_air_m3 * p_dot) / (cp_air * m_air_kg)
     th_dot = (q_he_w + v_he_m3 * p_dot) / (cp_he * m_he_kg)
     return ta_dot, th_dot, p_dot
+
+
+def gas_rates_as_printed(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: float,
+                         m_air_kg: float, m_he_kg: float, v_air_m3: float, v_he_m3: float,
+                         volume_m3: float, r_air: float, r_he: float, cp_air: float, cp_he: float,
+                         t_he_k: float = 0.0, mdot_he_kgps: float = 0.0) -> Tuple[float, float, float]:
+    """The paper's printed eq 29 and 31 (model variant "as_printed"; wrong, kept for comparison).
+
+    Printed eq 29 carries an extra -cp_air T_air mdot on the air's energy balance and
+    printed eq 31 has -mdot R_air T_air where the derivative of the gas law gives +;
+    both are the corrected system with Q_air -> Q_air - cp_air T_air mdot and
+    mdot -> -mdot in eq 31, which reproduces the printed eq 32 (its factor 2 in P').
+    The paper has no helium flow; a helium leak enters as in the corrected form.
+    """
+    return gas_rates(q_air_w - cp_air * t_air_k * mdot_air_kgps, q_he_w, -mdot_air_kgps, t_air_k, m_air_kg,
+                     m_he_kg, v_air_m3, v_he_m3, volume_m3, r_air, r_he, cp_air, cp_he, t_he_k, mdot_he_kgps)
+
+
+def ballonet_empty(v_air_m3: float, volume_m3: float) -> bool:
+    """The plant's one definition of an empty ballonet: V_air below EMPTY_FRACTION of the hull volume."""
+    return v_air_m3 < EMPTY_FRACTION * volume_m3
 
 
 def gas_rates_linear_system(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: float,

@@ -49,12 +49,18 @@ class MembraneModel:
     area_total_m2: float
     outer_natural: str = "farley2005"  # correlation names, plant.convection
     outer_forced: str = "whitaker"
+    inner_natural: str = "carlson_horn"
+    outer_air_cp_jkgk: float = 1005.0  # outside air properties of the outer correlations
+    outer_air_r_jkgk: float = 287.0
+    emission_as_printed: bool = False  # model variant "as_printed": the paper's eq 24 (outer emission twice)
 
 
 def build_membrane(geometry: HullGeometry, rows: int, cols: int, areal_density_kgm2: float,
                    specific_heat_jkgk: float, solar_absorptivity: float, emissivity_outer: float,
                    emissivity_inner: float, outer_natural: str = "farley2005",
-                   outer_forced: str = "whitaker") -> MembraneModel:
+                   outer_forced: str = "whitaker", *, inner_natural: str = "carlson_horn",
+                   outer_air_cp_jkgk: float = 1005.0, outer_air_r_jkgk: float = 287.0,
+                   emission_as_printed: bool = False) -> MembraneModel:
     mesh = build_mesh(geometry, rows, cols)
     nz = mesh.normal[:, 2]
     cos_phi = -nz  # gravity points along -z
@@ -66,7 +72,8 @@ def build_membrane(geometry: HullGeometry, rows: int, cols: int, areal_density_k
         diffuse_weight=0.5 - 0.5 * cos_phi, reflected_weight=0.5 + 0.5 * cos_phi,
         equivalent_diameter_m=(6.0 * geometry.volume_m3 / math.pi) ** (1.0 / 3.0),
         area_total_m2=float(mesh.area_m2.sum()), outer_natural=outer_natural,
-        outer_forced=outer_forced,
+        outer_forced=outer_forced, inner_natural=inner_natural, outer_air_cp_jkgk=outer_air_cp_jkgk,
+        outer_air_r_jkgk=outer_air_r_jkgk, emission_as_printed=emission_as_printed,
     )
 
 
@@ -124,11 +131,12 @@ def inner_coupling(model: MembraneModel, t_film: np.ndarray, t_air_k: float, t_h
     a_air, a_he = float(wa.sum()), float(wh.sum())
     dt_air = float(wa @ np.abs(t_film - t_air_k)) / a_air if a_air > 0.0 else 0.0
     dt_he = float(wh @ np.abs(t_film - t_he_k)) / a_he if a_he > 0.0 else 0.0
-    k_air = convection.inner_coefficient_wm2k(dt_air, t_mean, t_air_k, p_in_pa, r_air, cp_air, False)
-    k_he = convection.inner_coefficient_wm2k(dt_he, t_mean, t_he_k, p_in_pa, r_he, cp_he, True)
+    corr = model.inner_natural
+    k_air = convection.inner_coefficient_wm2k(dt_air, t_mean, t_air_k, p_in_pa, r_air, cp_air, False, corr)
+    k_he = convection.inner_coefficient_wm2k(dt_he, t_mean, t_he_k, p_in_pa, r_he, cp_he, True, corr)
     t_dia = 0.5 * (t_air_k + t_he_k)
-    kd_air = convection.inner_coefficient_wm2k(t_dia - t_air_k, t_dia, t_air_k, p_in_pa, r_air, cp_air, False)
-    kd_he = convection.inner_coefficient_wm2k(t_dia - t_he_k, t_dia, t_he_k, p_in_pa, r_he, cp_he, True)
+    kd_air = convection.inner_coefficient_wm2k(t_dia - t_air_k, t_dia, t_air_k, p_in_pa, r_air, cp_air, False, corr)
+    kd_he = convection.inner_coefficient_wm2k(t_dia - t_he_k, t_dia, t_he_k, p_in_pa, r_he, cp_he, True, corr)
     return InnerCoupling(k_air * w, k_he * (1.0 - w), k_air * a_air, k_air * float(wa @ t_film), k_he * a_he,
                          k_he * float(wh @ t_film), kd_air * kd_he / (kd_air + kd_he) * s_dia)
 
@@ -145,11 +153,17 @@ def film_rates(model: MembraneModel, t_film: np.ndarray, coupling: InnerCoupling
     t_mean = float(t_film @ area) / model.area_total_m2
     dt_out = float(area @ np.abs(t_film - t_atm_k)) / model.area_total_m2
     k_atm = convection.outer_coefficient_wm2k(dt_out, t_mean, t_atm_k, p_atm_pa, air_speed_mps,
-                                              model.equivalent_diameter_m, natural=model.outer_natural,
+                                              model.equivalent_diameter_m, r_air_jkgk=model.outer_air_r_jkgk,
+                                              cp_air_jkgk=model.outer_air_cp_jkgk, natural=model.outer_natural,
                                               forced=model.outer_forced)
     eps2 = model.emissivity_outer
     outside = k_atm * (t_atm_k - t_film) + eps2 * (SIGMA_WM2K4 * t_atm_k ** 4 - eb) + solar_wm2  # eq 28
     lam = (k_atm + 4.0 * eps2 * SIGMA_WM2K4 * t2 * t_film) / model.heat_capacity_jm2k
+    if model.emission_as_printed:
+        # Printed eq 24: -(eps1 + eps2) sigma T^4 beside q4 = eps2 sigma (T_atm^4 - T^4). The eps1 part is the
+        # interior emission already inside the exchange; the eps2 part emits the outer surface a second time.
+        outside = outside - eps2 * eb
+        lam = lam + 4.0 * eps2 * SIGMA_WM2K4 * t2 * t_film / model.heat_capacity_jm2k
     return inside, outside, lam
 
 

@@ -1,37 +1,95 @@
-"""Fast coupled model f(t, x, u, p): atmosphere + valve + gas + vertical dynamics.
+"""Fast coupled model, python-control style: dx/dt = f(t, x, u, p) and y = g(t, x, u, p).
 
-State x = (h, v, m_air, T_air, T_He) as plain floats (see plant.integrate for
-why).  Input u = (valve_opening, thrust_n, ua_air, uat_air, ua_he, uat_he,
-ua_dia): the actuators plus the film-to-gas conductances that the slower
-membrane subsystem holds constant over a thermal step, so that
-    Q_air = uat_air - ua_air T_air + ua_dia (T_He - T_air)      (eq 30)
-    Q_He  = uat_he  - ua_he  T_He  - ua_dia (T_He - T_air).
+Signals are NamedTuples (named fields, tuple speed):
+
+* :class:`FastState` x: altitude, climb rate, ballonet air mass, gas temperatures
+  and the helium mass;
+* :class:`FastInput` u: the actuators, the film-to-gas conductances that the
+  slower membrane subsystem holds over a thermal step, so that
+      Q_air = uat_air - ua_air T_air + ua_dia (T_He - T_air)      (eq 30)
+      Q_He  = uat_he  - ua_he  T_He  - ua_dia (T_He - T_air),
+  and the gas losses through the hull (helium, ballonet air), zero unless a
+  disturbance sets them;
+* :class:`FastOutput` y: what the sensors and the true state read.
+
+:func:`derivative` is the hot path (two calls per Heun step); :func:`outputs`
+runs once per frame. Both compose the named physics functions of plant.gas,
+plant.valve, plant.dynamics and plant.atmosphere; ``tests/plant/test_model.py``
+pins the composition to those functions over random states.
+
 P_in follows from the ideal-gas law (eq 31 integrated, plant.gas).
 
 Ground: at the launch-site altitude the field carries the hull (normal force
 cancels a downward net force), so a moored or heavy airship rests instead of
 sinking through the ground; plant.Plant clamps h >= ground after each step.
 
-Empty ballonet: below ``m_air_floor_kg`` the valve flow and the air's heat
-inputs are scaled by m_air / m_air_floor (the wetted area vanishes with the
-air), so m_air stays positive and T_air stays finite; the plant reports it.
+Wetted ballonet: below ``m_air_floor_kg`` the valve flow and the air's heat
+inputs and the hull leak are scaled by m_air / m_air_floor (the wetted area
+vanishes with the air), so m_air stays positive and T_air stays finite; a
+helium leak fades the same way below ``m_he_floor_kg``. This is a regularisation
+of the equations, not the plant's "ballonet empty" test (plant.gas.ballonet_empty).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Callable, Tuple
+from typing import Callable, NamedTuple, Tuple
 
-from plant.dynamics import drag_coefficient
+from plant.atmosphere import sutherland_viscosity_pas
+from plant.dynamics import drag_coefficient, drag_n, net_buoyancy_n, vertical_acceleration_mps2
+from plant.valve import valve_mass_flow_kgps
+
+VARIANTS = ("corrected", "as_printed")  # [model] variant: ERRATA forms, or the paper's printed eq 24/29/31
+
+
+class FastState(NamedTuple):
+    """x of the fast model (its derivative uses the same record, per second)."""
+
+    altitude_m: float
+    climb_mps: float
+    m_air_kg: float
+    t_air_k: float
+    t_he_k: float
+    m_he_kg: float
+
+
+class FastInput(NamedTuple):
+    """u of the fast model, held over a step."""
+
+    valve_opening: float  # 0..1, clipped by the plant
+    thrust_n: float  # clipped by the plant
+    ua_air_wk: float  # sum k_air w A over the panels (eq 30)
+    uat_air_w: float  # sum k_air w A T_ij
+    ua_he_wk: float
+    uat_he_w: float
+    ua_dia_wk: float  # diaphragm series conductance
+    he_leak_kgps: float = 0.0  # helium lost through the hull (>= 0)
+    air_leak_kgps: float = 0.0  # ballonet air lost through the hull (>= 0), a sink of m_air besides the valve
+
+
+class FastOutput(NamedTuple):
+    """y of the fast model."""
+
+    p_atm_pa: float
+    t_atm_k: float
+    rho_atm_kgm3: float
+    p_in_pa: float
+    dp_pa: float  # eq 4
+    v_air_m3: float
+    v_he_m3: float
+    valve_flow_kgps: float  # eq 33, <= 0
+    m_air_rate_kgps: float  # valve flow minus the hull leak
+    buoyancy_n: float  # net B of eq 20
+    drag_n: float  # eq 21
+    accel_mps2: float  # eq 23 with the ground reaction
 
 
 @dataclass(frozen=True)
 class FastParams:
-    atmosphere: Callable[[float], Tuple[float, float, float]]
+    atmosphere: Callable[[float], Tuple[float, float, float]]  # Environment.atmosphere: h -> (P, T, rho)
+    gas_rates: Callable  # plant.gas.gas_rates, or gas_rates_as_printed for the "as_printed" variant
     volume_m3: float
     ref_area_m2: float  # eq 21: S = V^(2/3)
     length_m: float  # Reynolds length of eq 22 (hull length a1 + a2)
-    m_he_kg: float
     m_s_kg: float
     r_air: float
     r_he: float
@@ -41,55 +99,67 @@ class FastParams:
     valve_cd: float
     g_mps2: float
     m_air_floor_kg: float
+    m_he_floor_kg: float
     ground_m: float = 0.0  # launch-site altitude: the ground carries the hull (moored before takeoff)
 
 
-def fast_terms(t: float, x: tuple, u: tuple, p: FastParams) -> tuple:
-    """All intermediate quantities at (t, x, u).
+_state = tuple.__new__  # NamedTuple construction without the keyword-parsing __new__ (4x cheaper)
 
-    Returns (dh, dv, dm_air, dT_air, dT_He, p_atm, t_atm, rho, p_in, v_air, mdot, B, D).
-    """
-    h, v, m_air, t_air, t_he = x
-    valve, thrust, ua_air, uat_air, ua_he, uat_he, ua_dia = u
+
+def derivative(t: float, x: FastState, u: FastInput, p: FastParams) -> FastState:
+    """dx/dt at (t, x, u): eq 20-23 (dynamics), 29-33 (gas, valve) with the held eq 30 heat inputs."""
+    h, v, m_air, t_air, t_he, m_he = x
+    valve, thrust, ua_air, uat_air, ua_he, uat_he, ua_dia, he_leak, air_leak = u
     p_atm, t_atm, rho = p.atmosphere(h)
-    r_air, r_he, cp_air, cp_he, vol = p.r_air, p.r_he, p.cp_air, p.cp_he, p.volume_m3
-    m_he = p.m_he_kg
-    p_in = (m_air * r_air * t_air + m_he * r_he * t_he) / vol  # eq 31 integrated
+    r_air, r_he, vol = p.r_air, p.r_he, p.volume_m3
+    p_in = (m_air * r_air * t_air + m_he * r_he * t_he) / vol  # eq 31 integrated (gas.internal_pressure_pa)
     v_air = m_air * r_air * t_air / p_in
-    v_he = vol - v_air
-    dp = p_in - p_atm  # eq 4
     wet = m_air / p.m_air_floor_kg
     if wet > 1.0:
         wet = 1.0
-    # Valve, ERRATA eq 33 (outflow only).
-    if dp > 0.0 and valve > 0.0:
-        mdot = -p.valve_cd * p.valve_area_m2 * valve * math.sqrt(2.0 * p_in * dp / (r_air * t_air)) * wet
-    else:
-        mdot = 0.0
+    mdot = valve_mass_flow_kgps(valve, p_in, p_in - p_atm, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
+    mdot_air = mdot - air_leak * wet
+    if he_leak > 0.0 and m_he < p.m_he_floor_kg:
+        he_leak *= m_he / p.m_he_floor_kg  # the leak dies out with the gas, so m_He stays positive
     # Heat inputs, eq 30.
     q_dia = ua_dia * (t_he - t_air)
     q_air = (uat_air - ua_air * t_air + q_dia) * wet
     q_he = uat_he - ua_he * t_he - q_dia * wet
-    # Corrected eq 32 (see plant.gas.gas_rates for the derivation).
-    d = cp_he * r_air * v_air + cp_air * r_he * v_he - cp_he * cp_air * vol
-    p_dot = -(cp_he * r_air * q_air + cp_air * r_he * q_he + cp_he * cp_air * r_air * t_air * mdot) / d
-    ta_dot = (q_air + v_air * p_dot) / (cp_air * m_air)
-    th_dot = (q_he + v_he * p_dot) / (cp_he * m_he)
-    # Dynamics, eq 20-23.
+    ta_dot, th_dot, _ = p.gas_rates(q_air, q_he, mdot_air, t_air, m_air, m_he, v_air, vol - v_air, vol, r_air,
+                                    r_he, p.cp_air, p.cp_he, t_he, -he_leak)
     mass = m_air + m_he + p.m_s_kg  # eq 1
-    g = p.g_mps2
-    buoy = (rho * vol - mass) * g  # eq 20
-    av = v if v >= 0.0 else -v
-    mu = 1.458e-6 * t_atm * math.sqrt(t_atm) / (t_atm + 110.4)
-    cd = drag_coefficient(rho * av * p.length_m / mu)
-    drag = 0.5 * rho * v * av * p.ref_area_m2 * cd  # eq 21
-    accel = (buoy - drag + thrust) / mass  # eq 23
+    accel = _acceleration(h, v, net_buoyancy_n(rho, vol, mass, p.g_mps2), _drag(v, rho, t_atm, p), thrust, mass, p)
+    return _state(FastState, (v, accel, mdot_air, ta_dot, th_dot, -he_leak))
+
+
+def outputs(t: float, x: FastState, u: FastInput, p: FastParams) -> FastOutput:
+    """y at (t, x, u): atmosphere, pressures, volumes, valve flow and the vertical forces."""
+    h, v, m_air, t_air, t_he, m_he = x
+    p_atm, t_atm, rho = p.atmosphere(h)
+    r_air, vol = p.r_air, p.volume_m3
+    p_in = (m_air * r_air * t_air + m_he * p.r_he * t_he) / vol  # eq 31 integrated
+    v_air = m_air * r_air * t_air / p_in
+    dp = p_in - p_atm  # eq 4
+    wet = min(1.0, m_air / p.m_air_floor_kg)
+    mdot = valve_mass_flow_kgps(u.valve_opening, p_in, dp, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
+    mass = m_air + m_he + p.m_s_kg  # eq 1
+    buoy = net_buoyancy_n(rho, vol, mass, p.g_mps2)  # eq 20
+    drag = _drag(v, rho, t_atm, p)
+    accel = _acceleration(h, v, buoy, drag, u.thrust_n, mass, p)
+    return _state(FastOutput, (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - u.air_leak_kgps * wet,
+                               buoy, drag, accel))
+
+
+def _drag(v: float, rho: float, t_atm: float, p: FastParams) -> float:
+    """Eq 21 with Cd(Re) of corrected eq 22; Re on the hull length and Sutherland's viscosity."""
+    re = rho * (v if v >= 0.0 else -v) * p.length_m / sutherland_viscosity_pas(t_atm)
+    return drag_n(rho, v, p.ref_area_m2, drag_coefficient(re))
+
+
+def _acceleration(h: float, v: float, buoyancy: float, drag: float, thrust: float, mass: float,
+                  p: FastParams) -> float:
+    """Eq 23, dv/dt = (B - D + T) / M, with the ground reaction at the launch site."""
+    accel = vertical_acceleration_mps2(buoyancy, drag, thrust, mass)
     if h <= p.ground_m and v <= 0.0 and accel < 0.0:
         accel = 0.0  # ground reaction: a heavier-than-air airship rests on the field until it can lift
-    return (v, accel, mdot, ta_dot, th_dot, p_atm, t_atm, rho, p_in, v_air, mdot, buoy, drag)
-
-
-def fast_rhs(t: float, x: tuple, u: tuple, p: FastParams) -> tuple:
-    """python-control style right-hand side: dx/dt = f(t, x, u, p)."""
-    r = fast_terms(t, x, u, p)
-    return r[0], r[1], r[2], r[3], r[4]
+    return accel

@@ -1,12 +1,13 @@
 """Plant: the multi-rate airship simulation behind a small step/sensors API.
 
 Rates:
-* every step (typ. 0.1 s): h, v, m_air, T_air, T_He by Heun RK2 on plain floats
-  (plant.model.fast_terms), with the film-to-gas conductances held;
+* every step (typ. 0.1 s): the fast state h, v, m_air, T_air, T_He, m_He by Heun
+  RK2 (plant.model.derivative on named records), with the film-to-gas
+  conductances held;
 * every ``membrane.thermal_step_s``: the film panels (plant.membrane), then the
   conductances for the next interval;
-* every ``sun.update_step_s``: the solar position (plant.sun); the fluxes of
-  eq 16-19 are re-evaluated at each thermal step for the current altitude.
+* every ``sun.update_step_s``: the solar position (plant.environment); the fluxes
+  of eq 16-19 are re-evaluated at each thermal step for the current altitude.
 Thermal and sun updates are scheduled on simulated time, so halving the fast
 step leaves them unchanged (the convergence test relies on this).
 TrueState is built only when ``state`` is read.
@@ -19,57 +20,63 @@ from datetime import timedelta
 
 import numpy as np
 
-from plant import atmosphere, membrane as mem, sensors as sens, sun as sunmod
+from plant import gas, membrane as mem, sensors as sens
+from plant.environment import Environment, environment_for_scenario
 from plant.integrate import heun_step
-from plant.model import FastParams, fast_terms
+from plant.model import FastInput, FastOutput, FastParams, FastState, derivative, outputs
 from plant.scenario import Scenario
-from plant.state import ActuatorInput, SensorFrame, TrueState
+from plant.state import ActuatorInput, PlantDisturbance, SensorFrame, TrueState
+from plant import sun as sunmod
+from plant.sun import SIGMA_WM2K4
 
 log = logging.getLogger(__name__)
 
 MAX_FAST_STEP_S = 0.25  # larger requested steps are split
-EMPTY_FRACTION = 1e-3  # ballonet reported empty below this fraction of V
+_input = tuple.__new__  # FastInput from a plain tuple (see plant.model)
 
 
 class Plant:
-    def __init__(self, scenario: Scenario, seed: int = 0):
+    def __init__(self, scenario: Scenario, seed: int = 0, environment: Environment | None = None):
         sc = scenario
         self.scenario = sc
         self._rng = np.random.default_rng(seed)
-        self._atm = atmosphere.model_function(sc.atmosphere.model)
+        self.environment = env = environment or environment_for_scenario(sc)
+        ht = sc.heat_transfer
         self._membrane = mem.build_membrane(
             mem.HullGeometry(sc.hull.b_m, sc.hull.a1_m, sc.hull.a2_m), sc.membrane.rows, sc.membrane.cols,
             sc.film.areal_density_kgm2, sc.film.specific_heat_jkgk, sc.film.solar_absorptivity,
-            sc.film.emissivity_outer, sc.film.emissivity_inner, sc.heat_transfer.outer_natural,
-            sc.heat_transfer.outer_forced)
+            sc.film.emissivity_outer, sc.film.emissivity_inner, ht.outer_natural, ht.outer_forced,
+            inner_natural=ht.inner_natural, outer_air_cp_jkgk=ht.outer_air_cp_jkgk,
+            outer_air_r_jkgk=ht.outer_air_r_jkgk, emission_as_printed=sc.model.variant == "as_printed")
         g = sc.gas
         self._p = FastParams(
-            atmosphere=self._atm, volume_m3=sc.volume_m3, ref_area_m2=sc.volume_m3 ** (2.0 / 3.0),
-            length_m=sc.hull.length_m, m_he_kg=sc.helium_kg, m_s_kg=sc.masses.structure_kg,
+            atmosphere=env.atmosphere,
+            gas_rates=gas.gas_rates_as_printed if sc.model.variant == "as_printed" else gas.gas_rates,
+            volume_m3=sc.volume_m3, ref_area_m2=sc.volume_m3 ** (2.0 / 3.0),
+            length_m=sc.hull.length_m, m_s_kg=sc.masses.structure_kg,
             r_air=g.r_air_jkgk, r_he=g.r_he_jkgk, cp_air=g.cp_air_jkgk, cp_he=g.cp_he_jkgk,
             valve_area_m2=sc.valve.area_m2, valve_cd=sc.valve.flow_coefficient,
             g_mps2=sc.dynamics.gravity_mps2, m_air_floor_kg=1e-3 * sc.air_initial_kg,
-            ground_m=sc.initial.altitude_m)
-        t_gas = sc.initial.t_atm_k + sc.initial.gas_superheat_k
+            m_he_floor_kg=1e-3 * sc.helium_kg, ground_m=sc.site.altitude_m)
+        t_atm0 = sc.initial_t_atm_k
+        t_gas = t_atm0 + sc.initial.gas_superheat_k
         self._t = 0.0
-        self._x = (sc.initial.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas)
-        self._film = np.full(self._membrane.mesh.count, sc.initial.t_atm_k + sc.initial.film_superheat_k)
+        self._x = FastState(sc.site.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas, sc.helium_kg)
+        self._film = np.full(self._membrane.mesh.count, t_atm0 + sc.initial.film_superheat_k)
         self._film_stats = self._film_summary()
         self._map_binning: dict = {}
         self._ideal_sensors = sens.all_ideal(sc.sensors)
         self._valve = 0.0
         self._thrust = min(max(0.0, sc.thrust.min_n), sc.thrust.max_n)
-        self._day = sunmod.day_of_year(sc.site.launch_time_utc)
-        self._jd0 = sunmod.julian_day(sc.site.launch_time_utc)
+        self._disturbance = PlantDisturbance()
         self._sun_el = 0.0
         self._cos_direct = np.zeros(self._membrane.mesh.count)
         self._next_sun_t = 0.0
+        self._n_sun = 0
         self._update_sun()
         self._last_thermal_t = 0.0
         self._next_thermal_t = sc.membrane.thermal_step_s
         self._acc_dt = self._acc_ta = self._acc_th = 0.0
-        self._coupling = None
-        self._u_held = None
         self._n_fast = 0
         self._n_thermal = 0
         self._update_coupling()
@@ -89,6 +96,17 @@ class Plant:
     def membrane(self) -> mem.MembraneModel:
         return self._membrane
 
+    @property
+    def disturbance(self) -> PlantDisturbance:
+        return self._disturbance
+
+    def set_disturbance(self, disturbance: PlantDisturbance) -> None:
+        """Hold gas losses through the hull (helium, ballonet air) from now on; PlantDisturbance() ends them."""
+        if not isinstance(disturbance, PlantDisturbance):
+            raise TypeError(f"disturbance must be a PlantDisturbance, got {type(disturbance).__name__}")
+        self._disturbance = disturbance
+        self._hold_input()
+
     def step(self, dt_s: float, actuators: ActuatorInput) -> None:
         """Advance the true state by dt_s with the actuators held (zero-order hold)."""
         if not dt_s > 0.0:
@@ -99,7 +117,7 @@ class Plant:
         thrust = min(sc.thrust.max_n, max(sc.thrust.min_n, actuators.thrust_n))
         if valve != self._valve or thrust != self._thrust:
             self._valve, self._thrust = valve, thrust
-            self._u_held = None
+            self._u = _input(FastInput, (valve, thrust) + self._u_held)
         if dt_s <= MAX_FAST_STEP_S:
             self._fast_step(dt_s)
             return
@@ -108,28 +126,28 @@ class Plant:
             self._fast_step(dt_s / n_sub)
 
     def sensors(self) -> SensorFrame:
-        r = self._terms()
+        y = self._outputs()
         x = self._x
         fmin, fmean, fmax = self._film_stats
+        values = (y.p_atm_pa, y.dp_pa, x.t_air_k, x.t_he_k, y.t_atm_k, x.altitude_m, x.climb_mps, y.accel_mps2,
+                  y.v_air_m3, fmin, fmean, fmax)
         if self._ideal_sensors:
-            return sens.frame((self._t, r[5], r[8] - r[5], x[3], x[4], r[6], x[0], x[1], r[1], r[9],
-                               fmin, fmean, fmax))
-        return sens.measure_values(self._t, (r[5], r[8] - r[5], x[3], x[4], r[6], x[0], x[1], r[1], r[9],
-                                             fmin, fmean, fmax), self.scenario.sensors, self._rng)
+            return sens.frame((self._t,) + values)
+        return sens.measure_values(self._t, values, self.scenario.sensors, self._rng)
 
     @property
     def state(self) -> TrueState:
-        r = self._terms()
-        h, v, m_air, t_air, t_he = self._x
+        y = self._outputs()
+        h, v, m_air, t_air, t_he, m_he = self._x
         sc = self.scenario
         return TrueState(
-            time_s=self._t, altitude_m=h, climb_mps=v, accel_mps2=r[1],
-            mass_kg=m_air + sc.helium_kg + sc.masses.structure_kg, m_air_kg=m_air, m_air_rate_kgps=r[10],
-            m_he_kg=sc.helium_kg, p_in_pa=r[8], p_atm_pa=r[5], dp_pa=r[8] - r[5], t_air_k=t_air,
-            t_he_k=t_he, t_atm_k=r[6], rho_atm_kgm3=r[7], v_air_m3=r[9], v_he_m3=sc.volume_m3 - r[9],
-            ballonet_empty=self._ballonet_empty(r[9]), film_t_min_k=self._film_stats[0],
+            time_s=self._t, altitude_m=h, climb_mps=v, accel_mps2=y.accel_mps2,
+            mass_kg=m_air + m_he + sc.masses.structure_kg, m_air_kg=m_air, m_air_rate_kgps=y.m_air_rate_kgps,
+            m_he_kg=m_he, p_in_pa=y.p_in_pa, p_atm_pa=y.p_atm_pa, dp_pa=y.dp_pa, t_air_k=t_air,
+            t_he_k=t_he, t_atm_k=y.t_atm_k, rho_atm_kgm3=y.rho_atm_kgm3, v_air_m3=y.v_air_m3, v_he_m3=y.v_he_m3,
+            ballonet_empty=gas.ballonet_empty(y.v_air_m3, sc.volume_m3), film_t_min_k=self._film_stats[0],
             film_t_mean_k=self._film_stats[1], film_t_max_k=self._film_stats[2],
-            buoyancy_n=r[11], drag_n=r[12], thrust_n=self._thrust, valve_opening=self._valve,
+            buoyancy_n=y.buoyancy_n, drag_n=y.drag_n, thrust_n=self._thrust, valve_opening=self._valve,
             sun_elevation_deg=self._sun_el, utc=sc.site.launch_time_utc + timedelta(seconds=self._t))
 
     def film_temperatures_k(self) -> np.ndarray:
@@ -151,24 +169,22 @@ class Plant:
         return num / den
 
     # -- internals --------------------------------------------------------------
-    def _u(self) -> tuple:
-        """Input tuple of the fast model, rebuilt only when the actuators or conductances change."""
-        u = self._u_held
-        if u is None:
-            c = self._coupling
-            u = self._u_held = (self._valve, self._thrust, c.ua_air_wk, c.uat_air_w, c.ua_he_wk, c.uat_he_w,
-                                c.ua_dia_wk)
-        return u
+    def _hold_input(self) -> None:
+        """Rebuild the held fast input from its parts: actuators, conductances, disturbance."""
+        c, d = self._coupling, self._disturbance
+        self._u_held = (c.ua_air_wk, c.uat_air_w, c.ua_he_wk, c.uat_he_w, c.ua_dia_wk, d.he_leak_kgps,
+                        d.air_leak_kgps)
+        self._u = _input(FastInput, (self._valve, self._thrust) + self._u_held)
 
-    def _terms(self) -> tuple:
-        return fast_terms(self._t, self._x, self._u(), self._p)
+    def _outputs(self) -> FastOutput:
+        return outputs(self._t, self._x, self._u, self._p)
 
     def _fast_step(self, dt: float) -> None:
         x = self._x
-        u = self._u_held or self._u()
-        x1 = self._x = heun_step(fast_terms, self._t, x, u, self._p, dt)
-        if x1[0] < self._p.ground_m:  # touched down: the field stops the hull
-            x1 = self._x = (self._p.ground_m, 0.0, x1[2], x1[3], x1[4])
+        x1 = self._x = heun_step(derivative, self._t, x, self._u, self._p, dt)
+        ground = self._p.ground_m
+        if x1[0] < ground:  # touched down: the field stops the hull
+            x1 = self._x = x1._replace(altitude_m=ground, climb_mps=0.0)
         # Trapezoidal time-average of the gas temperatures for the film's inside terms.
         h = 0.5 * dt
         self._acc_dt += dt
@@ -183,28 +199,28 @@ class Plant:
 
     def _update_sun(self) -> None:
         sc = self.scenario
-        pos = sunmod.solar_position(self._jd0 + self._t / 86_400.0, sc.site.latitude_deg,
-                                    sc.site.longitude_deg, sc.sun.delta_t_s)
+        pos = self.environment.sun_position(self._t)
         self._sun_el = pos.elevation_deg
         body = mem.sun_body_vector(sunmod.sun_vector_enu(pos), sc.hull.heading_deg)
         self._cos_direct = mem.direct_cosines(self._membrane, body)
         self._next_sun_t += sc.sun.update_step_s
-        self._n_sun = getattr(self, "_n_sun", 0) + 1
+        self._n_sun += 1
 
     def _update_thermal(self) -> None:
         sc = self.scenario
         dt_th = self._t - self._last_thermal_t
         t_air_mean = self._acc_ta / self._acc_dt
         t_he_mean = self._acc_th / self._acc_dt
-        r = self._terms()
-        flux = sunmod.solar_fluxes(self._sun_el, r[5], self._day, sunmod.SolarFluxParams(
-            sc.sun.solar_constant_wm2, sc.sun.eccentricity, sc.sun.transmittance, sc.sun.albedo))
-        q_sun = mem.solar_absorbed_wm2(self._membrane, self._cos_direct, flux)
-        speed = abs(self._x[1]) + sc.heat_transfer.wind_speed_mps
+        y = self._outputs()
+        env = self.environment
+        q_sun = mem.solar_absorbed_wm2(self._membrane, self._cos_direct, env.solar_fluxes(self._sun_el, y.p_atm_pa))
+        h, v = self._x[0], self._x[1]
+        wind = env.wind(h, self._t)
+        speed = abs(v - wind.up_mps) + wind.horizontal_mps + sc.heat_transfer.wind_speed_mps  # air over the hull
         n_sub = self._film_substeps(dt_th)
         for _ in range(n_sub):
             inside, outside, lam = mem.film_rates(self._membrane, self._film, self._coupling, t_air_mean,
-                                                  t_he_mean, r[6], r[5], speed, q_sun)
+                                                  t_he_mean, y.t_atm_k, y.p_atm_pa, speed, q_sun)
             self._film = mem.advance_film(self._film, inside, outside, lam, dt_th / n_sub,
                                           self._membrane.heat_capacity_jm2k)
         self._film_stats = self._film_summary()  # the film changes only here: sensors() reads the cache
@@ -213,21 +229,19 @@ class Plant:
         self._last_thermal_t = self._t
         self._next_thermal_t = self._t + sc.membrane.thermal_step_s
         self._n_thermal += 1
-        v_air = r[9]
-        if self._ballonet_empty(v_air) and not self._warned_empty:
+        if gas.ballonet_empty(y.v_air_m3, sc.volume_m3) and not self._warned_empty:
             self._warned_empty = True
             log.warning("ballonet empty at t=%.1f s, h=%.0f m (V_air=%.3f m3): dP can no longer be held by "
-                        "exhausting", self._t, self._x[0], v_air)
+                        "exhausting", self._t, h, y.v_air_m3)
 
     def _update_coupling(self) -> None:
-        sc = self.scenario
-        g = sc.gas
-        h, v, m_air, t_air, t_he = self._x
-        p_in = (m_air * g.r_air_jkgk * t_air + sc.helium_kg * g.r_he_jkgk * t_he) / sc.volume_m3
-        v_air = m_air * g.r_air_jkgk * t_air / p_in
-        self._u_held = None
-        self._coupling = mem.inner_coupling(self._membrane, self._film, t_air, t_he, p_in, v_air, g.r_air_jkgk,
-                                            g.cp_air_jkgk, g.r_he_jkgk, g.cp_he_jkgk)
+        g = self.scenario.gas
+        x = self._x
+        p_in = gas.internal_pressure_pa(x.m_air_kg, x.t_air_k, x.m_he_kg, x.t_he_k, self.scenario.volume_m3, g)
+        v_air = gas.air_volume_m3(x.m_air_kg, x.t_air_k, p_in, g)
+        self._coupling = mem.inner_coupling(self._membrane, self._film, x.t_air_k, x.t_he_k, p_in, v_air,
+                                            g.r_air_jkgk, g.cp_air_jkgk, g.r_he_jkgk, g.cp_he_jkgk)
+        self._hold_input()
 
     def _film_substeps(self, dt_th: float) -> int:
         """Sub-steps keeping the explicit inside terms stable: dt * (k_in + 4 eps1 sigma T^3) / C <= 0.5."""
@@ -235,11 +249,8 @@ class Plant:
         c = self._coupling
         k_in = float(np.max(c.g_air_wm2k + c.g_he_wm2k))
         t_max = float(self._film.max())
-        lam = (k_in + 4.0 * m.emissivity_inner * sunmod.SIGMA_WM2K4 * t_max ** 3) / m.heat_capacity_jm2k
+        lam = (k_in + 4.0 * m.emissivity_inner * SIGMA_WM2K4 * t_max ** 3) / m.heat_capacity_jm2k
         return max(1, int(math.ceil(dt_th * lam / 0.5)))
-
-    def _ballonet_empty(self, v_air: float) -> bool:
-        return v_air < EMPTY_FRACTION * self.scenario.volume_m3
 
     def _film_mean(self) -> float:
         a = self._membrane.mesh.area_m2

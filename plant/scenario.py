@@ -2,21 +2,24 @@
 
 Every key carries its SI unit in its name.  Loading rejects unknown keys,
 missing values, wrong types and out-of-range values with ONE line naming the
-file, the key, the value and the allowed range.  Derived quantities are
-computed, never hard-coded: V (eq 2), m_He (eq 9, unless ``masses.helium_kg``
-is given) and m_air(0) (eq 10).
+file, the key, the value and the allowed range.  The records hold the keys as
+written; derived quantities are properties computed from them, never stored,
+so ``dataclasses.replace`` cannot leave them stale: V (eq 2), m_He (eq 9,
+unless ``masses.helium_kg`` is given) and m_air(0) (eq 10), among others.
 """
 from __future__ import annotations
 
 import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Dict, Optional, Union
 
 from plant import atmosphere, convection
 from plant.gas import GasProperties
+from plant.model import VARIANTS
 from plant.state import SENSOR_NAMES
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -68,6 +71,9 @@ _SCHEMA: Dict[str, Dict[str, tuple]] = {
         "outer_natural": (str, convection.OUTER_NATURAL, None, _REQ),
         "inner_natural": (str, convection.INNER_NATURAL, None, _REQ),
         "wind_speed_mps": (float, 0.0, 100.0, 0.0),
+        # The outside air's properties in the outer correlations (the ballonet gas is [gas]).
+        "outer_air_cp_jkgk": (float, 500.0, 2000.0, 1005.0),
+        "outer_air_r_jkgk": (float, 200.0, 400.0, 287.0),
     },
     "sun": {
         "solar_constant_wm2": (float, 1000.0, 1500.0, 1367.0),
@@ -98,6 +104,7 @@ _SCHEMA: Dict[str, Dict[str, tuple]] = {
         "film_superheat_k": (float, -50.0, 50.0, 0.0),
     },
     "dynamics": {"gravity_mps2": (float, 9.0, 10.5, 9.80665)},
+    "model": {"variant": (str, VARIANTS, None, "corrected")},
 }
 _SENSOR_KEYS = {
     "noise_std": (float, 0.0, 1e6, 0.0),
@@ -111,9 +118,12 @@ _TOP_KEYS = {"name": (str, None, None, _REQ), "description": (str, None, None, "
 class Site:
     latitude_deg: float
     longitude_deg: float
-    altitude_m: float
+    altitude_m: float  # launch site h0, where the flight starts
     launch_time: datetime  # timezone-aware, as written
-    launch_time_utc: datetime
+
+    @property
+    def launch_time_utc(self) -> datetime:
+        return self.launch_time.astimezone(timezone.utc)
 
 
 @dataclass(frozen=True)
@@ -122,21 +132,33 @@ class Hull:
     a1_m: float
     a2_m: float
     heading_deg: float
-    volume_m3: float  # eq 2
-    area_m2: float
-    length_m: float
+
+    @cached_property
+    def geometry(self):
+        from plant.hull import HullGeometry
+
+        return HullGeometry(self.b_m, self.a1_m, self.a2_m)
+
+    @property
+    def volume_m3(self) -> float:
+        """Eq 2."""
+        return self.geometry.volume_m3
+
+    @property
+    def area_m2(self) -> float:
+        return self.geometry.area_m2
+
+    @property
+    def length_m(self) -> float:
+        return self.geometry.length_m
 
 
 @dataclass(frozen=True)
 class Masses:
     structure_kg: float  # m_s
-    helium_kg: float  # m_He used (given, or eq 9)
-    helium_eq9_kg: float  # eq 9 value, for reference
-    helium_given: bool
+    helium_kg: Optional[float]  # m_He as written; None: eq 9 (Scenario.helium_kg is the value used)
     design_altitude_m: float  # h_f of eq 5-9
     design_dp_pa: float  # dP at h_f in eq 5
-    air_initial_kg: float  # eq 10
-    total_initial_kg: float  # eq 1 at t = 0
 
 
 @dataclass(frozen=True)
@@ -146,7 +168,6 @@ class Film:
     emissivity_outer: float
     areal_density_kgm2: float  # rho_s d_s (ERRATA 5.1)
     specific_heat_jkgk: float
-    mass_kg: float  # areal density x hull area (part of m_s)
 
 
 @dataclass(frozen=True)
@@ -154,7 +175,9 @@ class HeatTransfer:
     outer_forced: str
     outer_natural: str
     inner_natural: str
-    wind_speed_mps: float
+    wind_speed_mps: float  # air speed over the hull besides the climb (convection only)
+    outer_air_cp_jkgk: float = 1005.0
+    outer_air_r_jkgk: float = 287.0
 
 
 @dataclass(frozen=True)
@@ -171,7 +194,13 @@ class SunConfig:
 class Valve:
     diameter_m: float
     flow_coefficient: float
-    area_m2: float  # ERRATA eq 33: pi d^2 / 4
+
+    @property
+    def area_m2(self) -> float:
+        """ERRATA eq 33: pi d^2 / 4."""
+        from plant.valve import valve_area_m2
+
+        return valve_area_m2(self.diameter_m)
 
 
 @dataclass(frozen=True)
@@ -183,6 +212,11 @@ class Thrust:
 @dataclass(frozen=True)
 class AtmosphereConfig:
     model: str
+
+    @property
+    def function(self):
+        """h -> (P Pa, T K, rho kg/m^3) of the named model."""
+        return atmosphere.model_function(self.model)
 
 
 @dataclass(frozen=True)
@@ -198,14 +232,16 @@ class Initial:
     climb_mps: float
     gas_superheat_k: float
     film_superheat_k: float
-    altitude_m: float
-    p_atm_pa: float
-    t_atm_k: float
 
 
 @dataclass(frozen=True)
 class Dynamics:
     gravity_mps2: float
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    variant: str = "corrected"  # "as_printed": the paper's printed eq 24, 29 and 31 (for comparison only)
 
 
 @dataclass(frozen=True)
@@ -238,9 +274,60 @@ class Scenario:
     initial: Initial
     dynamics: Dynamics
     sensors: Dict[str, SensorSpec] = field(default_factory=dict)
-    volume_m3: float = 0.0  # eq 2 (copy of hull.volume_m3)
-    helium_kg: float = 0.0  # copy of masses.helium_kg
-    air_initial_kg: float = 0.0  # eq 10 (copy)
+    model: ModelConfig = ModelConfig()
+
+    # Derived values: computed from the records above on first use (cached per instance;
+    # dataclasses.replace builds a new instance, so nothing goes stale).
+    @property
+    def volume_m3(self) -> float:
+        """Eq 2."""
+        return self.hull.volume_m3
+
+    @cached_property
+    def helium_eq9_kg(self) -> float:
+        """Eq 9 at the design point (for reference when m_He is given)."""
+        m = self.masses
+        p_f, t_f, rho_f = self.atmosphere.function(m.design_altitude_m)
+        return helium_mass_eq9_kg(m.structure_kg, self.volume_m3, rho_f, p_f, t_f, m.design_dp_pa, self.gas)
+
+    @property
+    def helium_given(self) -> bool:
+        return self.masses.helium_kg is not None
+
+    @property
+    def helium_kg(self) -> float:
+        """m_He used: as written, or eq 9."""
+        return self.masses.helium_kg if self.masses.helium_kg is not None else self.helium_eq9_kg
+
+    @cached_property
+    def initial_atmosphere(self) -> tuple:
+        """(P Pa, T K, rho kg/m^3) at the launch site."""
+        return self.atmosphere.function(self.site.altitude_m)
+
+    @property
+    def initial_p_atm_pa(self) -> float:
+        return self.initial_atmosphere[0]
+
+    @property
+    def initial_t_atm_k(self) -> float:
+        return self.initial_atmosphere[1]
+
+    @cached_property
+    def air_initial_kg(self) -> float:
+        """Eq 10 at the launch site with the initial dP and gas superheat."""
+        ini = self.initial
+        return air_mass_eq10_kg(self.helium_kg, self.volume_m3, self.initial_p_atm_pa, ini.dp_pa,
+                                self.initial_t_atm_k + ini.gas_superheat_k, self.gas)
+
+    @property
+    def total_initial_kg(self) -> float:
+        """Eq 1 at t = 0."""
+        return self.air_initial_kg + self.helium_kg + self.masses.structure_kg
+
+    @property
+    def film_mass_kg(self) -> float:
+        """Areal density x hull area (part of m_s)."""
+        return self.film.areal_density_kgm2 * self.hull.area_m2
 
 
 def _fail(path: str, msg: str) -> ScenarioError:
@@ -351,46 +438,22 @@ def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
 
 
 def _build(path: str, top: dict, s: dict, sensors: dict) -> Scenario:
-    from plant.hull import HullGeometry
-
     if s["thrust"]["min_n"] > s["thrust"]["max_n"]:
         raise _fail(path, f"thrust.min_n = {s['thrust']['min_n']!r} exceeds thrust.max_n; "
                           f"allowed min_n <= max_n = {s['thrust']['max_n']:g}")
-    geo = HullGeometry(s["hull"]["b_m"], s["hull"]["a1_m"], s["hull"]["a2_m"])
-    hull = Hull(**s["hull"], volume_m3=geo.volume_m3, area_m2=geo.area_m2, length_m=geo.length_m)
-    gas = GasProperties(**s["gas"])
-    atm = atmosphere.model_function(s["atmosphere"]["model"])
-    m = s["masses"]
-    p_f, t_f, rho_f = atm(m["design_altitude_m"])
-    he_eq9 = helium_mass_eq9_kg(m["structure_kg"], hull.volume_m3, rho_f, p_f, t_f, m["design_dp_pa"], gas)
-    he = m["helium_kg"] if m["helium_kg"] is not None else he_eq9
+    sc = Scenario(
+        name=top["name"], description=top["description"], path=path, site=Site(**s["site"]),
+        hull=Hull(**s["hull"]), masses=Masses(**s["masses"]), gas=GasProperties(**s["gas"]), film=Film(**s["film"]),
+        heat_transfer=HeatTransfer(**s["heat_transfer"]), sun=SunConfig(**s["sun"]), valve=Valve(**s["valve"]),
+        thrust=Thrust(**s["thrust"]), atmosphere=AtmosphereConfig(**s["atmosphere"]),
+        membrane=Membrane(**s["membrane"]), initial=Initial(**s["initial"]), dynamics=Dynamics(**s["dynamics"]),
+        sensors=sensors, model=ModelConfig(**s["model"]))
+    he = sc.helium_kg
     if he <= 0.0:
         raise _fail(path, f"masses.helium_kg = {he:.6g} (from eq 9) is not positive; "
                           "allowed a structure mass the hull can lift")
-    ini = s["initial"]
-    h0 = s["site"]["altitude_m"]
-    p0, t0, _ = atm(h0)
-    t_gas0 = t0 + ini["gas_superheat_k"]
-    air0 = air_mass_eq10_kg(he, hull.volume_m3, p0, ini["dp_pa"], t_gas0, gas)
+    air0 = sc.air_initial_kg
     if air0 <= 0.0:
         raise _fail(path, f"masses.helium_kg = {he:.6g} fills the hull at launch (eq 10 gives "
                           f"m_air(0) = {air0:.4g} kg); allowed m_He < (P0+dP0) V / (R_He T0)")
-    masses = Masses(m["structure_kg"], he, he_eq9, m["helium_kg"] is not None, m["design_altitude_m"],
-                    m["design_dp_pa"], air0, air0 + he + m["structure_kg"])
-    site_raw = s["site"]
-    site = Site(site_raw["latitude_deg"], site_raw["longitude_deg"], h0, site_raw["launch_time"],
-                site_raw["launch_time"].astimezone(timezone.utc))
-    from plant.valve import valve_area_m2
-
-    film = Film(**s["film"], mass_kg=s["film"]["areal_density_kgm2"] * hull.area_m2)
-    return Scenario(
-        name=top["name"], description=top["description"], path=path, site=site, hull=hull,
-        masses=masses, gas=gas, film=film, heat_transfer=HeatTransfer(**s["heat_transfer"]),
-        sun=SunConfig(**s["sun"]),
-        valve=Valve(**s["valve"], area_m2=valve_area_m2(s["valve"]["diameter_m"])),
-        thrust=Thrust(**s["thrust"]), atmosphere=AtmosphereConfig(**s["atmosphere"]),
-        membrane=Membrane(**s["membrane"]),
-        initial=Initial(**ini, altitude_m=h0, p_atm_pa=p0, t_atm_k=t0),
-        dynamics=Dynamics(**s["dynamics"]), sensors=sensors,
-        volume_m3=hull.volume_m3, helium_kg=he, air_initial_kg=air0,
-    )
+    return sc

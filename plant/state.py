@@ -1,6 +1,7 @@
-"""Plant interface records: actuator input, true state and sensor frame (frozen, SI units)."""
+"""Plant interface records: actuator input, disturbance, true state and sensor frame (frozen, SI units)."""
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from datetime import datetime
 from typing import Union
@@ -10,6 +11,25 @@ from typing import Union
 class ActuatorInput:
     valve_opening: float = 0.0  # 0..1, clipped by the plant
     thrust_n: float = 0.0  # vertical thrust, clipped by the plant to the scenario's range
+
+
+@dataclass(frozen=True)
+class PlantDisturbance:
+    """Gas losses through the hull, held by the plant until replaced (``Plant.set_disturbance``).
+
+    Both are mass flows out of the hull (kg/s, >= 0, finite); the default is none.
+    """
+
+    he_leak_kgps: float = 0.0  # helium lost from the cell: m_He falls, the lift with it
+    air_leak_kgps: float = 0.0  # ballonet air lost through the hull, besides the valve
+
+    def __post_init__(self):
+        for name in ("he_leak_kgps", "air_leak_kgps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0.0:
+                raise ValueError(f"{name} = {value!r} is not valid; allowed a finite mass flow >= 0 kg/s")
+            object.__setattr__(self, name, float(value))
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ def test_defaults_equal_the_default_scenario():
     s = load_scenario(None)
     t = default_table()
     expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
-                "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.masses.helium_kg,
+                "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.helium_kg,
                 "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3}
     for name, value in expected.items():
         assert t.get(name) == pytest.approx(value, rel=1e-9), name

@@ -5,7 +5,7 @@ import dataclasses
 import math
 
 from plant import ActuatorInput, Plant, load_scenario
-from plant.scenario import Scenario, air_mass_eq10_kg
+from plant.scenario import Scenario
 
 
 def coarse(sc: Scenario, rows: int = 8, cols: int = 12, **membrane) -> Scenario:
@@ -14,10 +14,8 @@ def coarse(sc: Scenario, rows: int = 8, cols: int = 12, **membrane) -> Scenario:
 
 
 def with_helium(sc: Scenario, helium_kg: float) -> Scenario:
-    a0 = air_mass_eq10_kg(helium_kg, sc.volume_m3, sc.initial.p_atm_pa, sc.initial.dp_pa,
-                          sc.initial.t_atm_k + sc.initial.gas_superheat_k, sc.gas)
-    masses = dataclasses.replace(sc.masses, helium_kg=helium_kg, air_initial_kg=a0)
-    return dataclasses.replace(sc, helium_kg=helium_kg, air_initial_kg=a0, masses=masses)
+    """Same scenario with another m_He; m_air(0) (eq 10) follows, as a derived property."""
+    return dataclasses.replace(sc, masses=dataclasses.replace(sc.masses, helium_kg=helium_kg))
 
 
 def scripted_actuators(t_s: float) -> ActuatorInput:

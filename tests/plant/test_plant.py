@@ -182,7 +182,7 @@ def test_ground_carries_a_heavy_airship_until_thrust_lifts_it():
         p.step(0.1, ActuatorInput(valve_opening=0.0, thrust_n=0.0))
     s = p.state
     assert s.buoyancy_n < 0.0  # heavier than air: only the ground holds it
-    assert s.altitude_m == p.scenario.initial.altitude_m and s.climb_mps == 0.0
+    assert s.altitude_m == p.scenario.site.altitude_m and s.climb_mps == 0.0
     for _ in range(300):
         p.step(0.1, ActuatorInput(valve_opening=0.0, thrust_n=1000.0))
     assert p.state.altitude_m > 10.0 and p.state.climb_mps > 0.0

@@ -10,11 +10,11 @@ def test_paper_scenario_derived_values():
     """issue #2: V from eq 2, m_He from eq 9 (~9 kg), m_air(0) from eq 10 (~840.9 kg at dP0 = 500 Pa)."""
     sc = load_scenario(PAPER_SCENARIO_PATH)
     assert sc.volume_m3 == pytest.approx(736.0, abs=0.05)
-    assert not sc.masses.helium_given
+    assert not sc.helium_given
     assert sc.helium_kg == pytest.approx(9.0, abs=0.01)
     assert sc.air_initial_kg == pytest.approx(840.9, abs=0.1)
-    assert sc.masses.total_initial_kg == pytest.approx(sc.air_initial_kg + sc.helium_kg + 52.0)
-    assert sc.film.areal_density_kgm2 == 0.1 and sc.film.mass_kg < sc.masses.structure_kg
+    assert sc.total_initial_kg == pytest.approx(sc.air_initial_kg + sc.helium_kg + 52.0)
+    assert sc.film.areal_density_kgm2 == 0.1 and sc.film_mass_kg < sc.masses.structure_kg
     assert sc.atmosphere.model == "paper"
 
 
@@ -24,7 +24,7 @@ def test_default_scenario_contract_fields():
     assert sc.name == "default" and load_scenario(None) == load_scenario(DEFAULT_SCENARIO_PATH)
     assert (sc.thrust.min_n, sc.thrust.max_n) == (0.0, 1000.0)
     assert sc.valve.diameter_m > 0 and 0 < sc.valve.flow_coefficient <= 1
-    assert sc.masses.structure_kg == 52.0 and sc.masses.helium_kg == sc.helium_kg
+    assert sc.masses.structure_kg == 52.0 and sc.masses.helium_kg == sc.helium_kg == 4.4
     assert sc.initial.dp_pa == 500.0 and sc.volume_m3 == sc.hull.volume_m3
     assert sc.site.latitude_deg == pytest.approx(24 + 26 / 60 + 46 / 3600, abs=1e-5)
     assert sc.site.longitude_deg == pytest.approx(118 + 4 / 60 + 4 / 3600, abs=1e-5)
@@ -84,8 +84,8 @@ def test_missing_file_and_bad_toml(tmp_path):
 def test_helium_override_and_eq9(tmp_path):
     """issue #2: m_He comes from eq 9 unless given; the eq 9 value is kept for reference."""
     sc = load_scenario()
-    assert sc.masses.helium_given and sc.helium_kg == 4.4
-    assert sc.masses.helium_eq9_kg == pytest.approx(9.0, abs=0.01)
+    assert sc.helium_given and sc.helium_kg == 4.4
+    assert sc.helium_eq9_kg == pytest.approx(9.0, abs=0.01)
     text = _mutate("helium_kg = 4.4", "")
     sc2 = load_scenario(_write(tmp_path, text))
-    assert sc2.helium_kg == pytest.approx(sc.masses.helium_eq9_kg)
+    assert sc2.helium_kg == pytest.approx(sc.helium_eq9_kg)

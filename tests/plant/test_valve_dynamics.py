@@ -49,5 +49,4 @@ def test_buoyancy_drag_and_motion():
     assert dyn.net_buoyancy_n(1.225, 736.0, 900.0, 9.80665) == pytest.approx((1.225 * 736.0 - 900.0) * 9.80665)
     s = 736.0 ** (2 / 3)
     assert dyn.drag_n(1.0, 2.0, s, 0.1) > 0 > dyn.drag_n(1.0, -2.0, s, 0.1)
-    h_dot, v_dot, m_dot = dyn.vertical_rates(1.0, 10.0, 4.0, 30.0, 900.0, -0.1)
-    assert (h_dot, m_dot) == (1.0, -0.1) and v_dot == pytest.approx(36.0 / 900.0)
+    assert dyn.vertical_acceleration_mps2(10.0, 4.0, 30.0, 900.0) == pytest.approx(36.0 / 900.0)
