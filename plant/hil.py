@@ -148,12 +148,9 @@ class HilBridge:
                 self._set_leak(*fi.leak_kgps)
 
     def _set_leak(self, he_kgps: float, air_kgps: float) -> None:
-        # The record lives beside Plant.set_disturbance (plant.plant imports or defines it).
-        disturbance = getattr(sys.modules.get(type(self.plant).__module__), "PlantDisturbance", None)
-        if disturbance is None or not hasattr(self.plant, "set_disturbance"):
-            log.error("this plant models no leaks (no Plant.set_disturbance): leak ignored")
-            return
-        self.plant.set_disturbance(disturbance(he_leak_kgps=he_kgps, air_leak_kgps=air_kgps))
+        from plant.state import PlantDisturbance
+
+        self.plant.set_disturbance(PlantDisturbance(he_leak_kgps=he_kgps, air_leak_kgps=air_kgps))
 
     def _free_step(self) -> None:
         """The plant runs on for one frame without an answer (held actuators)."""
