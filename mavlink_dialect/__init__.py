@@ -9,8 +9,6 @@ from mavlink_dialect.bindings import DIALECT_NAME, XML_PATH, load
 
 mavlink = load()
 
-#: The HIL_SENSOR acceleration convention both ends of the HIL boundary use: the plant sends the
-#: FRD specific force zacc = -(HIL_GRAVITY_MPS2 + a_up), the firmware recovers a_up = -zacc - HIL_GRAVITY_MPS2.
-HIL_GRAVITY_MPS2 = 9.80665
+from mavlink_dialect.contract import HIL_GRAVITY_MPS2  # noqa: E402  (defined with the rest of the contract)
 
 __all__ = ["DIALECT_NAME", "HIL_GRAVITY_MPS2", "XML_PATH", "load", "mavlink"]

@@ -57,6 +57,9 @@
       <entry value="32" name="AIRSHIP_ALARM_SENSOR_TIMEOUT">
         <description>No sensor frame arrived within the allowed time.</description>
       </entry>
+      <entry value="64" name="AIRSHIP_ALARM_SENSOR_REJECTED">
+        <description>A sensor channel has failed validation (not finite, outside its physical range, time not moving forward, frame sequence broken) for longer than FS_SENS_REJ_S; its last good value is being used.</description>
+      </entry>
     </enum>
     <enum name="ENVELOPE_SENSOR_FLAGS" bitmask="true">
       <description>Flags of ENVELOPE_SENSORS.flags, set by the plant or the sensor hardware.</description>
