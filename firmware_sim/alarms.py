@@ -1,6 +1,6 @@
-"""Alarm flags (dialect AIRSHIP_ALARM) evaluated every control tick.
+"""Alarm flags (dialect AIRSHIP_ALARM) evaluated every control tick from the sample and the status.
 
-* BALLONET_EMPTY: ENVELOPE_SENSORS flags it, or its volume <= BAL_EMPTY_M3. Latched:
+* BALLONET_EMPTY: :func:`ballonet_reads_empty` (the firmware's one definition). Latched:
   without a blower the ballonet cannot refill.
 * DP_OUT_OF_BAND: ΔP outside [DP_BAND_MIN, DP_BAND_MAX] (immediate).
 * THRUST_SATURATED: while the FCS runs, the eq 51 demand lies more than
@@ -10,28 +10,39 @@
   that cannot correct it, for ALM_DELAY_S.
 The three persistent alarms clear only after their condition has been absent for
 ALM_DELAY_S too (and the runaway only below half its band), so they do not flap.
-* SENSOR_TIMEOUT: set by the HIL link when frames stop or arrive after a gap
-  longer than SENS_TIMEOUT_S.
-Raising and clearing each emit an event (MAV_SEVERITY WARNING / INFO).
+* SENSOR_TIMEOUT: frames stopped, or arrived after a gap longer than SENS_TIMEOUT_S.
+* SENSOR_REJECTED: a channel of the sample has failed validation for longer than
+  FS_SENS_REJ_S (``SensorSample.failed``); the HIL link holds its last good value.
+Raising and clearing each emit an event (MAV_SEVERITY WARNING / INFO). The
+thresholds are bound parameters (see :mod:`firmware_sim.params`).
 """
 
 from __future__ import annotations
 
 from firmware_sim import phases
+from firmware_sim.records import SensorChannel
+from mavlink_dialect.contract import Alarm, EnvelopeFlags, Severity
 
-BALLONET_EMPTY, DP_OUT_OF_BAND, THRUST_SATURATED, VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = 1, 2, 4, 8, 16, 32
-NAMES = {BALLONET_EMPTY: "ballonet empty", DP_OUT_OF_BAND: "dP out of band", THRUST_SATURATED: "thrust saturated",
-         VALVE_SATURATED: "valve saturated", CLIMB_RUNAWAY: "climb runaway", SENSOR_TIMEOUT: "sensor timeout"}
-SEV_WARNING, SEV_INFO = 4, 6
+BALLONET_EMPTY, DP_OUT_OF_BAND, THRUST_SATURATED = Alarm.BALLONET_EMPTY.value, Alarm.DP_OUT_OF_BAND.value, \
+    Alarm.THRUST_SATURATED.value
+VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = Alarm.VALVE_SATURATED.value, Alarm.CLIMB_RUNAWAY.value, \
+    Alarm.SENSOR_TIMEOUT.value
+SENSOR_REJECTED = Alarm.SENSOR_REJECTED.value
+NAMES = {a.value: a.name.lower().replace("_", " ").replace("dp ", "dP ") for a in Alarm}
+_EMPTY_FLAG = EnvelopeFlags.BALLONET_EMPTY.value
 
 
 def describe(flags: int) -> str:
     return ", ".join(n for bit, n in NAMES.items() if flags & bit) or "none"
 
 
+def ballonet_reads_empty(sample, bal_empty_m3: float) -> bool:
+    """The firmware's definition of an empty ballonet: the fill sensor says so, or the volume is at the threshold."""
+    return bool(sample.flags & _EMPTY_FLAG) or sample.ballonet_volume_m3 <= bal_empty_m3
+
+
 class AlarmMonitor:
-    def __init__(self, params, emit):
-        self.params = params
+    def __init__(self, emit):
         self.emit = emit
         self.flags = 0
         self.ever = 0  # every flag raised at least once
@@ -39,14 +50,9 @@ class AlarmMonitor:
         self.ballonet_empty_at_m: float | None = None
         self._since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
         self._off_since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
-        self._reload()
-        params.add_listener(lambda name, value: self._reload())
-
-    def _reload(self) -> None:
-        p = self.params.get
-        self.delay_s, self.thr_marg = p("ALM_DELAY_S"), p("ALM_THR_MARG_N")
-        self.verr, self.bal_empty_m3 = p("ALM_VERR_MPS"), p("BAL_EMPTY_M3")
-        self.band_lo, self.band_hi = p("DP_BAND_MIN"), p("DP_BAND_MAX")
+        # bound parameters (firmware_sim.params)
+        self.delay_s, self.thr_marg, self.verr, self.bal_empty_m3 = 10.0, 20.0, 0.3, 0.5
+        self.band_lo, self.band_hi = 300.0, 600.0
 
     def _persist(self, bit: int, cond: bool, t: float) -> bool:
         """Debounced state of a persistent alarm: on after delay_s of cond, off after delay_s without."""
@@ -67,30 +73,32 @@ class AlarmMonitor:
             self._since[bit] = t
         return t - self._since[bit] >= self.delay_s
 
-    def update(self, t: float, v) -> None:
+    def update(self, t: float, sample, status) -> int:
+        """One tick from the sample and the status it produced; returns the flags."""
         flags = self.flags & SENSOR_TIMEOUT
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
-        elif ((v.s_flags & 1) or v.s_v_bal <= self.bal_empty_m3) and v.s_time_us >= 0:
+        elif sample.time_us >= 0 and ballonet_reads_empty(sample, self.bal_empty_m3):
             self.ballonet_empty = True
-            self.ballonet_empty_at_m = v.s_alt
+            self.ballonet_empty_at_m = sample.altitude_m
             flags |= BALLONET_EMPTY
-        dp = v.s_dp
+        dp = sample.dp_pa
         if dp < self.band_lo or dp > self.band_hi:
             flags |= DP_OUT_OF_BAND
-        fcs = v.fcs
+        if sample.failed:
+            flags |= SENSOR_REJECTED
         sat = run = False
-        if v.machine.phase in phases.THRUST_ACTIVE:
-            d = fcs.demand_n
-            sat = d > fcs.t_max_n + self.thr_marg or d < fcs.t_min_n - self.thr_marg
-            e_v = v.s_climb - v.r_v
+        if status.phase in phases.THRUST_ACTIVE:
+            d, t_min, t_max, thrust = status.thrust_demand_n, status.thrust_min_n, status.thrust_max_n, status.thrust_n
+            sat = d > t_max + self.thr_marg or d < t_min - self.thr_marg
+            e_v = sample.climb_mps - status.climb_ref_mps
             band = self.verr if not self.flags & CLIMB_RUNAWAY else 0.5 * self.verr  # hysteresis
-            run = (e_v > band and fcs.thrust_n <= fcs.t_min_n) or (e_v < -band and fcs.thrust_n >= fcs.t_max_n)
+            run = (e_v > band and thrust <= t_min) or (e_v < -band and thrust >= t_max)
         if (sat or self.flags & THRUST_SATURATED) and self._persist(THRUST_SATURATED, sat, t):
             flags |= THRUST_SATURATED
         if (run or self.flags & CLIMB_RUNAWAY) and self._persist(CLIMB_RUNAWAY, run, t):
             flags |= CLIMB_RUNAWAY
-        vs = v.ecs.saturated
+        vs = status.valve_saturated
         if (vs or self.flags & VALVE_SATURATED) and self._persist(VALVE_SATURATED, vs, t):
             flags |= VALVE_SATURATED
         if not sat and self._since[THRUST_SATURATED] is not None and not self.flags & THRUST_SATURATED:
@@ -100,19 +108,23 @@ class AlarmMonitor:
         if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
             self._since[VALVE_SATURATED] = None
         if flags != self.flags:
-            self._changed(self.flags, flags, v)
+            self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
+        return flags
 
-    def set_sensor_timeout(self, on: bool, v) -> None:
+    def set_sensor_timeout(self, on: bool, altitude_m: float, t: float) -> None:
         flags = (self.flags | SENSOR_TIMEOUT) if on else (self.flags & ~SENSOR_TIMEOUT)
         if flags != self.flags:
-            self._changed(self.flags, flags, v)
+            self._changed(self.flags, flags, altitude_m, t)
 
-    def _changed(self, old: int, new: int, v) -> None:
+    def _changed(self, old: int, new: int, altitude_m: float, t: float, failed: int = 0) -> None:
         self.flags = new
         self.ever |= new
         raised, cleared = new & ~old, old & ~new
-        where = f" at {v.s_alt:.0f} m, t={v.sim_time_s:.0f} s"
+        where = f" at {altitude_m:.0f} m, t={t:.0f} s"
         if raised:
-            self.emit(SEV_WARNING, f"ALARM {describe(raised)}{where}")
+            what = describe(raised)
+            if raised & SENSOR_REJECTED:
+                what += " (" + ", ".join(c.name for c in SensorChannel if failed & c.value) + ")"
+            self.emit(Severity.WARNING.value, f"ALARM {what}{where}")
         if cleared:
-            self.emit(SEV_INFO, f"alarm cleared: {describe(cleared)}{where}")
+            self.emit(Severity.INFO.value, f"alarm cleared: {describe(cleared)}{where}")

@@ -81,14 +81,16 @@ class Sitl:
         if cfg.control_rate_hz is not None:
             self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
         self.vehicle = Vehicle(self.params)
+        self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
         self.events: list[tuple[float, int, str]] = []
         self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
         self.clock = LockstepClock()
         self.wall = WallClock(cfg.speedup)
-        self.recorder = FlightRecorder(self.vehicle)
+        self.recorder = FlightRecorder(self.params)
         self.records: list = []
         self.sched = Scheduler()
         self.control_task = self.sched.add("control", self.params.get("CTRL_RATE_HZ"), self._control)
+        self._control_period_s = 1.0 / self.params.get("CTRL_RATE_HZ")
         if cfg.record_hz > 0:
             self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
         self.params.add_listener(self._on_param)
@@ -144,8 +146,7 @@ class Sitl:
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
-        self.hil = HilLink(link, self.vehicle, self._on_frame, self._on_reset,
-                           sensor_timeout_us=int(self.params.get("SENS_TIMEOUT_S") * 1e6))
+        self.hil = HilLink(link, self._on_frame, self._on_reset, params=self.params)
         self.ground = []
         if cfg.gcs_urls:
             from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
@@ -162,8 +163,7 @@ class Sitl:
     def _on_param(self, name: str, value: float) -> None:
         if name == "CTRL_RATE_HZ":
             self.control_task.period_us = int(round(1e6 / value))
-        elif name == "SENS_TIMEOUT_S":
-            self.hil.sensor_timeout_us = int(value * 1e6)
+            self._control_period_s = 1.0 / value
 
     def close(self) -> None:
         for g in getattr(self, "ground", []):
@@ -183,9 +183,10 @@ class Sitl:
                 self.auto_started = ok
                 if not ok:
                     log.warning("automatic takeoff refused: %s", why)
-        v.control_tick(now_us)
+        sample = self.hil.sample
+        self.command, status = v.step(sample, now_us)
         v.loop_overruns = self.sched.overruns + self.pace_overruns
-        self.recorder.update(v.ecs.period_s)
+        self.recorder.update(status, sample, self._control_period_s)
         if self.cfg.until_done and v.mission_done:
             self.stop = True
 
@@ -194,7 +195,9 @@ class Sitl:
             return True
         return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
 
-    def _on_frame(self, t_us: int) -> None:
+    def _on_frame(self, sample) -> None:
+        t_us = sample.time_us
+        self.vehicle.observe(sample)
         self.clock.now_us = t_us
         if not self._free_run and self._paced():
             self._pace(t_us)
@@ -203,7 +206,7 @@ class Sitl:
         self.sched.run_due(t_us)
         for g in self.ground:
             g.service(t_us)
-        self.hil.send_actuators(t_us)
+        self.hil.send_actuators(self.command)
         if t_us >= self._max_sim_us:
             self.stop = True
 
@@ -222,6 +225,7 @@ class Sitl:
     def _on_reset(self) -> None:
         self.sched.reset()
         self.vehicle.on_plant_reset()
+        self.command = self.vehicle.command
         self.auto_started = False
 
     # ------------------------------------------------------------- run
@@ -238,7 +242,7 @@ class Sitl:
 
     def _run_inproc(self) -> None:
         hil, link, plant = self.hil, self.link, self.plant
-        hil.send_heartbeat()  # the firmware speaks first, as with an external plant
+        hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # the firmware speaks first, as with an external plant
         plant.service()
         recv, handle, service = link.recv, hil.handle, plant.service
         while not self.stop:
@@ -261,7 +265,7 @@ class Sitl:
                 continue
             if hil.stats["frames"] == 0:
                 if now - last_hb >= 0.5:
-                    hil.send_heartbeat()
+                    hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)
                     last_hb = now
                 if now - last_rx > cfg.hil_timeout_s:
                     raise SitlError(f"no plant frames on {cfg.hil_url} within {cfg.hil_timeout_s:g} s")
@@ -271,7 +275,7 @@ class Sitl:
             for g in self.ground:
                 g.service(self.clock.now_us)
             if now - last_rx > 0.5 and now - last_hb >= 0.5:
-                hil.send_heartbeat()  # a restarted plant learns its peer again (its frame 0 reads as a reset)
+                hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # a restarted plant learns its peer again (its first frame carries RESET)
                 last_hb = now
             if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
                 self.vehicle.set_sensor_timeout(True)

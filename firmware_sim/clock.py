@@ -1,4 +1,4 @@
-"""Injected clocks (issue #3 section 4).
+"""Injected clocks.
 
 * :class:`LockstepClock` is the firmware's time: it advances only when a
   sensor frame arrives, to that frame's ``time_usec`` (PX4-style lockstep), so
@@ -22,9 +22,6 @@ class LockstepClock:
 
     def __init__(self, start_us: int = 0):
         self.now_us = start_us
-
-    def set(self, time_us: int) -> None:
-        self.now_us = time_us
 
     def now_s(self) -> float:
         return self.now_us * 1e-6

@@ -16,27 +16,33 @@ so that it never integrates demand the valve cannot deliver (nor negative
 flow, which an exhaust-only valve cannot make), and recovery after a
 saturated stretch is immediate. ``saturated`` reports when u' asked for more
 than ṁ_max.
+
+Gains, valve geometry, period and R_air are bound parameters (ECS_*, VALVE_*,
+CTRL_RATE_HZ, R_AIR_JKGK); :meth:`params_changed` derives the filter and the
+valve area from them. A step with a non-finite input is refused (counted in
+``refused``): the filter keeps its last finite state and the valve its opening.
 """
 
 from __future__ import annotations
 
 import math
 
-R_AIR = 287.0  # J/(kg K), paper §5.1
-
 
 class PressureController:
-    __slots__ = ("kp", "kd", "n", "period_s", "valve_area_m2", "valve_cd",
-                 "u", "e_prev", "has_prev", "valve", "mdot", "saturated", "mdot_max", "c1", "c2")
+    __slots__ = ("kp", "kd", "n", "period_s", "valve_diam_m", "valve_area_m2", "valve_cd", "r_air",
+                 "u", "e_prev", "has_prev", "valve", "mdot", "saturated", "mdot_max", "c1", "c2", "refused")
 
-    def __init__(self, kp: float, kd: float, n: float, period_s: float, valve_diam_m: float, valve_cd: float):
-        self.configure(kp, kd, n, period_s, valve_diam_m, valve_cd)
-        self.reset()
-
-    def configure(self, kp, kd, n, period_s, valve_diam_m, valve_cd) -> None:
+    def __init__(self, kp: float = 0.0, kd: float = 0.0, n: float = 10.0, period_s: float = 0.1,
+                 valve_diam_m: float = 0.0, valve_cd: float = 0.0, r_air: float = 287.0):
         self.kp, self.kd, self.n, self.period_s = kp, kd, n, period_s
+        self.valve_diam_m, self.valve_cd, self.r_air = valve_diam_m, valve_cd, r_air
+        self.params_changed()
+        self.reset()
+        self.refused = 0
+
+    def params_changed(self) -> None:
+        kp, kd, n, period_s, valve_diam_m = self.kp, self.kd, self.n, self.period_s, self.valve_diam_m
         self.valve_area_m2 = math.pi * valve_diam_m * valve_diam_m / 4.0  # eq 33 corrected
-        self.valve_cd = valve_cd
         tf = kd / kp / n if kp > 0.0 else 0.0  # eq 41
         self.c1 = tf / (tf + period_s)  # eq 43 corrected
         self.c2 = period_s / (tf + period_s)
@@ -52,13 +58,17 @@ class PressureController:
 
     def step(self, dp_pa: float, dp_ref_pa: float, p_in_pa: float, t_air_k: float) -> float:
         """One control period; returns the valve opening f_air in [0, 1]."""
+        chk = dp_pa + dp_ref_pa + p_in_pa + t_air_k
+        if chk - chk != 0.0:  # NaN or ±inf somewhere: refuse, keep the last finite state
+            self.refused += 1
+            return self.valve
         e = dp_pa - dp_ref_pa
         de = (e - self.e_prev) if self.has_prev else 0.0  # no derivative kick on the first sample
         self.e_prev, self.has_prev = e, True
         u_prime = self.kp * e + self.kd * de / self.period_s
         u = self.c1 * self.u + self.c2 * u_prime
         if dp_pa > 0.0 and p_in_pa > 0.0 and t_air_k > 0.0:
-            mdot_max = self.valve_cd * self.valve_area_m2 * math.sqrt(2.0 * p_in_pa * dp_pa / (R_AIR * t_air_k))
+            mdot_max = self.valve_cd * self.valve_area_m2 * math.sqrt(2.0 * p_in_pa * dp_pa / (self.r_air * t_air_k))
         else:
             mdot_max = 0.0  # no outward flow without overpressure (eq 33 corrected)
         self.mdot_max = mdot_max

@@ -15,18 +15,21 @@ The firmware never reads plant truth. From each sensor frame:
   thrust; with ideal sensors τ may be 0 and the estimate is exact with one frame
   of delay. B - D changes slowly (exhausting ~0.05 kg/s changes B by ~0.5 N/s),
   so a lag τ leaves a climb error of about (dB/dt) τ / (M K1).
+
+Masses, τ and R_air are bound parameters (M_HE_KG, M_S_KG, FCS_BD_TAU_S,
+R_AIR_JKGK). An update with a non-finite input is refused (counted in
+``refused``): the estimates keep their last finite values.
 """
 
 from __future__ import annotations
 
-R_AIR = 287.0  # J/(kg K)
-
 
 class MassForceEstimator:
-    __slots__ = ("m_he_kg", "m_s_kg", "tau_s", "m_air_kg", "mass_kg", "bd_n", "initialised")
+    __slots__ = ("m_he_kg", "m_s_kg", "tau_s", "r_air", "m_air_kg", "mass_kg", "bd_n", "initialised", "refused")
 
-    def __init__(self, m_he_kg: float, m_s_kg: float, tau_s: float):
-        self.m_he_kg, self.m_s_kg, self.tau_s = m_he_kg, m_s_kg, tau_s
+    def __init__(self, m_he_kg: float = 0.0, m_s_kg: float = 0.0, tau_s: float = 0.0, r_air: float = 287.0):
+        self.m_he_kg, self.m_s_kg, self.tau_s, self.r_air = m_he_kg, m_s_kg, tau_s, r_air
+        self.refused = 0
         self.reset()
 
     def reset(self) -> None:
@@ -37,7 +40,11 @@ class MassForceEstimator:
 
     def update(self, dt_s: float, p_in_pa: float, v_ballonet_m3: float, t_air_k: float,
                accel_up_mps2: float, thrust_applied_n: float) -> None:
-        m_air = p_in_pa * v_ballonet_m3 / (R_AIR * t_air_k) if t_air_k > 0.0 else 0.0
+        chk = p_in_pa + v_ballonet_m3 + t_air_k + accel_up_mps2 + thrust_applied_n
+        if chk - chk != 0.0:  # NaN or ±inf: refuse, keep the last finite estimates
+            self.refused += 1
+            return
+        m_air = p_in_pa * v_ballonet_m3 / (self.r_air * t_air_k) if t_air_k > 0.0 else 0.0
         self.m_air_kg = m_air if m_air > 0.0 else 0.0
         m = self.m_air_kg + self.m_he_kg + self.m_s_kg  # eq 1
         self.mass_kg = m

@@ -32,15 +32,29 @@ HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP). The plant steps only once it has that mes
 Lockstep: the frame's time_usec is the firmware clock (:class:`LockstepClock`).
 frame_seq must grow by one per frame:
 
-* seq == last: duplicate (the plant re-sent a frame whose answer it lost) -> the
-  same actuator answer is sent again, control does not run twice;
+* seq == last with the same time_usec: duplicate (the plant re-sent a frame whose
+  answer it lost) -> the same actuator answer is sent again, control does not run twice;
 * seq > last + 1: frames lost, counted (seq - last - 1);
-* flagged RESET, or seq back to 0: plant reset ->
-  counted, the firmware restarts its flight (``on_reset``);
-* any other seq < last: stale (reordered) frame, dropped and counted.
+* flagged RESET: plant reset -> counted, the firmware restarts its flight (``on_reset``).
+  Only the flag resets: seq back to 0 without it is not a reset;
+* seq <= last with time_usec not after the last frame's: stale (reordered) frame, dropped;
+* seq <= last with time_usec after it: a broken sequence number. The frame is used
+  as the next one, its FRAME_SEQ channel is rejected.
 
-Each event is counted in :attr:`HilLink.stats` and logged. Before the first frame
-the firmware sends HEARTBEATs, so that a ``udpin`` plant learns where to send.
+Validation (each frame becomes one :class:`~firmware_sim.records.SensorSample`):
+
+* every value must be finite and inside its physical range (:data:`RANGES`);
+* time_usec must move forward, by at most SENS_TJUMP_S per sequence step; else the
+  TIME channel is rejected and the time is extrapolated from the last good frame
+  period (the answer still carries the plant's time_usec, which the plant matches).
+
+A rejected value is replaced by the last good one and counted per channel
+(:attr:`HilLink.rejections`); a channel rejected for longer than FS_SENS_REJ_S is
+set in ``SensorSample.failed`` (the SENSOR_REJECTED alarm). A frame after a gap
+longer than SENS_TIMEOUT_S is marked ``stale`` (SENSOR_TIMEOUT). Every event is
+counted in :attr:`HilLink.stats` and logged. Before the first frame the firmware
+sends HEARTBEATs, so that a ``udpin`` plant learns where to send. The HIL link
+never writes into the vehicle: it hands each sample to ``on_frame``.
 """
 
 from __future__ import annotations
@@ -48,8 +62,10 @@ from __future__ import annotations
 import logging
 from typing import Callable
 
-from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the plant
+from firmware_sim.params import ParamTable, default_table
+from firmware_sim.records import NO_SAMPLE, ActuatorCommand, FilmMap, SensorChannel, SensorSample
 from mavlink_dialect import mavlink
+from mavlink_dialect.contract import FILM_MAP_CELLS, HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the plant
 from mavlink_dialect.fastcodec import factory
 
 log = logging.getLogger(__name__)
@@ -63,113 +79,206 @@ _MAKE_ACT = factory(_ACT)  # equal to _ACT(...), half the cost (once per frame)
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
+_ZEROS14 = [0.0] * 14
+
+C = SensorChannel
+#: Physical range of each channel, (low, high) inclusive; outside it (or NaN/inf) a value is rejected.
+#: Wide enough for any flight of this vehicle from sea level to 40 km, narrow enough to catch a dead sensor.
+RANGES: dict[SensorChannel, tuple[float, float]] = {
+    C.P_ATM: (1.0, 120_000.0),  # Pa: > 0, below sea level plus a margin
+    C.DP: (-2_000.0, 5_000.0),  # Pa: the envelope bursts long before
+    C.P_IN: (1.0, 125_000.0),  # Pa
+    C.T_AIR: (150.0, 400.0), C.T_HE: (150.0, 400.0), C.T_ATM: (150.0, 400.0),  # K
+    C.FILM_MIN: (150.0, 400.0), C.FILM_MEAN: (150.0, 400.0), C.FILM_MAX: (150.0, 400.0),  # K
+    C.ALTITUDE: (-500.0, 60_000.0),  # m
+    C.CLIMB: (-200.0, 200.0),  # m/s
+    C.ACCEL_UP: (-200.0, 200.0),  # m/s²
+    C.LAT: (-90.0, 90.0), C.LON: (-180.0, 180.0),  # deg
+    C.BALLONET_VOLUME: (0.0, 1e6),  # m³
+}
+#: SensorSample field of each value channel (the last good value is read back from it).
+FIELDS: dict[SensorChannel, str] = {
+    C.P_ATM: "p_atm_pa", C.DP: "dp_pa", C.P_IN: "p_in_pa", C.T_AIR: "t_air_k", C.T_HE: "t_he_k",
+    C.T_ATM: "t_atm_k", C.FILM_MIN: "film_t_min_k", C.FILM_MEAN: "film_t_mean_k", C.FILM_MAX: "film_t_max_k",
+    C.ALTITUDE: "altitude_m", C.CLIMB: "climb_mps", C.ACCEL_UP: "accel_up_mps2", C.LAT: "lat_deg",
+    C.LON: "lon_deg", C.BALLONET_VOLUME: "ballonet_volume_m3",
+}
+_DEFAULT_PERIOD_US = 100_000  # frame period assumed until two good frames have been seen
 
 
 class HilLink:
-    """Parses plant frames into the vehicle, answers each with the actuator message."""
+    """Decodes and validates plant frames into SensorSamples; answers each with the actuator message."""
 
-    def __init__(self, link, vehicle, on_frame: Callable[[int], None],
-                 on_reset: Callable[[], None] | None = None, sensor_timeout_us: int = 2_000_000):
+    def __init__(self, link, on_frame: Callable[[SensorSample], None],
+                 on_reset: Callable[[], None] | None = None, params: ParamTable | None = None):
         self.link = link
-        self.vehicle = vehicle
         self.on_frame = on_frame
         self.on_reset = on_reset
-        self.sensor_timeout_us = sensor_timeout_us
+        # bound parameters (SENS_TIMEOUT_S, FS_SENS_REJ_S, SENS_TJUMP_S)
+        self.sensor_timeout_us = 2_000_000
+        self.reject_alarm_us = 2_000_000
+        self.time_jump_us = 10_000_000
+        (params if params is not None else default_table()).bind("hil", self)
         self.last_seq = -1
-        self.last_time_us = -1
+        self.last_time_us = -1  # firmware time of the last frame (validated)
+        self.last_raw_time_us = -1  # the plant's time_usec of the last frame
+        self.period_us = _DEFAULT_PERIOD_US
+        self.answer_time_us = 0
         self.last_answer = None
+        self.sample = NO_SAMPLE
+        self.film_map: FilmMap | None = None
         self._hs_time = self._gps_time = -1
-        self.stats = {"frames": 0, "lost": 0, "duplicates": 0, "resets": 0, "stale": 0, "partial": 0, "gaps": 0}
+        self._p_atm = self._dp = self._accel = 0.0
+        self._alt = self._climb = self._lat = self._lon = 0.0
+        self._rej_since: dict[int, int] = {}  # channel bit -> firmware time its current rejection began
+        self.stats = {"frames": 0, "lost": 0, "duplicates": 0, "resets": 0, "stale": 0, "partial": 0, "gaps": 0,
+                      "seq_errors": 0, "time_rejected": 0, "values_rejected": 0, "film_rejected": 0}
+        self.rejections = {c.name: 0 for c in SensorChannel}  # per channel, frames rejected
 
     # --------------------------------------------------------------- input
     def handle(self, msgs: list) -> int:
         """Consume received messages; returns the number of new frames completed."""
         n = 0
-        v = self.vehicle
         for m in msgs:
             cls = m.__class__
             if cls is _HIL_SENSOR:
-                v.s_p_atm = m.abs_pressure * 100.0
-                v.s_dp = m.diff_pressure * 100.0
-                v.s_accel = -m.zacc - G0
+                self._p_atm = m.abs_pressure * 100.0
+                self._dp = m.diff_pressure * 100.0
+                self._accel = -m.zacc - G0
                 self._hs_time = m.time_usec
             elif cls is _HIL_GPS:
-                v.s_alt = m.alt * 0.001
-                v.s_climb = m.vd * -0.01
-                v.s_lat = m.lat * 1e-7
-                v.s_lon = m.lon * 1e-7
+                self._alt = m.alt * 0.001
+                self._climb = m.vd * -0.01
+                self._lat = m.lat * 1e-7
+                self._lon = m.lon * 1e-7
                 self._gps_time = m.time_usec
             elif cls is _ENV:
                 if self._frame(m):
                     n += 1
             elif cls is _FILM:
-                v.film_map = (m.rows, m.cols, tuple(m.temperature_ck))
+                self._film(m)
         return n
 
+    def _film(self, m) -> None:
+        rows, cols = m.rows, m.cols
+        if 0 < rows and 0 < cols and rows * cols <= FILM_MAP_CELLS:
+            self.film_map = FilmMap(rows, cols, tuple(m.temperature_ck))
+        else:
+            self.stats["film_rejected"] += 1
+            log.warning("FILM_TEMPERATURE_MAP %dx%d ignored (at most %d cells)", rows, cols, FILM_MAP_CELLS)
+
     def _frame(self, m) -> bool:
-        seq, t_us = m.frame_seq, m.time_usec
+        seq, t_raw = m.frame_seq, m.time_usec
         st = self.stats
         last = self.last_seq
+        rej = 0
         if last >= 0:
-            if seq == last and t_us == self.last_time_us:
+            if seq == last and t_raw == self.last_raw_time_us:
                 st["duplicates"] += 1
                 log.debug("duplicate frame %d: answer re-sent", seq)
                 if self.last_answer is not None:
                     self.link.send(self.last_answer)
                 return False
-            if (m.flags & _RESET) or seq == 0:
+            if m.flags & _RESET:
                 st["resets"] += 1
                 log.warning("plant reset detected (frame %d after %d)", seq, last)
-                self.last_time_us = -1
+                self.last_time_us = self.last_raw_time_us = -1
+                self.period_us = _DEFAULT_PERIOD_US
+                self._rej_since.clear()
                 if self.on_reset is not None:
                     self.on_reset()
-            elif seq < last:
-                st["stale"] += 1
-                log.debug("stale frame %d after %d dropped", seq, last)
-                return False
+            elif seq <= last:
+                if t_raw <= self.last_raw_time_us:
+                    st["stale"] += 1
+                    log.debug("stale frame %d after %d dropped", seq, last)
+                    return False
+                st["seq_errors"] += 1
+                log.warning("frame_seq %d after %d with later time_usec: taken as frame %d", seq, last, last + 1)
+                seq = last + 1
+                rej = C.FRAME_SEQ.value
             elif seq > last + 1:
                 st["lost"] += seq - last - 1
                 log.warning("lost %d plant frame(s) before frame %d", seq - last - 1, seq)
-        if self._hs_time != t_us or self._gps_time != t_us:
+        if self._hs_time != t_raw or self._gps_time != t_raw:
             st["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
-        v = self.vehicle
-        if self.last_time_us >= 0 and t_us - self.last_time_us > self.sensor_timeout_us:
-            st["gaps"] += 1
-            v.set_sensor_timeout(True)
-        elif v.sensor_timeout:
-            v.set_sensor_timeout(False)
-        self.last_seq, self.last_time_us = seq, t_us
+        t_us = t_raw
+        last_t = self.last_time_us
+        stale = False
+        if last_t >= 0:
+            steps = seq - last if seq > last else 1
+            dt = t_raw - last_t
+            if 0 < dt <= steps * self.time_jump_us:
+                if steps == 1:
+                    self.period_us = dt
+                if dt > self.sensor_timeout_us:
+                    st["gaps"] += 1
+                    stale = True
+            else:
+                t_us = last_t + steps * self.period_us
+                rej |= C.TIME.value
+                st["time_rejected"] += 1
+                log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
+        self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw
+        self.answer_time_us = t_raw
         st["frames"] += 1
-        v.s_time_us = t_us
-        v.s_p_in = m.p_in_pa
-        v.s_t_air = m.t_air_k
-        v.s_t_he = m.t_he_k
-        v.s_t_atm = m.t_atm_k
-        v.s_v_bal = m.ballonet_volume_m3
-        v.s_film_min = m.film_t_min_k
-        v.s_film_mean = m.film_t_mean_k
-        v.s_film_max = m.film_t_max_k
-        v.s_flags = m.flags
-        self.on_frame(t_us)
+        prev = self.sample
+        p_atm, dp, p_in = self._p_atm, self._dp, m.p_in_pa
+        t_air, t_he, t_atm = m.t_air_k, m.t_he_k, m.t_atm_k
+        alt, climb, accel, lat, lon = self._alt, self._climb, self._accel, self._lat, self._lon
+        v_bal, f_min, f_mean, f_max = m.ballonet_volume_m3, m.film_t_min_k, m.film_t_mean_k, m.film_t_max_k
+        # Chained comparisons are False for NaN too; the common case costs one test per value.
+        if not (1.0 <= p_atm <= 120_000.0 and -2_000.0 <= dp <= 5_000.0 and 1.0 <= p_in <= 125_000.0
+                and 150.0 <= t_air <= 400.0 and 150.0 <= t_he <= 400.0 and 150.0 <= t_atm <= 400.0
+                and -500.0 <= alt <= 60_000.0 and -200.0 <= climb <= 200.0 and -200.0 <= accel <= 200.0
+                and -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and 0.0 <= v_bal <= 1e6
+                and 150.0 <= f_min <= 400.0 and 150.0 <= f_mean <= 400.0 and 150.0 <= f_max <= 400.0):
+            raw = {C.P_ATM: p_atm, C.DP: dp, C.P_IN: p_in, C.T_AIR: t_air, C.T_HE: t_he, C.T_ATM: t_atm,
+                   C.ALTITUDE: alt, C.CLIMB: climb, C.ACCEL_UP: accel, C.LAT: lat, C.LON: lon,
+                   C.BALLONET_VOLUME: v_bal, C.FILM_MIN: f_min, C.FILM_MEAN: f_mean, C.FILM_MAX: f_max}
+            for ch, value in raw.items():
+                lo, hi = RANGES[ch]
+                if not lo <= value <= hi:
+                    rej |= ch.value
+                    raw[ch] = getattr(prev, FIELDS[ch])
+                    st["values_rejected"] += 1
+            p_atm, dp, p_in = raw[C.P_ATM], raw[C.DP], raw[C.P_IN]
+            t_air, t_he, t_atm = raw[C.T_AIR], raw[C.T_HE], raw[C.T_ATM]
+            alt, climb, accel, lat, lon = raw[C.ALTITUDE], raw[C.CLIMB], raw[C.ACCEL_UP], raw[C.LAT], raw[C.LON]
+            v_bal, f_min, f_mean, f_max = raw[C.BALLONET_VOLUME], raw[C.FILM_MIN], raw[C.FILM_MEAN], raw[C.FILM_MAX]
+        failed = self._persistence(rej, t_us) if (rej or self._rej_since) else 0
+        # Field order of SensorSample (a test pins this to the keyword form).
+        sample = tuple.__new__(SensorSample, (
+            t_us, seq, p_atm, dp, p_in, t_air, t_he, t_atm, alt, climb, accel, lat, lon, v_bal,
+            f_min, f_mean, f_max, m.flags, rej, failed, stale, self.film_map))
+        self.sample = sample
+        self.on_frame(sample)
         return True
 
+    def _persistence(self, rej: int, t_us: int) -> int:
+        """Count this frame's rejections per channel; returns the channels rejected for FS_SENS_REJ_S."""
+        since = self._rej_since
+        failed = 0
+        for ch in SensorChannel:
+            bit = ch.value
+            if rej & bit:
+                self.rejections[ch.name] += 1
+                t0 = since.setdefault(bit, t_us)
+                if t_us - t0 >= self.reject_alarm_us:
+                    failed |= bit
+            elif bit in since:
+                del since[bit]
+        return failed
+
     # --------------------------------------------------------------- output
-    def send_actuators(self, time_us: int) -> None:
-        v = self.vehicle
-        t_max = v.fcs.t_max_n
-        thr = v.thrust_n / t_max if t_max > 0.0 else 0.0
-        if thr > 1.0:
-            thr = 1.0
-        elif thr < 0.0:
-            thr = 0.0
-        msg = _MAKE_ACT(time_us, [v.valve_opening, thr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                   _ARMED if v.machine.phase else 0, _LOCKSTEP)
+    def send_actuators(self, cmd: ActuatorCommand) -> None:
+        """Answer the current frame (its plant time_usec) with ``cmd``."""
+        msg = _MAKE_ACT(self.answer_time_us, [cmd.valve_opening, cmd.thrust_fraction, *_ZEROS14],
+                        _ARMED if cmd.armed else 0, _LOCKSTEP)
         self.last_answer = msg
         self.link.send(msg)
 
-    def send_heartbeat(self) -> None:
-        v = self.vehicle
+    def send_heartbeat(self, armed: bool = False, phase: int = 0) -> None:
         self.link.send(mavlink.MAVLink_heartbeat_message(
             type=mavlink.MAV_TYPE_AIRSHIP, autopilot=mavlink.MAV_AUTOPILOT_GENERIC,
-            base_mode=mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (_ARMED if v.armed else 0),
-            custom_mode=v.phase, system_status=mavlink.MAV_STATE_STANDBY, mavlink_version=3))
+            base_mode=mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (_ARMED if armed else 0),
+            custom_mode=phase, system_status=mavlink.MAV_STATE_STANDBY, mavlink_version=3))

@@ -18,6 +18,9 @@ Pressure-difference reference (eq 34, generalised): r_ΔP(t) = DP_REF_PA +
 commanded target (MAV_CMD_AIRSHIP_SET_DP_TARGET) moves r_ΔP from its current
 value to the target along e^{-(t - t_cmd)/τ}; target 0 returns to eq 34 the same
 way.
+
+Segments and their validation rules are the dialect's (:mod:`mavlink_dialect.ascent`),
+shared with the ground station and the mission protocol.
 """
 
 from __future__ import annotations
@@ -25,13 +28,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mavlink_dialect.ascent import Limits, ProfileError, Segment, check_segments
+
 _exp = math.exp
 
-
-@dataclass(frozen=True)
-class AscentSegment:
-    top_altitude_m: float
-    climb_mps: float
+#: One segment of the profile (the dialect's record).
+AscentSegment = Segment
 
 
 @dataclass(frozen=True)
@@ -48,19 +50,11 @@ class AscentProfile:
         return self.segments[-1].top_altitude_m
 
     def validate(self, vmin: float, vmax: float, ceil_max: float) -> tuple[bool, str]:
-        if not self.segments:
-            return False, "profile has no segments"
-        prev = -math.inf
-        for i, s in enumerate(self.segments):
-            if not (math.isfinite(s.top_altitude_m) and math.isfinite(s.climb_mps)):
-                return False, f"segment {i}: not finite"
-            if s.top_altitude_m <= prev:
-                return False, f"segment {i}: altitude {s.top_altitude_m:g} m not above the previous one"
-            if s.top_altitude_m > ceil_max:
-                return False, f"segment {i}: altitude {s.top_altitude_m:g} m above the limit {ceil_max:g} m"
-            if not vmin <= s.climb_mps <= vmax:
-                return False, f"segment {i}: climb {s.climb_mps:g} m/s outside [{vmin:g}, {vmax:g}]"
-            prev = s.top_altitude_m
+        """The dialect's rules (mavlink_dialect.ascent) with the vehicle's limits."""
+        try:
+            check_segments(self.segments, Limits(vmin, vmax, ceil_max))
+        except ProfileError as exc:
+            return False, str(exc)
         return True, ""
 
     def with_ceiling(self, ceiling_m: float) -> "AscentProfile":
@@ -79,12 +73,11 @@ class AscentProfile:
 class ClimbReference:
     """Stateful r_v(t) and ṙ_v(t) over an :class:`AscentProfile` (plain floats, per tick)."""
 
-    def __init__(self, profile: AscentProfile, a_start: float, a_change: float, a_decel: float):
+    def __init__(self, profile: AscentProfile, a_start: float = 0.01, a_change: float = 0.005, a_decel: float = 0.01):
         self.profile = profile
         self.a_start, self.a_change, self.a_decel = a_start, a_change, a_decel
         self.segment = 0
         self.decelerating = False
-        self.finished = False
         self.t_switch_s = 0.0
         self.v_from = 0.0
         self.v_to = 0.0
@@ -96,7 +89,7 @@ class ClimbReference:
 
     def start(self, t_s: float, v_now_ref: float = 0.0) -> None:
         self.segment = 0
-        self.decelerating = self.finished = False
+        self.decelerating = False
         self._transition(t_s, v_now_ref, self.profile.segments[0].climb_mps,
                          self.a_start if v_now_ref == 0.0 else self.a_change)
 
@@ -116,7 +109,7 @@ class ClimbReference:
         idx = next((i for i, s in enumerate(profile.segments) if s.top_altitude_m > altitude_m),
                    len(profile.segments) - 1)
         self.segment = idx
-        self.decelerating = self.finished = False
+        self.decelerating = False
         self._transition(t_s, self.r, profile.segments[idx].climb_mps, self.a_change)
 
     def update(self, t_s: float, altitude_m: float) -> float:
@@ -154,12 +147,16 @@ class DpReference:
     """r_ΔP(t): eq 34, or a first-order move to a commanded target."""
 
     def __init__(self, final_pa: float = 350.0):
-        self.final_pa = final_pa
+        self.final_pa = final_pa  # bound to DP_REF_PA
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to eq 34 from its start (500 Pa with the paper's 350 Pa)."""
         self.target_pa = 0.0  # 0 = follow eq 34
         self.t_cmd_s = 0.0
         self.offset0_pa = 0.0  # r(t_cmd) minus the curve being approached, at t_cmd
         self.tau_s = 60.0
-        self.r = final_pa + 150.0
+        self.r = self.final_pa + 150.0
 
     def eq34(self, t_s: float) -> float:
         t = t_s if t_s > 0.0 else 0.0

@@ -1,13 +1,20 @@
 """The firmware's parameter table: every gain, limit and vehicle constant.
 
 Each entry has a name of at most 16 characters (the MAVLink PARAM_VALUE id
-length), units, min, max, default, a description and a type. The table is what
-the ground link serves over the parameter protocol (issue #4) and what
+length), units, min, max, default, a description, a type and its bindings. The
+table is what the ground link serves over the parameter protocol and what
 ``.parm`` files persist ("NAME VALUE" lines, as QGC/MAVProxy write them).
 
+Bindings, in the manner of ArduPilot's AP_Param var_info: an entry names the
+attributes that hold its value, as ``"owner.path.attr"`` (optionally with a
+conversion, ``("owner.attr", fn)``). An object registers as ``owner`` with
+:meth:`ParamTable.bind`; from then on every change of the parameter is written
+into the attribute and the holder's ``params_changed()`` hook (if any) recomputes
+what derives from it. Declaring a tunable is therefore one entry here.
+
 The vehicle-configuration defaults (THR_*, VALVE_*, M_HE_KG, M_S_KG,
-HULL_VOL_M3) equal plant/scenarios/default.toml; a test keeps them in sync.
-Tuned controller gains are stated here with their reasons (issue #3 section 6).
+HULL_VOL_M3, R_AIR_JKGK) equal plant/scenarios/default.toml; a test keeps them in
+sync. Tuned controller gains are stated here with their reasons.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ class ParamDef:
     default: float
     description: str
     type: str = "float"  # "float" | "int"
+    bind: tuple = ()  # "owner.path.attr" or ("owner.path.attr", convert) entries (see the module doc)
 
     def __post_init__(self):
         if not 0 < len(self.name) <= 16:
@@ -51,6 +59,36 @@ class ParamTable:
         self._index = {d.name: i for i, d in enumerate(self.defs)}
         self._values = {d.name: float(d.default) for d in self.defs}
         self._listeners: list[Callable[[str, float], None]] = []
+        self._owners: dict[str, object] = {}
+
+    def bind(self, owner: str, obj) -> None:
+        """Register ``obj`` as ``owner``: write every bound parameter into it now and on each change."""
+        self._owners[owner] = obj
+        hooks = {}
+        for d in self.defs:
+            for holder in self._write(d, owner):
+                hooks[id(holder)] = holder
+        for holder in hooks.values():
+            _changed(holder)
+
+    def _write(self, d: ParamDef, only_owner: str | None = None) -> list:
+        """Write d's value into its bound attributes; returns the objects written."""
+        written = []
+        value = self._values[d.name]
+        for b in d.bind:
+            path, convert = (b, None) if isinstance(b, str) else b
+            owner, _, rest = path.partition(".")
+            if only_owner is not None and owner != only_owner:
+                continue
+            obj = self._owners.get(owner)
+            if obj is None:
+                continue
+            *chain, attr = rest.split(".")
+            for part in chain:
+                obj = getattr(obj, part)
+            setattr(obj, attr, convert(value) if convert is not None else value)
+            written.append(obj)
+        return written
 
     def names(self) -> list[str]:
         return [d.name for d in self.defs]
@@ -93,6 +131,8 @@ class ParamTable:
         v = float(value)
         if self._values[name] != v:
             self._values[name] = v
+            for holder in {id(o): o for o in self._write(self._by_name[name])}.values():
+                _changed(holder)
             for fn in self._listeners:
                 fn(name, v)
         return True, ""
@@ -127,54 +167,77 @@ class ParamTable:
         return problems
 
 
-def P(name, units, lo, hi, default, description, type="float") -> ParamDef:
-    return ParamDef(name, units, float(lo), float(hi), float(default), description, type)
+def _changed(holder) -> None:
+    hook = getattr(holder, "params_changed", None)
+    if hook is not None:
+        hook()
+
+
+def P(name, units, lo, hi, default, description, type="float", bind=()) -> ParamDef:
+    return ParamDef(name, units, float(lo), float(hi), float(default), description, type,
+                    (bind,) if isinstance(bind, str) else tuple(bind))
+
+
+def _period_s(rate_hz: float) -> float:
+    return 1.0 / rate_hz
+
+
+def _us(seconds: float) -> int:
+    return int(seconds * 1e6)
+
+
+def _flag(value: float) -> bool:
+    return value >= 1
 
 
 #: The firmware's parameters. Order is the PARAM_VALUE index order.
 PARAM_DEFS: tuple[ParamDef, ...] = (
     # --- vehicle configuration (must equal the flown scenario; default = default.toml)
-    P("THR_MIN_N", "N", 0, 1e6, 0, "Vertical thrust actuator minimum (paper 3.5: 0 N)."),
-    P("THR_MAX_N", "N", 1, 1e6, 1000, "Vertical thrust actuator maximum (paper 3.5: 1000 N); HIL_ACTUATOR_CONTROLS.controls[1] = thrust / THR_MAX_N."),
-    P("VALVE_DIAM_M", "m", 0.001, 5, 0.16, "Exhaust valve diameter d_air (eq 33, S_air = pi d^2 / 4)."),
-    P("VALVE_CD", "", 0.01, 1, 0.6, "Exhaust valve flow coefficient C_air (eq 33)."),
-    P("M_HE_KG", "kg", 0.001, 100000, 4.4, "Helium mass m_He (eq 1)."),
-    P("M_S_KG", "kg", 0, 1000000, 52.0, "Structure and payload mass m_s (eq 1)."),
+    P("THR_MIN_N", "N", 0, 1e6, 0, "Vertical thrust actuator minimum (paper 3.5: 0 N).", bind="vehicle.fcs.t_min_n"),
+    P("THR_MAX_N", "N", 1, 1e6, 1000, "Vertical thrust actuator maximum (paper 3.5: 1000 N); HIL_ACTUATOR_CONTROLS.controls[1] = thrust / THR_MAX_N.", bind="vehicle.fcs.t_max_n"),
+    P("VALVE_DIAM_M", "m", 0.001, 5, 0.16, "Exhaust valve diameter d_air (eq 33, S_air = pi d^2 / 4).", bind="vehicle.ecs.valve_diam_m"),
+    P("VALVE_CD", "", 0.01, 1, 0.6, "Exhaust valve flow coefficient C_air (eq 33).", bind="vehicle.ecs.valve_cd"),
+    P("M_HE_KG", "kg", 0.001, 100000, 4.4, "Helium mass m_He (eq 1).", bind="vehicle.est.m_he_kg"),
+    P("M_S_KG", "kg", 0, 1000000, 52.0, "Structure and payload mass m_s (eq 1).", bind="vehicle.est.m_s_kg"),
     P("HULL_VOL_M3", "m^3", 1, 1e7, 736.0162538738336, "Hull volume V (eq 2)."),
     # --- control loop
-    P("CTRL_RATE_HZ", "Hz", 0.5, 100, 10, "Rate of the ECS/FCS control task (sample period T of eq 39-43)."),
+    P("CTRL_RATE_HZ", "Hz", 0.5, 100, 10, "Rate of the ECS/FCS control task (sample period T of eq 39-43).", bind=[("vehicle.ecs.period_s", _period_s)]),
     # --- ECS: incomplete-differential PD, eq 38-45 (corrected 43-45)
-    P("ECS_KP", "kg/s/Pa", 0, 1, 0.01, "ECS proportional gain k_p (eq 40), exhaust flow per Pa of dP error. Tuned: with dP_in/dm_air ~ 110 Pa/kg at sea level the loop settles in ~1 s and sits ~5 Pa above r_dP while climbing (default flight: 351-355 Pa after 10 min)."),
-    P("ECS_KD", "kg/Pa", 0, 1, 0.002, "ECS derivative gain k_d (eq 40). Tuned: derivative time k_d/k_p = 0.2 s, two control periods, damps the sampled loop without amplifying steps."),
-    P("ECS_N", "", 2, 20, 10, "ECS filter ratio N (eq 41, T_f = k_d / k_p / N, paper range 2-20). Tuned: 10 gives T_f = 0.02 s."),
+    P("ECS_KP", "kg/s/Pa", 0, 1, 0.01, "ECS proportional gain k_p (eq 40), exhaust flow per Pa of dP error. Tuned: with dP_in/dm_air ~ 110 Pa/kg at sea level the loop settles in ~1 s and sits ~5 Pa above r_dP while climbing (default flight: 351-355 Pa after 10 min).", bind="vehicle.ecs.kp"),
+    P("ECS_KD", "kg/Pa", 0, 1, 0.002, "ECS derivative gain k_d (eq 40). Tuned: derivative time k_d/k_p = 0.2 s, two control periods, damps the sampled loop without amplifying steps.", bind="vehicle.ecs.kd"),
+    P("ECS_N", "", 2, 20, 10, "ECS filter ratio N (eq 41, T_f = k_d / k_p / N, paper range 2-20). Tuned: 10 gives T_f = 0.02 s.", bind="vehicle.ecs.n"),
     # --- FCS: pole placement, eq 46-51 (corrected, saturated)
-    P("FCS_K1", "1/s", 0.001, 5, 0.1, "FCS closed-loop pole K1 (eq 49): climb-rate error decays as e^(-K1 t). Tuned: 0.1 (10 s), well below the 10 Hz loop and slower than the B-D estimate; default flight |v - r_v| <= 0.02 m/s."),
-    P("FCS_BD_TAU_S", "s", 0, 120, 2.0, "Time constant of the low-pass filter on the B-D estimate (M a_meas - T_applied)."),
+    P("FCS_K1", "1/s", 0.001, 5, 0.1, "FCS closed-loop pole K1 (eq 49): climb-rate error decays as e^(-K1 t). Tuned: 0.1 (10 s), well below the 10 Hz loop and slower than the B-D estimate; default flight |v - r_v| <= 0.02 m/s.", bind="vehicle.fcs.k1"),
+    P("FCS_BD_TAU_S", "s", 0, 120, 2.0, "Time constant of the low-pass filter on the B-D estimate (M a_meas - T_applied).", bind="vehicle.est.tau_s"),
     # --- dP reference (eq 34) and commanded target
-    P("DP_REF_PA", "Pa", 100, 1000, 350, "Final dP of the eq 34 reference (paper: 350 Pa)."),
+    P("DP_REF_PA", "Pa", 100, 1000, 350, "Final dP of the eq 34 reference (paper: 350 Pa).", bind="vehicle.dpref.final_pa"),
     P("DP_TGT_TAU_S", "s", 0.1, 3600, 60, "Default time constant of a commanded dP target transition."),
-    P("DP_BAND_MIN", "Pa", 0, 2000, 300, "Lower edge of the safe dP band (paper: 300 Pa); below it DP_OUT_OF_BAND."),
-    P("DP_BAND_MAX", "Pa", 0, 3000, 600, "Upper edge of the safe dP band (paper: 600 Pa); above it DP_OUT_OF_BAND."),
+    P("DP_BAND_MIN", "Pa", 0, 2000, 300, "Lower edge of the safe dP band (paper: 300 Pa); below it DP_OUT_OF_BAND.", bind="vehicle.alarms.band_lo"),
+    P("DP_BAND_MAX", "Pa", 0, 3000, 600, "Upper edge of the safe dP band (paper: 600 Pa); above it DP_OUT_OF_BAND.", bind="vehicle.alarms.band_hi"),
     # --- climb reference (eq 35-37 generalised) and mission limits
     P("ASC_CEIL_M", "m", 10, 40000, 20000, "Default ceiling when takeoff gives none (paper: 20 km)."),
     P("ASC_CEIL_MAX_M", "m", 10, 40000, 25000, "Highest ceiling or waypoint accepted."),
     P("ASC_VMIN_MPS", "m/s", 0.01, 10, 0.1, "Lowest climb speed accepted for a segment."),
     P("ASC_VMAX_MPS", "m/s", 0.01, 10, 3.0, "Highest climb speed accepted for a segment."),
-    P("ASC_A_START", "1/s", 1e-4, 1, 0.01, "Rate a of the first segment's (1-e^(-a t))^2 rise from rest (eq 35)."),
-    P("ASC_A_CHANGE", "1/s", 1e-4, 1, 0.005, "Rate a of a speed change between segments (eq 36)."),
-    P("ASC_A_DECEL", "1/s", 1e-4, 1, 0.01, "Rate a of the final deceleration (eq 37); h_d = 1.5 v / a."),
+    P("ASC_A_START", "1/s", 1e-4, 1, 0.01, "Rate a of the first segment's (1-e^(-a t))^2 rise from rest (eq 35).", bind="vehicle.climb.a_start"),
+    P("ASC_A_CHANGE", "1/s", 1e-4, 1, 0.005, "Rate a of a speed change between segments (eq 36).", bind="vehicle.climb.a_change"),
+    P("ASC_A_DECEL", "1/s", 1e-4, 1, 0.01, "Rate a of the final deceleration (eq 37); h_d = 1.5 v / a.", bind="vehicle.climb.a_decel"),
     # --- hold
-    P("HOLD_KH", "1/s", 0, 1, 0.01, "Altitude-hold gain: climb reference = -HOLD_KH (h - h_hold)."),
-    P("HOLD_VMAX_MPS", "m/s", 0.01, 5, 0.3, "Largest climb reference in hold."),
-    P("HOLD_TOL_M", "m", 0.1, 1000, 10, "Ceiling counts as reached within this distance."),
-    P("HOLD_SETTLE_S", "s", 0, 3600, 60, "Hold at the ceiling counts as settled after this long within tolerance."),
+    P("HOLD_KH", "1/s", 0, 1, 0.01, "Altitude-hold gain: climb reference = -HOLD_KH (h - h_hold).", bind="vehicle.hold_kh"),
+    P("HOLD_VMAX_MPS", "m/s", 0.01, 5, 0.3, "Largest climb reference in hold.", bind="vehicle.hold_vmax_mps"),
+    P("HOLD_TOL_M", "m", 0.1, 1000, 10, "Ceiling counts as reached within this distance.", bind="vehicle.hold_tol_m"),
+    P("HOLD_SETTLE_S", "s", 0, 3600, 60, "Hold at the ceiling counts as settled after this long within tolerance.", bind="vehicle.hold_settle_s"),
     # --- alarms
-    P("ALM_DELAY_S", "s", 0, 600, 10, "A saturation or tracking alarm is raised after persisting this long."),
-    P("ALM_THR_MARG_N", "N", 0, 1000, 20, "Thrust demand beyond the range by more than this counts as saturated."),
-    P("ALM_VERR_MPS", "m/s", 0.01, 10, 0.3, "Climb error above this with thrust saturated counts as runaway."),
-    P("BAL_EMPTY_M3", "m^3", 0, 1000, 0.5, "Ballonet volume at or below this reads as empty."),
-    P("SENS_TIMEOUT_S", "s", 0.1, 60, 2.0, "Sensor frames older than this (sim time) are stale: SENSOR_TIMEOUT."),
-    P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet in flight (ascent, deceleration, hold) aborts the mission.", "int"),
+    P("ALM_DELAY_S", "s", 0, 600, 10, "A saturation or tracking alarm is raised after persisting this long.", bind="vehicle.alarms.delay_s"),
+    P("ALM_THR_MARG_N", "N", 0, 1000, 20, "Thrust demand beyond the range by more than this counts as saturated.", bind="vehicle.alarms.thr_marg"),
+    P("ALM_VERR_MPS", "m/s", 0.01, 10, 0.3, "Climb error above this with thrust saturated counts as runaway.", bind="vehicle.alarms.verr"),
+    P("BAL_EMPTY_M3", "m^3", 0, 1000, 0.5, "Ballonet volume at or below this reads as empty.", bind="vehicle.alarms.bal_empty_m3"),
+    P("SENS_TIMEOUT_S", "s", 0.1, 60, 2.0, "Sensor frames older than this (sim time) are stale: SENSOR_TIMEOUT.", bind=[("hil.sensor_timeout_us", _us)]),
+    P("ABRT_ON_BAL", "", 0, 1, 1, "1: an empty ballonet in flight (ascent, deceleration, hold) aborts the mission.", "int", bind=[("vehicle.abort_on_ballonet", _flag)]),
+    # --- appended (PARAM_VALUE indices of the entries above stay as they were)
+    P("R_AIR_JKGK", "J/(kg K)", 200, 400, 287.0, "Specific gas constant of air R_air (eq 5, 33): ballonet air mass and valve flow.", bind=("vehicle.ecs.r_air", "vehicle.est.r_air")),
+    P("FS_SENS_REJ_S", "s", 0, 600, 2.0, "A sensor channel whose values keep failing validation (not finite, out of physical range, time or frame sequence broken) for this long raises SENSOR_REJECTED; meanwhile its last good value is used.", bind=[("hil.reject_alarm_us", _us)]),
+    P("SENS_TJUMP_S", "s", 0.1, 3600, 60.0, "A frame whose time_usec jumps ahead of the last good frame by more than this (per frame sequence step) is taken as a time fault: its time is rejected and extrapolated.", bind=[("hil.time_jump_us", _us)]),
 )
 
 

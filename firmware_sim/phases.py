@@ -1,6 +1,7 @@
-"""Mission phases as an explicit state machine (issue #3 section 3).
+"""Mission phases as an explicit state machine.
 
-Values are the dialect's AIRSHIP_PHASE enum. Only the transitions listed in
+Values and names are the dialect's AIRSHIP_PHASE (:class:`mavlink_dialect.contract.Phase`),
+held here as plain ints because they are compared every tick. Only the transitions listed in
 :data:`TRANSITIONS` exist; :meth:`PhaseMachine.go` refuses any other, so a
 command can never put the vehicle into a phase it cannot reach.
 
@@ -14,14 +15,16 @@ from __future__ import annotations
 
 from typing import Callable
 
-IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = range(6)
-NAMES = ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD", "ABORT")
+from mavlink_dialect.contract import Phase
+
+IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = (Phase[n].value for n in
+                                                  ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD", "ABORT"))
+#: names indexed by value
+NAMES = tuple(Phase(i).name for i in range(len(Phase)))
 FLYING = frozenset((ASCENT, DECELERATION, HOLD))
-#: phases in which the FCS commands thrust
+#: phases in which the FCS commands thrust. The ECS holds ΔP in every phase: the envelope is
+#: protected whether or not the thrusters are armed (on the ground in the sun the gas warms).
 THRUST_ACTIVE = FLYING
-#: phases in which the ECS holds ΔP: all of them. The envelope is protected whether or not the
-#: thrusters are armed; on the ground in the sun the gas warms and ΔP would otherwise climb past the band.
-ECS_ACTIVE = frozenset((IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT))
 
 TRANSITIONS: dict[int, frozenset[int]] = {
     IDLE: frozenset((ARMED,)),

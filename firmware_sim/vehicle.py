@@ -1,11 +1,15 @@
-"""The onboard computer's vehicle model: sensors in, phases, ECS + FCS, alarms.
+"""The onboard computer's vehicle model: a step function from sensor sample to actuator command.
 
-The HIL boundary (:mod:`firmware_sim.hil_link`) writes the latest sensor
-values into plain float attributes (``s_*``) once per plant frame;
-:meth:`Vehicle.control_tick` runs at the control rate and leaves the actuator
-commands in ``valve_opening`` / ``thrust_n``. The ground-link services
-(issue #4) use only the public API below (see CONTRACTS.md). Nothing here reads
-plant truth or the wall clock.
+:meth:`Vehicle.step` takes one validated :class:`~firmware_sim.records.SensorSample`
+(from :mod:`firmware_sim.hil_link`) and the control time, runs the estimator, the
+phase logic, the references, ECS, FCS and the alarms, and returns an
+:class:`~firmware_sim.records.ActuatorCommand` and a
+:class:`~firmware_sim.records.VehicleStatus`. Between control ticks
+:meth:`Vehicle.observe` hands it the latest sample, so that commands from the
+ground see the newest data. Alarms, the flight recorder and the ground services
+read the status (and :meth:`telemetry`), never controller internals. Parameters
+are bound to the objects that use them (see :mod:`firmware_sim.params`). Nothing
+here reads plant truth or the wall clock.
 """
 
 from __future__ import annotations
@@ -23,12 +27,19 @@ from firmware_sim.fcs import ClimbController
 from firmware_sim.mission import AscentProfile, ClimbReference, DpReference
 from firmware_sim.params import ParamTable, default_table
 from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE
+from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorSample, VehicleStatus
+from mavlink_dialect.contract import Severity
 
 log = logging.getLogger(__name__)
 
-SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6  # MAV_SEVERITY
+SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = (Severity.CRITICAL.value, Severity.WARNING.value,
+                                                   Severity.NOTICE.value, Severity.INFO.value)
 ON_GROUND_M = 2.0  # below this altitude the vehicle counts as on the ground
 SETTLE_CLIMB_MPS = 0.05
+#: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
+PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),
+                 ("T_air", "t_air_k", 150.0, 400.0), ("T_He", "t_he_k", 150.0, 400.0),
+                 ("T_atm", "t_atm_k", 150.0, 400.0), ("ballonet volume", "ballonet_volume_m3", 0.0, 1e6))
 
 
 @dataclass(frozen=True)
@@ -77,19 +88,10 @@ class Vehicle:
         self._listeners: list[Callable[[int, str], None]] = []
         self.machine = phases.PhaseMachine(self._on_phase)
         self._profile = profile or AscentProfile.paper()
-        self.config_loaded = True
-        # latest sensor values (written by hil_link, plain floats for speed)
-        self.s_time_us = -1
-        self.s_p_atm = self.s_dp = self.s_p_in = 0.0
-        self.s_t_air = self.s_t_he = self.s_t_atm = 0.0
-        self.s_alt = self.s_climb = self.s_accel = 0.0
-        self.s_v_bal = 0.0
-        self.s_film_min = self.s_film_mean = self.s_film_max = 0.0
-        self.s_flags = 0
-        self.s_lat = self.s_lon = 0.0
-        self.film_map: tuple[int, int, tuple | None] = (0, 0, None)
+        self.sample: SensorSample = NO_SAMPLE  # the latest sample seen (observe / step)
         self.sensor_timeout = False
         self.loop_overruns = 0  # maintained by the app (scheduler + pacing)
+        self.armed = False  # actuators armed: set by arm, cleared by disarm and a plant reset
         # outputs and references
         self.valve_opening = 0.0
         self.thrust_n = 0.0
@@ -102,42 +104,21 @@ class Vehicle:
         self.settled_since_s: float | None = None
         self.mission_done = False
         self.seq_reached = -1
-        self._last_tick_us: int | None = None
-        self._build_controllers()
-        self._cache_params()
-        self.alarms = AlarmMonitor(self.params, self._emit)
-        self.params.add_listener(self._on_param)
-
-    # ---------------------------------------------------------------- wiring
-    def _build_controllers(self) -> None:
-        p = self.params.get
-        period = 1.0 / p("CTRL_RATE_HZ")
-        self.ecs = PressureController(p("ECS_KP"), p("ECS_KD"), p("ECS_N"), period, p("VALVE_DIAM_M"), p("VALVE_CD"))
-        self.est = MassForceEstimator(p("M_HE_KG"), p("M_S_KG"), p("FCS_BD_TAU_S"))
-        self.fcs = ClimbController(p("FCS_K1"), p("THR_MIN_N"), p("THR_MAX_N"))
-        self.climb = ClimbReference(self._profile, p("ASC_A_START"), p("ASC_A_CHANGE"), p("ASC_A_DECEL"))
-        self.dpref = DpReference(p("DP_REF_PA"))
-        self.thrust_n = p("THR_MIN_N")
-
-    def _cache_params(self) -> None:
-        """Parameters read every tick, as plain attributes (a dict lookup per tick each is measurable)."""
-        p = self.params.get
-        self._hold_tol, self._hold_kh, self._hold_vmax = p("HOLD_TOL_M"), p("HOLD_KH"), p("HOLD_VMAX_MPS")
-        self._hold_settle, self._abort_on_bal = p("HOLD_SETTLE_S"), p("ABRT_ON_BAL") >= 1
-
-    def _on_param(self, name: str, value: float) -> None:
-        p = self.params.get
-        self._cache_params()
-        if name.startswith("ECS_") or name in ("VALVE_DIAM_M", "VALVE_CD", "CTRL_RATE_HZ"):
-            self.ecs.configure(p("ECS_KP"), p("ECS_KD"), p("ECS_N"), 1.0 / p("CTRL_RATE_HZ"), p("VALVE_DIAM_M"), p("VALVE_CD"))
-        elif name in ("M_HE_KG", "M_S_KG", "FCS_BD_TAU_S"):
-            self.est.m_he_kg, self.est.m_s_kg, self.est.tau_s = p("M_HE_KG"), p("M_S_KG"), p("FCS_BD_TAU_S")
-        elif name in ("FCS_K1", "THR_MIN_N", "THR_MAX_N"):
-            self.fcs.k1, self.fcs.t_min_n, self.fcs.t_max_n = p("FCS_K1"), p("THR_MIN_N"), p("THR_MAX_N")
-        elif name.startswith("ASC_A_"):
-            self.climb.a_start, self.climb.a_change, self.climb.a_decel = p("ASC_A_START"), p("ASC_A_CHANGE"), p("ASC_A_DECEL")
-        elif name == "DP_REF_PA":
-            self.dpref.final_pa = value
+        # bound parameters (HOLD_*, ABRT_ON_BAL)
+        self.hold_tol_m, self.hold_kh, self.hold_vmax_mps, self.hold_settle_s = 10.0, 0.01, 0.3, 60.0
+        self.abort_on_ballonet = True
+        self.ecs = PressureController()
+        self.est = MassForceEstimator()
+        self.fcs = ClimbController()
+        self.climb = ClimbReference(self._profile)
+        self.dpref = DpReference()
+        self.alarms = AlarmMonitor(self._emit)
+        self.params.bind("vehicle", self)
+        self.est.reset()
+        self.dpref.reset()
+        self.thrust_n = self.fcs.idle()
+        self.command = self._command()
+        self.status = self._status()
 
     def add_event_listener(self, fn: Callable[[int, str], None]) -> None:
         self._listeners.append(fn)
@@ -157,34 +138,39 @@ class Vehicle:
         return self.machine.phase
 
     @property
-    def armed(self) -> bool:
-        return self.machine.phase != phases.IDLE
-
-    @property
     def profile(self) -> AscentProfile:
         return self._profile
 
     @property
     def sim_time_s(self) -> float:
-        return self.s_time_us * 1e-6 if self.s_time_us >= 0 else 0.0
+        t = self.sample.time_us
+        return t * 1e-6 if t >= 0 else 0.0
 
     def sensors_healthy(self) -> tuple[bool, str]:
-        if self.s_time_us < 0:
+        smp = self.sample
+        if smp.time_us < 0:
             return False, "no sensor frame yet"
         if self.sensor_timeout:
             return False, "sensor frames stale"
-        checks = (("P_atm", self.s_p_atm, 100.0, 120000.0), ("dP", self.s_dp, -2000.0, 5000.0),
-                  ("T_air", self.s_t_air, 150.0, 400.0), ("T_He", self.s_t_he, 150.0, 400.0),
-                  ("T_atm", self.s_t_atm, 150.0, 400.0), ("ballonet volume", self.s_v_bal, 0.0, 1e6))
-        for name, v, lo, hi in checks:
+        if smp.failed:
+            return False, "sensor values rejected"
+        for name, field, lo, hi in PREARM_CHECKS:
+            v = getattr(smp, field)
             if not lo <= v <= hi:  # also rejects NaN
                 return False, f"{name} implausible ({v:g})"
         return True, ""
 
+    def observe(self, sample: SensorSample) -> None:
+        """The latest sample, between control ticks (commands and telemetry see it)."""
+        self.sample = sample
+        if sample.stale != self.sensor_timeout:
+            self.set_sensor_timeout(sample.stale)
+
     def on_plant_reset(self) -> None:
-        """The plant restarted (frame_seq back to 0): a new flight, from IDLE, fresh controller state."""
+        """The plant restarted (RESET flag): a new flight, from IDLE, fresh controller state."""
         old = self.machine.phase
         self.machine.phase = phases.IDLE  # a reset is a reboot, outside the transition table
+        self.armed = False
         self.ecs.reset()
         self.est.reset()
         self.t_takeoff_s = None
@@ -192,34 +178,39 @@ class Vehicle:
         self.mission_done = False
         self.seq_reached = -1
         self.r_v = self.rdot_v = 0.0
-        self.thrust_n = self.fcs.t_min_n
+        self.thrust_n = self.fcs.idle()
         self.valve_opening = 0.0
+        self.command = self._command()
         self._emit(SEV_WARNING, f"plant reset: phase {phases.NAMES[old]} -> IDLE")
 
     def set_sensor_timeout(self, on: bool) -> None:
         if on != self.sensor_timeout:
             self.sensor_timeout = on
-            self.alarms.set_sensor_timeout(on, self)
+            self.alarms.set_sensor_timeout(on, self.sample.altitude_m, self.sim_time_s)
 
     # ------------------------------------------------------------ commands
     def arm(self) -> tuple[bool, str]:
         if self.phase != phases.IDLE:
             return (True, "") if self.phase == phases.ARMED else (False, f"cannot arm in {phases.NAMES[self.phase]}")
-        if not self.config_loaded:
-            return False, "no vehicle configuration loaded"
         ok, why = self.sensors_healthy()
         if not ok:
             return False, f"pre-arm: {why}"
         self.ecs.reset()
-        return self.machine.go(phases.ARMED, "armed")
+        self.armed = True
+        ok, why = self.machine.go(phases.ARMED, "armed")
+        self.armed = ok
+        return ok, why
 
     def disarm(self) -> tuple[bool, str]:
         ph = self.phase
         if ph == phases.IDLE:
             return True, ""
-        if ph in (phases.ASCENT, phases.DECELERATION) or (ph in (phases.HOLD, phases.ABORT) and self.s_alt > ON_GROUND_M):
+        if ph in (phases.ASCENT, phases.DECELERATION) or (ph in (phases.HOLD, phases.ABORT) and self.sample.altitude_m > ON_GROUND_M):
             return False, f"cannot disarm in flight ({phases.NAMES[ph]})"
-        return self.machine.go(phases.IDLE, "disarmed")
+        ok, why = self.machine.go(phases.IDLE, "disarmed")
+        if ok:
+            self.armed = False
+        return ok, why
 
     def takeoff(self, ceiling_m: float | None = None) -> tuple[bool, str]:
         p = self.params.get
@@ -227,8 +218,8 @@ class Vehicle:
             ceiling_m = p("ASC_CEIL_M")
         if self.phase not in (phases.ARMED, phases.HOLD):
             return False, f"takeoff needs ARMED (now {phases.NAMES[self.phase]})"
-        if not self.s_alt + p("HOLD_TOL_M") < ceiling_m <= p("ASC_CEIL_MAX_M"):
-            return False, f"ceiling {ceiling_m:g} m outside ({self.s_alt + p('HOLD_TOL_M'):.0f}, {p('ASC_CEIL_MAX_M'):g}] m"
+        if not self.sample.altitude_m + p("HOLD_TOL_M") < ceiling_m <= p("ASC_CEIL_MAX_M"):
+            return False, f"ceiling {ceiling_m:g} m outside ({self.sample.altitude_m + p('HOLD_TOL_M'):.0f}, {p('ASC_CEIL_MAX_M'):g}] m"
         profile = self._profile if self._profile.ceiling_m == ceiling_m else self._profile.with_ceiling(ceiling_m)
         ok, why = profile.validate(p("ASC_VMIN_MPS"), p("ASC_VMAX_MPS"), p("ASC_CEIL_MAX_M"))
         if not ok:
@@ -237,7 +228,7 @@ class Vehicle:
         resume = self.phase == phases.HOLD
         self._profile = profile
         if resume:
-            self.climb.set_profile(t, profile, self.s_alt)
+            self.climb.set_profile(t, profile, self.sample.altitude_m)
         else:
             self.t_takeoff_s = t
             self.climb.profile = profile
@@ -267,8 +258,8 @@ class Vehicle:
             return True, ""
         if self.phase not in (phases.ASCENT, phases.DECELERATION):
             return False, f"hold needs ASCENT or DECELERATION (now {phases.NAMES[self.phase]})"
-        self.hold_alt_m, self.hold_at_ceiling = self.s_alt, False
-        return self.machine.go(phases.HOLD, f"hold at {self.s_alt:.0f} m on request")
+        self.hold_alt_m, self.hold_at_ceiling = self.sample.altitude_m, False
+        return self.machine.go(phases.HOLD, f"hold at {self.sample.altitude_m:.0f} m on request")
 
     def set_dp_target(self, dp_pa: float, tau_s: float = 0) -> tuple[bool, str]:
         p = self.params.get
@@ -294,9 +285,9 @@ class Vehicle:
         if self.phase == phases.DECELERATION:
             return False, "decelerating to the ceiling"
         if self.phase == phases.ASCENT:
-            if profile.ceiling_m <= self.s_alt:
+            if profile.ceiling_m <= self.sample.altitude_m:
                 return False, "new profile ends below the current altitude"
-            self.climb.set_profile(self.sim_time_s, profile, self.s_alt)
+            self.climb.set_profile(self.sim_time_s, profile, self.sample.altitude_m)
         else:
             self.climb.profile = profile
         self._profile = profile
@@ -306,57 +297,87 @@ class Vehicle:
     def _t_mission(self) -> float:
         return self.sim_time_s - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0
 
-    def control_tick(self, now_us: int) -> None:
+    def step(self, sample: SensorSample, now_us: int) -> tuple[ActuatorCommand, VehicleStatus]:
         """One control period: estimator, phase logic, references, ECS, FCS, alarms."""
+        self.sample = sample
         t = now_us * 1e-6
         est, fcs, machine = self.est, self.fcs, self.machine
-        est.update(self.ecs.period_s, self.s_p_in, self.s_v_bal, self.s_t_air, self.s_accel, self.thrust_n)
+        alt, climb_mps = sample.altitude_m, sample.climb_mps
+        est.update(self.ecs.period_s, sample.p_in_pa, sample.ballonet_volume_m3, sample.t_air_k,
+                   sample.accel_up_mps2, self.thrust_n)
         ph = machine.phase
         if ph == ASCENT or ph == DECELERATION:
             climb = self.climb
-            self.r_v = climb.update(t, self.s_alt)
+            self.r_v = climb.update(t, alt)
             self.rdot_v = climb.rdot
             while climb.reached:
                 self._segment_reached(climb.reached.pop(0))
             top = self._profile.ceiling_m
             if ph == ASCENT and climb.decelerating:
                 machine.go(DECELERATION, f"h_d = {climb.h_d_m:.0f} m below the ceiling")
-            elif ph == DECELERATION and (top - self.s_alt <= self._hold_tol or self.r_v < 0.01):
+            elif ph == DECELERATION and (top - alt <= self.hold_tol_m or self.r_v < 0.01):
                 self.hold_alt_m, self.hold_at_ceiling = top, True
                 machine.go(HOLD, f"at the ceiling {top:.0f} m")
             ph = machine.phase
         if ph == HOLD:
-            kh, vmax = self._hold_kh, self._hold_vmax
-            r = -kh * (self.s_alt - self.hold_alt_m)
+            kh, vmax = self.hold_kh, self.hold_vmax_mps
+            r = -kh * (alt - self.hold_alt_m)
             self.r_v = vmax if r > vmax else (-vmax if r < -vmax else r)
-            self.rdot_v = -kh * self.s_climb if -vmax < r < vmax else 0.0
+            self.rdot_v = -kh * climb_mps if -vmax < r < vmax else 0.0
             if self.hold_at_ceiling:
-                self._check_settled(t, self._hold_tol, self._hold_settle)
+                self._check_settled(t, self.hold_tol_m, self.hold_settle_s)
         elif ph != ASCENT and ph != DECELERATION:
             self.r_v = self.rdot_v = 0.0
         self.r_dp = self.dpref.update(t - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
-        # phases.ECS_ACTIVE is every phase: the valve protects the envelope also while disarmed.
-        self.valve_opening = self.ecs.step(self.s_dp, self.r_dp, self.s_p_in, self.s_t_air)
+        # The ECS runs in every phase: the valve protects the envelope also while disarmed.
+        self.valve_opening = self.ecs.step(sample.dp_pa, self.r_dp, sample.p_in_pa, sample.t_air_k)
         if ph == ASCENT or ph == DECELERATION or ph == HOLD:  # phases.THRUST_ACTIVE
-            self.thrust_n = fcs.step(self.s_climb, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
+            self.thrust_n = fcs.step(climb_mps, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:
-            self.thrust_n = fcs.demand_n = fcs.t_min_n
-        self.alarms.update(t, self)
-        if self.alarms.ballonet_empty and self._abort_on_bal and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
-            machine.go(ABORT, f"ballonet empty at {self.s_alt:.0f} m: dP can no longer be held")
+            self.thrust_n = fcs.idle()
+        status = self._status()
+        flags = self.alarms.update(t, sample, status)
+        if self.alarms.ballonet_empty and self.abort_on_ballonet and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
+            machine.go(ABORT, f"ballonet empty at {alt:.0f} m: dP can no longer be held")
         if machine.phase == ABORT:
             self.mission_done = True
+        if flags != status.alarms or machine.phase != status.phase or self.mission_done != status.mission_done:
+            status = self._status()
+        self.status = status
+        self.command = cmd = self._command()
+        return cmd, status
+
+    def _command(self) -> ActuatorCommand:
+        t_max = self.fcs.t_max_n
+        thr = self.thrust_n / t_max if t_max > 0.0 else 0.0
+        if not thr <= 1.0:  # also NaN: the HIL answer is always finite and in range
+            thr = 1.0 if thr > 1.0 else 0.0
+        elif thr < 0.0:
+            thr = 0.0
+        return tuple.__new__(ActuatorCommand, (self.valve_opening, self.thrust_n, thr, self.armed))
+
+    def _status(self) -> VehicleStatus:
+        """The status record now (field order of VehicleStatus; a test pins it to the keyword form)."""
+        ecs, fcs, est, alarms = self.ecs, self.fcs, self.est, self.alarms
+        smp = self.sample
+        return tuple.__new__(VehicleStatus, (
+            smp.time_us, self.machine.phase, self.armed, alarms.flags, alarms.ever, self.r_v, self.rdot_v,
+            self.r_dp, est.mass_kg, est.m_air_kg, est.bd_n, ecs.mdot, self.valve_opening, ecs.saturated,
+            self.thrust_n, fcs.demand_n, fcs.t_min_n, fcs.t_max_n, self.sensor_timeout, smp.rejected, smp.failed,
+            alarms.ballonet_empty, alarms.ballonet_empty_at_m, self.t_takeoff_s, self.ceiling_reached_s,
+            self.hold_alt_m, self.mission_done, 2 * self.climb.segment + 1, self.seq_reached, self.loop_overruns))
 
     def _segment_reached(self, index: int) -> None:
         self.seq_reached = 2 * index + 1
         self._emit(SEV_INFO, f"segment {index} top {self._profile.segments[index].top_altitude_m:.0f} m reached")
 
     def _check_settled(self, t: float, tol: float, settle_s: float) -> None:
-        if abs(self.s_alt - self.hold_alt_m) <= tol:
+        alt = self.sample.altitude_m
+        if abs(alt - self.hold_alt_m) <= tol:
             if self.ceiling_reached_s is None:
                 self.ceiling_reached_s = t
                 self._segment_reached(len(self._profile.segments) - 1)
-            if abs(self.s_climb) < SETTLE_CLIMB_MPS:
+            if abs(self.sample.climb_mps) < SETTLE_CLIMB_MPS:
                 if self.settled_since_s is None:
                     self.settled_since_s = t
                 elif not self.mission_done and t - self.settled_since_s >= settle_s:
@@ -367,16 +388,20 @@ class Vehicle:
 
     # ------------------------------------------------------------ telemetry
     def telemetry(self) -> VehicleTelemetry:
-        rows, cols, ck = self.film_map
+        """The ground link's view: the status now, with the latest sample's values."""
+        st = self._status()
+        smp = self.sample
+        fm = smp.film_map
+        rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
         healthy, _ = self.sensors_healthy()
         return VehicleTelemetry(
-            time_us=max(self.s_time_us, 0), phase=self.phase, armed=self.armed, alarms=self.alarms.flags,
-            altitude_m=self.s_alt, climb_mps=self.s_climb, climb_ref_mps=self.r_v, dp_pa=self.s_dp,
-            dp_ref_pa=self.r_dp, p_in_pa=self.s_p_in, p_atm_pa=self.s_p_atm, t_air_k=self.s_t_air,
-            t_he_k=self.s_t_he, t_atm_k=self.s_t_atm, film_t_min_k=self.s_film_min,
-            film_t_mean_k=self.s_film_mean, film_t_max_k=self.s_film_max, m_air_kg=self.est.m_air_kg,
-            m_air_rate_kgps=self.ecs.mdot, valve_opening=self.valve_opening, thrust_n=self.thrust_n,
-            thrust_max_n=self.fcs.t_max_n, lat_deg=self.s_lat, lon_deg=self.s_lon,
-            accel_up_mps2=self.s_accel, sensors_healthy=healthy,
-            mission_seq_current=2 * self.climb.segment + 1, mission_seq_reached=self.seq_reached,
-            film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=self.loop_overruns)
+            time_us=max(st.time_us, 0), phase=st.phase, armed=st.armed, alarms=st.alarms,
+            altitude_m=smp.altitude_m, climb_mps=smp.climb_mps, climb_ref_mps=st.climb_ref_mps, dp_pa=smp.dp_pa,
+            dp_ref_pa=st.dp_ref_pa, p_in_pa=smp.p_in_pa, p_atm_pa=smp.p_atm_pa, t_air_k=smp.t_air_k,
+            t_he_k=smp.t_he_k, t_atm_k=smp.t_atm_k, film_t_min_k=smp.film_t_min_k,
+            film_t_mean_k=smp.film_t_mean_k, film_t_max_k=smp.film_t_max_k, m_air_kg=st.m_air_kg,
+            m_air_rate_kgps=st.m_air_rate_kgps, valve_opening=st.valve_opening, thrust_n=st.thrust_n,
+            thrust_max_n=st.thrust_max_n, lat_deg=smp.lat_deg, lon_deg=smp.lon_deg,
+            accel_up_mps2=smp.accel_up_mps2, sensors_healthy=healthy,
+            mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
+            film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=st.loop_overruns)

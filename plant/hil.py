@@ -64,7 +64,7 @@ class HilBridge:
         self.frame_seq = 0
         self.time_us = 0
         self.started = False
-        self.flags = 0
+        self.flags = mavlink.ENVELOPE_SENSOR_FLAGS_RESET  # a fresh plant's frame 0 is a reset for a firmware that flew before
         self.steps = 0
         self.resends = 0
         # The per-frame messages, built as the classes build them at half the cost (fastcodec.factory).

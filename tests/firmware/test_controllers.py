@@ -1,4 +1,4 @@
-"""Issue #3 section 3: ECS (eq 38-45 corrected) and FCS (eq 46-51 corrected) unit tests.
+"""ECS (eq 38-45 corrected) and FCS (eq 46-51 corrected) unit tests.
 
 The filter's step response must match the first-order backward-Euler solution of
 eq 42; under pole placement with a known plant the climb error must decay at rate K1.
@@ -8,11 +8,13 @@ import math
 
 import pytest
 
-from firmware_sim.ecs import R_AIR, PressureController
+from firmware_sim.ecs import PressureController
 from firmware_sim.estimator import MassForceEstimator
 from firmware_sim.fcs import ClimbController
 
 P_IN, T_AIR = 101_000.0, 288.0
+R_AIR = 287.0  # the controllers' default (R_AIR_JKGK)
+BAD = (math.nan, math.inf, -math.inf)
 
 
 def big_valve_ecs(kp=0.01, kd=0.002, n=10.0, period=0.1):
@@ -102,3 +104,50 @@ def test_estimator_low_pass():
     assert est.bd_n == pytest.approx(-100.0)
     est.update(0.1, 101_000.0, 700.0, 288.0, 0.0, 0.0)  # step of +100 N in the raw value
     assert est.bd_n == pytest.approx(-100.0 + 0.1 / 2.1 * 100.0)
+
+
+@pytest.mark.parametrize("bad", BAD)
+@pytest.mark.parametrize("arg", range(4))
+def test_ecs_refuses_non_finite_input_and_keeps_its_state(bad, arg):
+    ecs = PressureController(0.01, 0.002, 10.0, 0.1, valve_diam_m=0.16, valve_cd=0.6)
+    for _ in range(5):
+        f = ecs.step(360.0, 350.0, P_IN, T_AIR)
+    state = (ecs.u, ecs.e_prev, ecs.valve, ecs.mdot)
+    args = [360.0, 350.0, P_IN, T_AIR]
+    args[arg] = bad
+    assert ecs.step(*args) == f and ecs.refused == 1
+    assert (ecs.u, ecs.e_prev, ecs.valve, ecs.mdot) == state
+    assert ecs.step(360.0, 350.0, P_IN, T_AIR) == pytest.approx(f, rel=1e-3)  # and it carries on from there
+    assert all(math.isfinite(x) for x in (ecs.u, ecs.e_prev, ecs.valve, ecs.mdot))
+
+
+@pytest.mark.parametrize("bad", BAD)
+@pytest.mark.parametrize("arg", range(5))
+def test_fcs_refuses_non_finite_input_and_keeps_its_thrust(bad, arg):
+    fcs = ClimbController(0.1, 0.0, 1000.0)
+    t0 = fcs.step(0.4, 0.5, 0.0, 900.0, -100.0)
+    args = [0.4, 0.5, 0.0, 900.0, -100.0]
+    args[arg] = bad
+    assert fcs.step(*args) == t0 and fcs.refused == 1 and math.isfinite(fcs.demand_n)
+
+
+@pytest.mark.parametrize("bad", BAD)
+@pytest.mark.parametrize("arg", range(1, 6))
+def test_estimator_refuses_non_finite_input_and_keeps_its_estimates(bad, arg):
+    est = MassForceEstimator(9.0, 52.0, tau_s=2.0)
+    good = [0.1, 101_000.0, 700.0, 288.0, 0.05, 100.0]
+    est.update(*good)
+    before = (est.m_air_kg, est.mass_kg, est.bd_n)
+    args = list(good)
+    args[arg] = bad
+    est.update(*args)
+    assert (est.m_air_kg, est.mass_kg, est.bd_n) == before and est.refused == 1
+
+
+def test_r_air_is_a_parameter_of_both_the_ecs_and_the_estimator():
+    from firmware_sim.vehicle import Vehicle
+
+    v = Vehicle()
+    assert v.ecs.r_air == v.est.r_air == 287.0
+    assert v.params.set("R_AIR_JKGK", 288.5)[0]
+    assert v.ecs.r_air == v.est.r_air == 288.5

@@ -67,7 +67,7 @@ def test_scheduler_fixed_rate_and_overruns():
 
 def test_clocks():
     c = LockstepClock()
-    c.set(1_500_000)
+    c.now_us = 1_500_000
     assert c.now_us == 1_500_000 and c.now_s() == 1.5
     w = WallClock(speedup=1000.0)
     w.anchor(0)

@@ -1,4 +1,4 @@
-"""Issue #3 section 3: mission phases as an explicit state machine, and the Vehicle API of CONTRACTS.md."""
+"""Mission phases as an explicit state machine, and the Vehicle API the ground services use."""
 
 import math
 
@@ -7,14 +7,23 @@ import pytest
 from firmware_sim import alarms, phases
 from firmware_sim.mission import AscentProfile, AscentSegment
 from firmware_sim.phases import ABORT, ARMED, ASCENT, DECELERATION, HOLD, IDLE, PhaseMachine
+from firmware_sim.records import ActuatorCommand, SensorSample, VehicleStatus
 from firmware_sim.vehicle import Vehicle
 
 
-def feed(v, t_s, alt=0.0, climb=0.0, dp=500.0, v_bal=600.0, accel=0.0):
-    v.s_time_us = int(t_s * 1e6)
-    v.s_p_atm, v.s_dp, v.s_p_in = 101325.0, dp, 101325.0 + dp
-    v.s_t_air = v.s_t_he = v.s_t_atm = 288.0
-    v.s_alt, v.s_climb, v.s_accel, v.s_v_bal = alt, climb, accel, v_bal
+def sample(t_s, alt=0.0, climb=0.0, dp=500.0, v_bal=600.0, accel=0.0, flags=0):
+    return SensorSample(time_us=int(t_s * 1e6), frame_seq=int(t_s * 10), p_atm_pa=101325.0, dp_pa=dp,
+                        p_in_pa=101325.0 + dp, t_air_k=288.0, t_he_k=288.0, t_atm_k=288.0, altitude_m=alt,
+                        climb_mps=climb, accel_up_mps2=accel, lat_deg=0.0, lon_deg=0.0, ballonet_volume_m3=v_bal,
+                        film_t_min_k=280.0, film_t_mean_k=285.0, film_t_max_k=300.0, flags=flags)
+
+
+def feed(v, t_s, **kw):
+    v.observe(sample(t_s, **kw))
+
+
+def tick(v, now_us):
+    return v.step(v.sample, now_us)
 
 
 def test_transition_table_is_explicit():
@@ -50,9 +59,9 @@ def test_takeoff_hold_resume_abort_disarm():
     assert v.takeoff(float("nan")) == (True, "")
     assert v.profile.ceiling_m == 20000.0 and v.phase == ASCENT
     assert not v.disarm()[0]
-    v.control_tick(0)
+    tick(v, 0)
     feed(v, 100.0, alt=50.0, climb=0.2)
-    v.control_tick(100_000_000)
+    tick(v, 100_000_000)
     assert v.r_v > 0
     assert v.hold() == (True, "") and v.phase == HOLD and v.hold_alt_m == 50.0
     assert v.takeoff(12000.0)[0] and v.phase == ASCENT and v.profile.ceiling_m == 12000.0
@@ -90,7 +99,7 @@ def test_full_phase_sequence_on_a_synthetic_climb():
     h, t, dt = 0.0, 0.0, 0.1
     while not v.mission_done and t < 20000:
         feed(v, t, alt=h, climb=v.r_v, dp=360.0)
-        v.control_tick(int(round(t * 1e6)))
+        tick(v, int(round(t * 1e6)))
         if v.phase != seen[-1]:
             seen.append(v.phase)
         h += v.r_v * dt
@@ -107,7 +116,7 @@ def test_empty_ballonet_alarm_aborts():
     v.arm()
     v.takeoff()
     feed(v, 1.0, alt=18000.0, v_bal=0.0, dp=360.0)
-    v.control_tick(1_000_000)
+    tick(v, 1_000_000)
     assert v.alarms.flags & alarms.BALLONET_EMPTY and v.phase == ABORT and v.mission_done
     assert v.alarms.ballonet_empty_at_m == 18000.0
 
@@ -117,10 +126,10 @@ def test_dp_band_alarm_raises_and_clears():
     texts = []
     v.add_event_listener(lambda sev, text: texts.append((sev, text)))
     feed(v, 0.0, dp=650.0)
-    v.control_tick(0)
+    tick(v, 0)
     assert v.alarms.flags == alarms.DP_OUT_OF_BAND and v.telemetry().alarms == alarms.DP_OUT_OF_BAND
     feed(v, 0.1, dp=450.0)
-    v.control_tick(100_000)
+    tick(v, 100_000)
     assert v.alarms.flags == 0 and v.alarms.ever == alarms.DP_OUT_OF_BAND
     assert texts[0][0] == 4 and "dP out of band" in texts[0][1] and texts[1][0] == 6
 
@@ -147,7 +156,7 @@ def test_persistent_alarms_debounce_both_ways():
         # climbing 1 m/s above a near-zero reference with thrust pinned at 0 for 20 s, then on track
         over = t < 20.0
         feed(v, t, alt=10.0, climb=v.r_v + (1.0 if over else 0.0), dp=360.0, accel=0.5 if over else 0.0)
-        v.control_tick(int(round(t * 1e6)))
+        tick(v, int(round(t * 1e6)))
         if v.alarms.flags & alarms.CLIMB_RUNAWAY and raised_at is None:
             raised_at = t
         if raised_at is not None and cleared_at is None and not v.alarms.flags & alarms.CLIMB_RUNAWAY:
@@ -161,12 +170,12 @@ def test_ecs_protects_the_envelope_while_disarmed():
     """issue #3: the valve is a safety function; in IDLE on a sunny field ΔP must not climb past the band."""
     v = Vehicle()
     feed(v, 0.0, dp=580.0)  # gas warmed on the field, far above the 500 Pa start of eq 34
-    v.control_tick(0)
+    tick(v, 0)
     feed(v, 0.1, dp=580.0)
-    v.control_tick(100_000)
+    tick(v, 100_000)
     assert v.phase == IDLE and not v.armed
     assert v.valve_opening > 0.0  # exhausting although disarmed
     assert v.thrust_n == 0.0  # thrust stays off until armed and flying
     feed(v, 0.2, dp=450.0)
-    v.control_tick(200_000)
+    tick(v, 200_000)
     assert v.valve_opening == 0.0  # below the reference: closed

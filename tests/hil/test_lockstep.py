@@ -1,10 +1,11 @@
-"""Issue #3 section 2: PX4-style lockstep over the HIL boundary.
+"""PX4-style lockstep over the HIL boundary.
 
 A scripted plant on the far end of an inproc link sends frames with chosen
 frame_seq values; the firmware's HilLink must answer each new frame once, count
 lost frames, answer duplicates again without re-running control, drop stale
-frames and detect a plant reset. Also: the plant bridge steps only on the
-actuator message of its current frame, and the mapping of CONTRACTS.md holds.
+frames and detect a plant reset (by its flag only). Also: the plant bridge steps
+only on the actuator message of its current frame, and the mapping documented in
+firmware_sim/hil_link.py holds.
 """
 
 import math
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from firmware_sim.hil_link import HilLink
-from firmware_sim.vehicle import Vehicle
+from firmware_sim.records import ActuatorCommand, SensorChannel
 from mavlink_dialect import mavlink
 from mavlink_dialect.transport import InprocHub, open_link
 from plant.hil import HilBridge
@@ -51,15 +52,14 @@ def pair():
     hub = InprocHub()
     fw_end = open_link("inproc:hil", hub=hub)
     plant_end = open_link("inproc:hil", hub=hub, source_component=200)
-    v = Vehicle()
     ticks = []
     resets = []
 
-    def on_frame(t_us):
-        ticks.append(t_us)
-        hil.send_actuators(t_us)
+    def on_frame(sample):
+        ticks.append(sample.time_us)
+        hil.send_actuators(ActuatorCommand(0.0, 0.0, 0.0, False))
 
-    hil = HilLink(fw_end, v, on_frame, on_reset=lambda: resets.append(True), sensor_timeout_us=2_000_000)
+    hil = HilLink(fw_end, on_frame, on_reset=lambda: resets.append(True))
     return hil, plant_end, ticks, resets
 
 
@@ -87,19 +87,26 @@ def test_loss_duplicate_stale_reset_are_counted(pair, caplog):
     assert "lost 2 plant frame" in caplog.text and "plant reset" in caplog.text
 
 
-def test_reset_without_flag_is_detected_by_seq(pair):
+def test_seq_back_to_zero_without_the_flag_is_not_a_reset(pair):
     hil, plant_end, ticks, resets = pair
     hil.handle([env(0, 0), env(1, 100_000), env(2, 200_000)])
-    hil.handle([env(0, 0)])
-    assert hil.stats["resets"] == 1 and len(resets) == 1
+    hil.handle([env(0, 0)])  # an old frame: stale, dropped
+    assert hil.stats["resets"] == 0 and resets == [] and hil.stats["stale"] == 1 and len(ticks) == 3
+    answers(plant_end)
+    hil.handle([env(0, 300_000)])  # a later frame with a broken sequence number: used as frame 3
+    assert hil.stats["resets"] == 0 and hil.stats["seq_errors"] == 1 and ticks[-1] == 300_000
+    assert hil.sample.frame_seq == 3 and hil.sample.rejected & SensorChannel.FRAME_SEQ
+    assert [a.time_usec for a in answers(plant_end)] == [300_000]
+    hil.handle([env(4, 400_000)])
+    assert hil.stats["lost"] == 0 and not hil.sample.rejected & SensorChannel.FRAME_SEQ
 
 
-def test_time_gap_raises_sensor_timeout(pair):
+def test_time_gap_marks_the_sample_stale(pair):
     hil, plant_end, ticks, resets = pair
     hil.handle([env(0, 0), env(1, 5_000_000)])
-    assert hil.vehicle.sensor_timeout and hil.vehicle.alarms.flags & 32
+    assert hil.sample.stale and hil.stats["gaps"] == 1
     hil.handle([env(2, 5_100_000)])
-    assert not hil.vehicle.sensor_timeout
+    assert not hil.sample.stale
 
 
 def test_bridge_steps_only_on_the_answer_for_its_frame_and_maps_fields():
@@ -136,10 +143,12 @@ def test_bridge_steps_only_on_the_answer_for_its_frame_and_maps_fields():
 
 def test_firmware_answer_follows_the_mapping(pair):
     hil, plant_end, ticks, resets = pair
-    v = hil.vehicle
-    v.valve_opening, v.thrust_n = 0.3, 250.0
-    hil.send_actuators(1_234_000)
+    hil.handle([env(0, 1_234_000)])
+    answers(plant_end)
+    hil.send_actuators(ActuatorCommand(valve_opening=0.3, thrust_n=250.0, thrust_fraction=0.25, armed=False))
     (a,) = answers(plant_end)
     assert a.time_usec == 1_234_000 and a.controls[0] == 0.3 and a.controls[1] == pytest.approx(0.25)
     assert a.flags == mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP and a.mode == 0
     assert len(a.controls) == 16
+    hil.send_actuators(ActuatorCommand(0.0, 0.0, 0.0, armed=True))
+    assert answers(plant_end)[0].mode == mavlink.MAV_MODE_FLAG_SAFETY_ARMED
