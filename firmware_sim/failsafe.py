@@ -8,7 +8,8 @@ source          trigger                                                         
 GCS link        FS_GCS_ENABLE = 1 and no GCS heartbeat for FS_GCS_TIMEOUT        FS_GCS_ACTION
                 (sim time, and wall time too so a lockstep run at 1000x does
                 not starve a 1 Hz GCS); counts only after a first heartbeat
-sensor loss     SENSOR_TIMEOUT (no plant frames for SENS_TIMEOUT_S)             FS_SENS_ACTION
+sensor loss     SENSOR_TIMEOUT (no plant frames for SENS_TIMEOUT_S) or          FS_SENS_ACTION
+                SENSOR_REJECTED (a channel failing validation for FS_SENS_REJ_S)
 bad sensor      DP_SENSOR_FAULT or TEMP_IMPLAUSIBLE                             FS_PLS_ACTION
 ΔP band         DP_OUT_OF_BAND for FS_DP_TIMEOUT                                FS_DP_ACTION
 valve           VALVE_INEFFECTIVE                                               FS_VLV_ACTION
@@ -40,7 +41,7 @@ from __future__ import annotations
 import logging
 
 from firmware_sim import phases
-from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_LINK_LOST, SENSOR_TIMEOUT,
+from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_LINK_LOST, SENSOR_REJECTED, SENSOR_TIMEOUT,
                                  TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, VALVE_INEFFECTIVE)
 
 log = logging.getLogger(__name__)
@@ -51,7 +52,7 @@ SEV_EMERGENCY, SEV_CRITICAL = 0, 2
 MASK = GCS_LINK_LOST | FAILSAFE
 #: source -> (alarm bits, action parameter)
 SOURCES = {
-    "sensor loss": (SENSOR_TIMEOUT, "FS_SENS_ACTION"),
+    "sensor loss": (SENSOR_TIMEOUT | SENSOR_REJECTED, "FS_SENS_ACTION"),
     "bad sensor data": (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE, "FS_PLS_ACTION"),
     "dP out of band": (DP_OUT_OF_BAND, "FS_DP_ACTION"),
     "valve fault": (VALVE_INEFFECTIVE, "FS_VLV_ACTION"),
@@ -107,19 +108,20 @@ class FailsafeManager:
             if name not in self.active:
                 self._trigger(t_s, name, action)
         self.active = now
-        v.alarms.set_external(MASK, (GCS_LINK_LOST if gcs_lost else 0) | (FAILSAFE if now else 0), v)
+        v.alarms.set_external(MASK, (GCS_LINK_LOST if gcs_lost else 0) | (FAILSAFE if now else 0),
+                              v.sample.altitude_m, t_s)
 
     def _trigger(self, t_s: float, source: str, action: int) -> None:
         v = self.v
         self.log.append((t_s, source, action))
         ph = v.phase
-        where = f" at {v.s_alt:.0f} m"
+        where = f" at {v.sample.altitude_m:.0f} m"
         if action == ABORT and ph not in (phases.IDLE, phases.ABORT):
             v._emit(SEV_EMERGENCY, f"FAILSAFE {source}: abort{where}")
             v.machine.go(phases.ABORT, f"failsafe {source}")
         elif action == HOLD and ph in (phases.ASCENT, phases.DECELERATION):
             v._emit(SEV_CRITICAL, f"FAILSAFE {source}: hold{where}")
-            v.hold_alt_m, v.hold_at_ceiling = v.s_alt, False
-            v.machine.go(phases.HOLD, f"failsafe {source}: hold at {v.s_alt:.0f} m")
+            v.hold_alt_m, v.hold_at_ceiling = v.sample.altitude_m, False
+            v.machine.go(phases.HOLD, f"failsafe {source}: hold at {v.sample.altitude_m:.0f} m")
         else:
             v._emit(SEV_CRITICAL, f"FAILSAFE {source}: {ACTION_NAMES[action]} ({phases.NAMES[ph]}){where}")

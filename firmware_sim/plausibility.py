@@ -37,12 +37,16 @@ from __future__ import annotations
 import math
 
 from firmware_sim import phases
+from firmware_sim.records import SensorChannel
 from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, TIME_JUMP,
                                  VALVE_INEFFECTIVE)
 
 R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
+_TIME_CHANNELS = SensorChannel.TIME | SensorChannel.FRAME_SEQ
+_TEMP_CHANNELS = SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN \
+    | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX
 MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE
 
 
@@ -123,22 +127,23 @@ class PlausibilityMonitor:
         self.valve_residual_pa = 0.0
 
     # ------------------------------------------------------------------ per frame
-    def on_frame(self, v, t_us: int, seq: int) -> int:
+    def on_frame(self, smp, v) -> int:
         """Evaluate every check on the vehicle's freshly written sensor values; returns the alarm bits.
 
         Runs every frame of every flight, so each check is a plain comparison first and its
         debounce is called only while the condition holds or the alarm is on.
         """
+        t_us = smp.time_us
         t = t_us * 1e-6
-        jump = self._time_jump(t_us, seq)
+        jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
         d = self._deb
         delay = self.delay_s
         flags = 0
         # ΔP against the gas state (eq 31 on the helium side).
-        v_he = self.volume - v.s_v_bal
-        dp_gas = (self.m_he * R_HE * v.s_t_he / v_he if v_he > 0.0 else math.nan) - v.s_p_atm
+        v_he = self.volume - smp.ballonet_volume_m3
+        dp_gas = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
         self.dp_gas_pa = dp_gas
-        dp = self.dp_raw_pa = v.s_dp
+        dp = self.dp_raw_pa = smp.dp_pa
         res = self.dp_residual_pa = dp - dp_gas
         deb = d[DP_SENSOR_FAULT]
         if deb.on:
@@ -147,24 +152,25 @@ class PlausibilityMonitor:
             if deb.update(not -self.dp_res <= res <= self.dp_res, t, self.dp_res_s, math.inf):
                 flags |= DP_SENSOR_FAULT
         deb = d[ALT_MISMATCH]
-        err = v.s_alt - pressure_altitude_m(v.s_p_atm)
+        err = smp.altitude_m - pressure_altitude_m(smp.p_atm_pa)
         bad = not -self.alt_err <= err <= self.alt_err
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= ALT_MISMATCH
         lo, hi = self.t_min, self.t_max
-        bad = not (lo <= v.s_t_air <= hi and lo <= v.s_t_he <= hi and lo <= v.s_t_atm <= hi
-                   and lo <= v.s_film_min <= hi and lo <= v.s_film_mean <= hi and lo <= v.s_film_max <= hi)
+        bad = not (lo <= smp.t_air_k <= hi and lo <= smp.t_he_k <= hi and lo <= smp.t_atm_k <= hi
+                   and lo <= smp.film_t_min_k <= hi and lo <= smp.film_t_mean_k <= hi and lo <= smp.film_t_max_k <= hi)
+        bad = bad or bool(smp.rejected & _TEMP_CHANNELS)
         deb = d[TEMP_IMPLAUSIBLE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= TEMP_IMPLAUSIBLE
         deb = d[TIME_JUMP]
         if (jump or deb.on) and deb.update(jump, t, 0.0, delay):
             flags |= TIME_JUMP
-        bad = self._valve_check(v, t_us, flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump)
+        bad = self._valve_check(smp, v, flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected)
         deb = d[VALVE_INEFFECTIVE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= VALVE_INEFFECTIVE
-        bad = self._thrust_check(v, t)
+        bad = self._thrust_check(smp, v, t)
         deb = d[THRUST_INEFFECTIVE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= THRUST_INEFFECTIVE
@@ -189,8 +195,9 @@ class PlausibilityMonitor:
             return dseq < 0 or (dseq == 0 and dt_us > 0)
         return abs(dt_us - dseq * fu) > max(fu // 2, 1000) and (dseq > 1 or dt_us > self.tjump_s * 1e6)
 
-    def _valve_check(self, v, t_us: int, dp_doubt) -> bool:
-        p_in, t_air, t_he = v.s_p_atm + v.s_dp, v.s_t_air, v.s_t_he
+    def _valve_check(self, smp, v, dp_doubt) -> bool:
+        t_us = smp.time_us
+        p_in, t_air, t_he = smp.p_atm_pa + smp.dp_pa, smp.t_air_k, smp.t_he_k
         prev = self._prev
         self._prev = (p_in, t_air, t_he, t_us)
         if prev is None or dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0):
@@ -208,8 +215,8 @@ class PlausibilityMonitor:
         self.valve_residual_pa = r if math.isfinite(r) else 0.0
         return abs(self.valve_residual_pa) > self.vlv_res
 
-    def _thrust_check(self, v, t: float) -> bool:
-        if v.machine.phase not in phases.THRUST_ACTIVE or v.s_alt <= ON_GROUND_M or not v.est.initialised \
+    def _thrust_check(self, smp, v, t: float) -> bool:
+        if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= ON_GROUND_M or not v.est.initialised \
                 or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
             self._bd_slow = None
             return False

@@ -57,6 +57,9 @@
       <entry value="32" name="AIRSHIP_ALARM_SENSOR_TIMEOUT">
         <description>No sensor frame arrived within the allowed time.</description>
       </entry>
+      <entry value="64" name="AIRSHIP_ALARM_SENSOR_REJECTED">
+        <description>A sensor channel has failed validation (not finite, outside its physical range, time not moving forward, frame sequence broken) for longer than FS_SENS_REJ_S; its last good value is being used.</description>
+      </entry>
       <entry value="128" name="AIRSHIP_ALARM_DP_SENSOR_FAULT">
         <description>The measured dP disagrees with the dP predicted from the gas state (helium mass, T_He, ballonet volume, P_atm): dP sensor stuck or drifting (or a leak).</description>
       </entry>
