@@ -1,0 +1,56 @@
+"""Fault matrix: each fault kind in a short lockstep flight; detection, action and true ΔP (bench/faults_bench.py)."""
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from firmware_sim.phases import NAMES
+
+_spec = importlib.util.spec_from_file_location("faults_bench", Path(__file__).resolve().parents[2] / "bench"
+                                               / "faults_bench.py")
+fb = importlib.util.module_from_spec(_spec)
+sys.modules["faults_bench"] = fb  # its dataclasses look their module up
+_spec.loader.exec_module(fb)
+
+
+def _check(case, r):
+    if case.detect:
+        assert r.detected_s is not None, f"{case.name}: not detected"
+        assert r.detected_s <= case.within_s, f"{case.name}: detected after {r.detected_s:.1f} s"
+    assert r.phase in case.phases, f"{case.name}: ended in {NAMES[r.phase]}"
+    assert math.isfinite(r.dp_max_pa) and math.isfinite(r.dp_min_pa)
+    if case.dp_in_band:
+        assert r.dp_in_band, f"{case.name}: true dP {r.dp_min_pa:.0f}..{r.dp_max_pa:.0f} Pa"
+    else:
+        assert case.why_not
+        # the vehicle said why: an alarm was raised on the ground link (STATUSTEXT) after onset
+        assert any(text.startswith(("ALARM", "FAILSAFE")) for t, _, text in r.events if t >= fb.ONSET_S - 0.5)
+
+
+@pytest.mark.parametrize("case", fb.CASES, ids=[c.name for c in fb.CASES])
+def test_fault_matrix_short_flight(case):
+    _check(case, fb.run_case(case))
+
+
+def test_matrix_covers_every_kind():
+    from plant.faults import KINDS
+
+    kinds = {c.fault["kind"] for c in fb.CASES}
+    assert kinds == {k for ks in KINDS.values() for k in ks}
+
+
+def test_no_fault_flight_raises_no_plausibility_alarm():
+    from firmware_sim.app import run_sitl, SitlConfig
+
+    r = run_sitl(SitlConfig(until_done=False, max_sim_s=fb.SHORT_S))
+    assert r.alarms_ever == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["dp stuck", "valve stuck closed", "thrust lost", "HIL loss 20 %"])
+def test_fault_matrix_full_ascent(name):
+    case = next(c for c in fb.CASES if c.name == name)
+    _check(case, fb.run_case(case, sim_s=12 * 3600.0, until_done=True))
