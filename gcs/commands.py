@@ -101,6 +101,57 @@ def _dp_target(s, a):
     return _cmd_result(s.client.set_dp_target(_float(a[0], "dP"), _float(a[1], "tau") if len(a) > 1 else 0.0))
 
 
+_FAULT_TARGETS = {e.name[len("AIRSHIP_FAULT_TARGET_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_TARGET"].items()
+                  if not e.name.endswith("_ENUM_END")}
+_FAULT_KINDS = {e.name[len("AIRSHIP_FAULT_KIND_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_KIND"].items()
+                if not e.name.endswith("_ENUM_END")}
+_NO_MAGNITUDE = ("stuck", "dropout", "stuck_closed", "stuck_open", "lost")
+FAULT_USAGE = ("usage: fault TARGET KIND [MAGNITUDE] [DURATION_S] [in=DELAY_S] [at=ALTITUDE_M] | fault list | "
+               "fault clear [ID]")
+
+
+def _fault(s, a):
+    """Plant fault injection (MAV_CMD_AIRSHIP_FAULT); prints the plant's answer (STATUSTEXT "plant: ...")."""
+    if not a:
+        return Outcome(False, FAULT_USAGE)
+    M = mavlink
+    if a[0] == "list":
+        params = (M.AIRSHIP_FAULT_ACTION_LIST, 0, 0, 0, 0, 0, 0)
+    elif a[0] == "clear":
+        params = (M.AIRSHIP_FAULT_ACTION_CLEAR, _float(a[1], "fault id") if len(a) > 1 else 0, 0, 0, 0, 0, 0)
+    else:
+        if len(a) < 2 or a[0] not in _FAULT_TARGETS or a[1] not in _FAULT_KINDS:
+            return Outcome(False, f"{FAULT_USAGE}; targets {'|'.join(_FAULT_TARGETS)}; kinds {'|'.join(_FAULT_KINDS)}")
+        opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a[2:] if "=" in x)}
+        nums = [_float(x, "number") for x in a[2:] if "=" not in x]
+        if a[1] in _NO_MAGNITUDE:
+            nums = [0.0] + nums
+        mag, dur = (nums + [0.0, 0.0])[:2]
+        params = (M.AIRSHIP_FAULT_ACTION_INJECT, _FAULT_TARGETS[a[0]], _FAULT_KINDS[a[1]], mag, dur,
+                  opts.get("in", 0.0), opts.get("at", 0.0))
+    c = s.client
+    before = len(c.statustexts)
+    r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, *params)
+    if not r.ok:
+        return _cmd_result(r)
+    lines: list[str] = []
+    deadline = c.clock.monotonic_s() + 2.0
+    while c.clock.monotonic_s() < deadline:
+        c.pump(0.05)
+        texts = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("plant: ")]
+        if texts and (a[0] != "list" or len(texts) > _listed(texts[0])):
+            lines = texts
+            break
+    return Outcome(bool(lines), "\n".join(t[len("plant: "):] for t in lines) or "no answer from the plant")
+
+
+def _listed(first: str) -> int:
+    try:
+        return int(first.rsplit(" ", 1)[-1])
+    except ValueError:
+        return 0
+
+
 def _interval(s, a):
     if len(a) != 2:
         return Outcome(False, "usage: interval MESSAGE HZ")
@@ -282,6 +333,8 @@ COMMANDS: tuple[Command, ...] = (
     Command("speed", "speed V", "set the climb speed v_r (m/s)", _speed),
     Command("dp-target", "dp-target PA [TAU_S]", "set the dP target (0 = eq 34 reference)", _dp_target),
     Command("abort", "abort", "abort: thrust off, ECS keeps dP", _abort),
+    Command("fault", "fault TARGET KIND [MAG] [DUR_S]|list|clear [ID]", "plant fault injection (SIM_* style)",
+            _fault, ("list", "clear") + tuple(_FAULT_TARGETS)),
     Command("interval", "interval MESSAGE HZ", "set a message rate (0 off, -1 default)", _interval),
     Command("param", "param list|get|set|save|load ...", "parameters", _param, ("list", "get", "set", "save", "load")),
     Command("mission", "mission upload FILE|download [FILE]|clear", "ascent profile as a mission", _mission,

@@ -1,0 +1,45 @@
+"""Run-time fault injection: MAV_CMD_AIRSHIP_FAULT params -> vehicle relay -> AIRSHIP_FAULT to the plant -> STATUSTEXT."""
+
+import pytest
+
+from firmware_sim.app import Sitl, SitlConfig
+from mavlink_dialect import mavlink as M
+from plant.faults import FaultError, check_fault, parse_faults
+
+
+def test_relay_injects_lists_and_clears_in_the_plant():
+    sitl = Sitl(SitlConfig(until_done=False, max_sim_s=5.0))
+    relay = sitl.vehicle.fault_relay
+    ok, _ = relay.request((M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_DP_PA, M.AIRSHIP_FAULT_KIND_BIAS,
+                           25.0, 0.0, 0.0, 0.0))
+    assert ok
+    assert relay.request((M.AIRSHIP_FAULT_ACTION_LIST, 0, 0, 0, 0, 0, 0))[0]
+    bad, why = relay.request((M.AIRSHIP_FAULT_ACTION_INJECT, 99, 0, 0, 0, 0, 0))
+    assert not bad and "unknown" in why
+    r = sitl.run()
+    texts = [t for _, _, t in r.events if t.startswith("plant: ")]
+    assert texts[0].startswith("plant: fault #1 dp_pa bias 25")
+    assert "plant: faults: 1" in texts
+    assert sitl.plant.bridge.faults.active[0].spec.magnitude == 25.0
+
+
+def test_scenario_fault_errors_name_the_key():
+    with pytest.raises(FaultError, match=r"faults\[0\]\.kind = 'melt'.*allowed one of stuck\|bias"):
+        parse_faults([{"target": "dp_pa", "kind": "melt"}])
+    with pytest.raises(FaultError, match=r"target = 'rudder'"):
+        check_fault({"target": "rudder", "kind": "stuck"})
+    with pytest.raises(FaultError, match="one onset"):
+        check_fault({"target": "valve", "kind": "stuck_open", "at_s": 1.0, "at_altitude_m": 100.0})
+    with pytest.raises(FaultError, match=r"magnitude = 2.0"):
+        check_fault({"target": "valve", "kind": "stuck_partial", "magnitude": 2.0})
+
+
+def test_faults_are_deterministic_with_the_seed():
+    from plant.faults import FaultInjector, FaultSpec
+    from plant.state import SensorFrame
+
+    frame = SensorFrame(*([0.0] * 13))
+    a = FaultInjector([FaultSpec("noise", "dp_pa", at_s=0.0, magnitude=3.0)], seed=7)
+    b = FaultInjector([FaultSpec("noise", "dp_pa", at_s=0.0, magnitude=3.0)], seed=7)
+    a.update(0.0, lambda: 0.0), b.update(0.0, lambda: 0.0)
+    assert [a.sensors(frame).dp_pa for _ in range(5)] == [b.sensors(frame).dp_pa for _ in range(5)]
