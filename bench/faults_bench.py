@@ -45,12 +45,10 @@ def _s(target, kind, **kw):
 
 
 CASES: tuple[Case, ...] = (
-    Case("dp stuck", _s("dp_pa", "stuck"), A.DP_SENSOR_FAULT, 120.0, (HOLD,), False,
-         "until detected the ECS holds the stuck reading; DP_OUT_OF_BAND reports the dip"),
+    Case("dp stuck", _s("dp_pa", "stuck"), A.DP_SENSOR_FAULT, 60.0, (HOLD,)),
     Case("dp bias +150", _s("dp_pa", "bias", magnitude=150.0), A.DP_SENSOR_FAULT, 10.0, (HOLD,), False,
          "the ECS vents on the biased reading for the 5 s before detection"),
-    Case("dp drift +0.5/s", _s("dp_pa", "drift", magnitude=0.5), A.DP_SENSOR_FAULT, 150.0, (HOLD,), False,
-         "the drift is tracked until the residual passes PLS_DP_RES_PA"),
+    Case("dp drift +0.5/s", _s("dp_pa", "drift", magnitude=0.5), A.DP_SENSOR_FAULT, 60.0, (HOLD,)),
     Case("dp noise 100", _s("dp_pa", "noise", magnitude=100.0, duration_s=30.0), A.DP_SENSOR_FAULT
          | A.DP_OUT_OF_BAND, 5.0, (HOLD,), False, "the ECS acts on the noisy reading; DP_OUT_OF_BAND reports it"),
     Case("dp dropout", _s("dp_pa", "dropout", duration_s=10.0), A.SENSOR_REJECTED | A.SENSOR_TIMEOUT, 10.0,
@@ -60,39 +58,40 @@ CASES: tuple[Case, ...] = (
     Case("dp +inf", _s("dp_pa", "nan", magnitude=1.0, duration_s=10.0), A.SENSOR_REJECTED, 10.0, (ABORT,), False,
          "sensor-loss failsafe: abort, the descent lowers ΔP"),
     Case("dp spike +2000", _s("dp_pa", "spike", magnitude=2000.0), A.DP_OUT_OF_BAND | A.SENSOR_REJECTED
-         | A.DP_SENSOR_FAULT, 1.0),
+         | A.DP_SENSOR_FAULT, 1.0, (ASCENT,)),
     Case("T_air 0 K", _s("t_air_k", "bias", magnitude=-288.0, duration_s=10.0),
          A.TEMP_IMPLAUSIBLE | A.SENSOR_REJECTED, 1.0, (ABORT,), False, "sensor failsafe: abort lowers ΔP"),
-    Case("T_He stuck", _s("t_he_k", "stuck"), 0, 0.0, (ASCENT,)),  # T_He barely moves in 300 s: harmless
+    Case("T_He stuck", _s("t_he_k", "stuck"), A.DP_SENSOR_FAULT, 300.0, (HOLD,)),
     Case("GPS alt spike +15 km", _s("gps_altitude_m", "spike", magnitude=15000.0),
          A.ALT_MISMATCH | A.SENSOR_REJECTED, 1.0, (ASCENT,)),
     Case("GPS alt bias +3 km", _s("gps_altitude_m", "bias", magnitude=3000.0), A.ALT_MISMATCH
-         | A.SENSOR_REJECTED, 1.0),
+         | A.SENSOR_REJECTED, 1.0, (ASCENT,)),
     Case("accel NaN", _s("accel_up_mps2", "nan"), A.SENSOR_REJECTED, 10.0, (ABORT,), False,
          "thrust off in ABORT: the airship descends and ΔP falls (no blower)"),
-    Case("P_atm drift", _s("p_atm_pa", "drift", magnitude=-20.0), A.ALT_MISMATCH | A.DP_SENSOR_FAULT, 120.0,
-         (HOLD,), False, "the ECS holds ΔP against a wrong P_atm; DP_SENSOR_FAULT reports it"),
-    Case("valve stuck closed", _s("valve", "stuck_closed"), A.VALVE_INEFFECTIVE | A.DP_OUT_OF_BAND, 60.0,
-         (HOLD, ABORT), False, "ΔP rises with the valve shut until the climb stops; DP_OUT_OF_BAND reports it"),
-    Case("valve stuck open", _s("valve", "stuck_open"), A.VALVE_INEFFECTIVE | A.DP_OUT_OF_BAND, 60.0,
-         (HOLD, ABORT), False, "air leaves through the open valve: ΔP falls below the band (DP_OUT_OF_BAND)"),
-    Case("valve stuck 50 %", _s("valve", "stuck_partial", magnitude=0.5), A.VALVE_INEFFECTIVE
-         | A.DP_OUT_OF_BAND, 60.0, (HOLD, ABORT), False, "a half-open valve vents ΔP below the band"),
+    Case("P_atm drift", _s("p_atm_pa", "drift", magnitude=-20.0), A.ALT_MISMATCH | A.DP_SENSOR_FAULT, 10.0,
+         (HOLD,), False, "read as a ΔP sensor fault: the gas-state ΔP inherits the P_atm error"),
+    Case("valve stuck closed", _s("valve", "stuck_closed"), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
+         "valve failsafe: abort; the descent lowers ΔP, which cannot be refilled"),
+    Case("valve stuck open", _s("valve", "stuck_open"), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
+         "air leaves through the open valve: ΔP falls below the band (DP_OUT_OF_BAND)"),
+    Case("valve stuck 50 %", _s("valve", "stuck_partial", magnitude=0.5), A.VALVE_INEFFECTIVE, 10.0, (ABORT,),
+         False, "a half-open valve vents ΔP below the band"),
     Case("thrust lost", _s("thrust", "lost"), A.THRUST_INEFFECTIVE | A.CLIMB_RUNAWAY, 20.0, (ABORT,), False,
          "no thrust: the heavier-than-air airship descends and ΔP falls"),
     Case("thrust capped 100 N", _s("thrust", "capped", magnitude=100.0), A.THRUST_INEFFECTIVE
          | A.CLIMB_RUNAWAY, 20.0, (ABORT,), False, "thrust below the weight excess: the airship descends"),
-    Case("helium leak", _s("helium", "leak", magnitude=0.002), A.DP_SENSOR_FAULT | A.VALVE_INEFFECTIVE, 30.0,
-         (HOLD, ABORT), False, "helium lost: P_in falls, ΔP leaves the band low"),
-    Case("ballonet air leak", _s("ballonet", "leak", magnitude=0.05), A.VALVE_INEFFECTIVE | A.DP_OUT_OF_BAND,
-         60.0, (HOLD, ABORT), False, "air lost through the hull: ΔP falls"),
+    Case("helium leak", _s("helium", "leak", magnitude=0.002), A.DP_SENSOR_FAULT, 10.0, (HOLD,), False,
+         "helium lost: P_in falls, ΔP leaves the band low (read as a ΔP sensor fault)"),
+    Case("ballonet air leak", _s("ballonet", "leak", magnitude=0.05), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
+         "air lost through the hull (read as the valve leaking): ΔP falls"),
     Case("HIL loss 5 s", _s("hil", "loss", magnitude=1.0, duration_s=5.0), A.SENSOR_TIMEOUT | A.TIME_JUMP, 8.0,
          (ABORT,), False, "no frames: the abort descent lowers ΔP"),
     Case("HIL loss 20 %", _s("hil", "loss", magnitude=0.2, duration_s=60.0), 0, 0.0, (ASCENT,)),
     Case("HIL delay 1 s", _s("hil", "delay", magnitude=1.0, duration_s=60.0), 0, 0.0, (ASCENT,)),
     Case("HIL time -600 s", _s("hil", "time_offset", magnitude=-600.0), A.TIME_JUMP | A.SENSOR_REJECTED, 1.0,
-         (ABORT,), False, "the rejected time counts as sensor loss: abort lowers ΔP"),
-    Case("HIL seq +1000", _s("hil", "seq_jump", magnitude=1000.0), A.TIME_JUMP | A.SENSOR_REJECTED, 1.0),
+         (ASCENT,)),
+    Case("HIL seq +1000", _s("hil", "seq_jump", magnitude=1000.0), A.TIME_JUMP | A.SENSOR_REJECTED, 1.0,
+         (ASCENT,)),
 )
 
 

@@ -22,10 +22,13 @@ the plant's thermal model):
 * VALVE_INEFFECTIVE: P_in changes by what the valve's commanded exhaust and the
   measured gas temperatures predict, from P_in V = m_air R_air T_air + m_He R_He T_He:
   dP_in = (R_air T_air dm_air + m_air R_air dT_air + m_He R_He dT_He) / V with
-  dm_air = -u dt (the ECS's commanded flow). The residual, summed over PLS_VLV_S
-  (leaky), beyond ±PLS_VLV_RES_PA raises it: ΔP rising although the valve was
+  dm_air the ECS's commanded flow × dt. The measured minus the predicted change of P_in
+  over the last PLS_VLV_S beyond ±PLS_VLV_RES_PA raises it: ΔP rising although the valve was
   commanded open (stuck closed) or falling faster than commanded (stuck open, air leak).
-  Not judged while the ΔP sensor itself is in doubt.
+  Not judged while the ΔP sensor itself is in doubt (DP_SENSOR_FAULT, or its gas-state
+  residual above a quarter of PLS_DP_RES_PA: a valve fault leaves the ΔP sensor and the
+  gas state consistent, a sensor fault does not), nor below PLS_VLV_MIN_M3 of ballonet
+  air (there the ballonet-empty alarm speaks).
 * THRUST_INEFFECTIVE: in flight the B - D estimate (M a - T_commanded) changes only
   slowly (venting ~0.5 N/s); when it departs from its own PLS_THR_S low-pass by more
   than PLS_THR_RES_N, the commanded thrust did not act (lost or capped).
@@ -35,6 +38,7 @@ Each alarm clears after its condition has been absent for ALM_DELAY_S.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from firmware_sim import phases
 from firmware_sim.records import SensorChannel
@@ -102,7 +106,9 @@ class PlausibilityMonitor:
                                                   VALVE_INEFFECTIVE, THRUST_INEFFECTIVE)}
         self._last_t_us: int | None = None
         self._last_seq: int | None = None
-        self._prev: tuple | None = None  # (p_in, t_air, t_he)
+        self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
+        self._win: deque = deque()  # (t_us, p_in, cumulative predicted change) over PLS_VLV_S
+        self._res_env = 0.0  # decaying peak of |ΔP residual| (the ΔP sensor agrees with the gas state)
         self._bd_slow: float | None = None  # B - D estimate low-passed with PLS_THR_S
         self._bd_t = 0.0
         self._reload()
@@ -114,7 +120,7 @@ class PlausibilityMonitor:
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
         self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
         self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
-        self.m_he, self.volume = g("M_HE_KG"), g("HULL_VOL_M3")
+        self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
 
     def reset(self) -> None:
         """A new flight (plant reset)."""
@@ -123,6 +129,8 @@ class PlausibilityMonitor:
             deb.on, deb.since, deb.off_since = False, None, None
         self._last_t_us = self._last_seq = self._prev = None
         self._bd_slow = None
+        self._win.clear()
+        self._res_env = 0.0
         self.frame_us = None
         self.valve_residual_pa = 0.0
 
@@ -166,7 +174,11 @@ class PlausibilityMonitor:
         deb = d[TIME_JUMP]
         if (jump or deb.on) and deb.update(jump, t, 0.0, delay):
             flags |= TIME_JUMP
-        bad = self._valve_check(smp, v, flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected)
+        # A valve fault leaves the gas state consistent with the ΔP sensor; a sensor fault does not.
+        env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.99 + 0.01 * abs(res)
+        self._res_env = env if env == env else math.inf
+        doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected or not env <= 0.25 * self.dp_res
+        bad = self._valve_check(smp, v, doubt)
         deb = d[VALVE_INEFFECTIVE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= VALVE_INEFFECTIVE
@@ -196,24 +208,39 @@ class PlausibilityMonitor:
         return abs(dt_us - dseq * fu) > max(fu // 2, 1000) and (dseq > 1 or dt_us > self.tjump_s * 1e6)
 
     def _valve_check(self, smp, v, dp_doubt) -> bool:
+        """Windowed: (P_in now - P_in a window ago) - (predicted change over the window); sensor noise
+        enters only through the two end points, so it does not accumulate."""
         t_us = smp.time_us
         p_in, t_air, t_he = smp.p_atm_pa + smp.dp_pa, smp.t_air_k, smp.t_he_k
         prev = self._prev
-        self._prev = (p_in, t_air, t_he, t_us)
-        if prev is None or dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0):
+        win = self._win
+        if dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0) or smp.ballonet_volume_m3 < self.vlv_min_m3:
+            self._prev = None  # start afresh once the data are trusted again
+            win.clear()
             self.valve_residual_pa = 0.0
+            return False
+        self._prev = (p_in, t_air, t_he, t_us)
+        if prev is None:
+            win.clear()
+            win.append((t_us, p_in, 0.0))
             return False
         dt = (t_us - prev[3]) * 1e-6
         if not 0.0 < dt <= 1.0:
-            return abs(self.valve_residual_pa) > self.vlv_res
-        m_air = v.est.m_air_kg
-        dm_air = -v.ecs.u * dt  # the exhaust the ECS commanded over this frame
-        pred = (R_AIR * t_air * dm_air + m_air * R_AIR * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) \
-            / self.volume
-        keep = 1.0 - dt / self.vlv_s if self.vlv_s > dt else 0.0
-        r = self.valve_residual_pa * keep + ((p_in - prev[0]) - pred)
+            win.clear()
+            win.append((t_us, p_in, 0.0))
+            return False
+        dm_air = v.ecs.mdot * dt  # the flow the ECS commanded over this frame (<= 0: out)
+        pred = (R_AIR * t_air * dm_air + v.est.m_air_kg * R_AIR * (t_air - prev[1])
+                + self.m_he * R_HE * (t_he - prev[2])) / self.volume
+        cum = win[-1][2] + pred
+        win.append((t_us, p_in, cum))
+        horizon = t_us - self.vlv_s * 1e6
+        while len(win) > 2 and win[1][0] <= horizon:
+            win.popleft()
+        t0, p0, c0 = win[0]
+        r = (p_in - p0) - (cum - c0)
         self.valve_residual_pa = r if math.isfinite(r) else 0.0
-        return abs(self.valve_residual_pa) > self.vlv_res
+        return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > self.vlv_res
 
     def _thrust_check(self, smp, v, t: float) -> bool:
         if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= ON_GROUND_M or not v.est.initialised \

@@ -25,14 +25,10 @@ PHASE_NAMES = MappingProxyType({
 })
 PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
 
+#: Every AIRSHIP_ALARM bit of the dialect, named as in the XML (new bits need no edit here).
 ALARM_NAMES = MappingProxyType({
-    mavlink.AIRSHIP_ALARM_BALLONET_EMPTY: "BALLONET_EMPTY",
-    mavlink.AIRSHIP_ALARM_DP_OUT_OF_BAND: "DP_OUT_OF_BAND",
-    mavlink.AIRSHIP_ALARM_THRUST_SATURATED: "THRUST_SATURATED",
-    mavlink.AIRSHIP_ALARM_VALVE_SATURATED: "VALVE_SATURATED",
-    mavlink.AIRSHIP_ALARM_CLIMB_RUNAWAY: "CLIMB_RUNAWAY",
-    mavlink.AIRSHIP_ALARM_SENSOR_TIMEOUT: "SENSOR_TIMEOUT",
-})
+    value: e.name[len("AIRSHIP_ALARM_"):] for value, e in sorted(mavlink.enums["AIRSHIP_ALARM"].items())
+    if not e.name.endswith("_ENUM_END")})
 
 
 def alarm_text(mask: int) -> str:

@@ -49,12 +49,37 @@ _SYS_SENSORS = (
 _FLYING = (M.AIRSHIP_PHASE_ASCENT, M.AIRSHIP_PHASE_DECELERATION, M.AIRSHIP_PHASE_HOLD)
 
 
-def system_status(phase: int) -> int:
+#: SYS_STATUS health bits each alarm clears (the failsafes' sensor report).
+_ALARM_UNHEALTHY = (
+    (M.AIRSHIP_ALARM_SENSOR_TIMEOUT, _SYS_SENSORS),
+    (M.AIRSHIP_ALARM_DP_SENSOR_FAULT, M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE),
+    (M.AIRSHIP_ALARM_ALT_MISMATCH, M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
+    (M.AIRSHIP_ALARM_TIME_JUMP, _SYS_SENSORS),
+    (M.AIRSHIP_ALARM_THRUST_INEFFECTIVE, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+)
+
+
+def system_status(phase: int, alarms: int = 0) -> int:
+    """MAV_STATE: EMERGENCY in ABORT, CRITICAL while a failsafe is active, else ACTIVE in flight."""
     if phase == M.AIRSHIP_PHASE_ABORT:
         return M.MAV_STATE_EMERGENCY
+    if alarms & M.AIRSHIP_ALARM_FAILSAFE:
+        return M.MAV_STATE_CRITICAL
     if phase in _FLYING:
         return M.MAV_STATE_ACTIVE
     return M.MAV_STATE_STANDBY
+
+
+def sensor_health(tel) -> int:
+    """SYS_STATUS onboard_control_sensors_health: all present sensors, less those an alarm condemns."""
+    if not tel.sensors_healthy:
+        return 0
+    alarms = int(tel.alarms)
+    health = _SYS_SENSORS
+    for bit, sensors in _ALARM_UNHEALTHY:
+        if alarms & bit:
+            health &= ~sensors
+    return health
 
 
 def _f(x) -> float:
@@ -152,11 +177,11 @@ class Streams:
     def _heartbeat(self, tel):
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if tel.armed else 0)
         return self.gl.mav.heartbeat_encode(
-            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, int(tel.phase), system_status(tel.phase)
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, int(tel.phase), system_status(tel.phase, tel.alarms)
         )
 
     def _sys_status(self, tel):
-        health = _SYS_SENSORS if tel.sensors_healthy else 0
+        health = sensor_health(tel)
         load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
         return self.gl.mav.sys_status_encode(
             _SYS_SENSORS, _SYS_SENSORS, health, load, 0xFFFF, -1, -1, 0,
