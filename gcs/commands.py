@@ -142,7 +142,9 @@ def _fault(s, a):
         if texts and (a[0] != "list" or len(texts) > _listed(texts[0])):
             lines = texts
             break
-    return Outcome(bool(lines), "\n".join(t[len("plant: "):] for t in lines) or "no answer from the plant")
+    text = "\n".join(t[len("plant: "):] for t in lines)
+    refused = any(t[len("plant: "):].startswith(("rejected", "fault rejected", "no fault", "fault request")) for t in lines)
+    return Outcome(bool(lines) and not refused, text or "no answer from the plant")
 
 
 def _listed(first: str) -> int:
