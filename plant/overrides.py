@@ -24,8 +24,8 @@ def scenario_to_dict(s: Scenario) -> Dict[str, Any]:
     for section, schema in _SCHEMA.items():
         obj = getattr(s, section)
         raw[section] = {key: getattr(obj, key) for key in schema}
-    if not s.masses.helium_given:  # eq 9 decides m_He, as in the file
-        del raw["masses"]["helium_kg"]
+    if raw["masses"].get("helium_kg") is None or getattr(s.masses, "helium_given", True) is False:
+        raw["masses"].pop("helium_kg", None)  # eq 9 decides m_He, as in the file
     raw["sensors"] = {name: {key: getattr(spec, key) for key in _SENSOR_KEYS} for name, spec in s.sensors.items()}
     extra = getattr(s, "faults", None)  # list-of-tables sections the loader may accept
     if extra:

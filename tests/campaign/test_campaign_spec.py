@@ -124,3 +124,16 @@ def test_sobol_recovers_ishigami_indices():
     s1, st = [0.3139, 0.4424, 0.0], [0.5576, 0.4424, 0.2437]  # analytic values (a = 7, b = 0.1)
     assert np.allclose(res["S1"], s1, atol=0.06) and np.allclose(res["ST"], st, atol=0.06)
     assert all(c < 0.15 for c in res["S1_conf"] + res["ST_conf"])
+
+
+def test_drawn_fault_entry_reaches_the_flown_scenario():
+    from plant.overrides import with_overrides
+
+    leak = {"kind": "leak", "target": "helium", "magnitude": 1e-4, "at_s": 600.0}
+    spec = campaign_from_dict(base(samples=40, faults=[{"name": "he_leak", "probability": 0.5, "entry": leak}]))
+    draws = spec.draws()
+    assert 0 < sum(d.faults["he_leak"] for d in draws) < 40
+    for d in draws[:6]:
+        flown = with_overrides(spec.scenario, d.overrides)
+        assert [(f.target, f.kind, f.magnitude) for f in getattr(flown, "faults", ())] == \
+            ([("helium", "leak", 1e-4)] if d.faults["he_leak"] else [])

@@ -26,7 +26,7 @@ def test_defaults_equal_the_default_scenario():
     s = load_scenario(None)
     t = default_table()
     expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
-                "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.masses.helium_kg,
+                "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.helium_kg,
                 "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3}
     for name, value in expected.items():
         assert t.get(name) == pytest.approx(value, rel=1e-9), name
@@ -67,7 +67,7 @@ def test_scheduler_fixed_rate_and_overruns():
 
 def test_clocks():
     c = LockstepClock()
-    c.set(1_500_000)
+    c.now_us = 1_500_000
     assert c.now_us == 1_500_000 and c.now_s() == 1.5
     w = WallClock(speedup=1000.0)
     w.anchor(0)
