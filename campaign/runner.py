@@ -39,7 +39,7 @@ class RunStats:
 
 
 #: worker settings for flights: the statistical profiler samples the task thread's stack every 10 ms,
-#: which slows a pure-Python flight far more than numeric code (bench/campaign_bench.py measures it)
+#: work a flight does not need (bench/campaign_bench.py measures what it costs)
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
