@@ -33,11 +33,16 @@ US76_TOP_GEOMETRIC_M = 86_000.0
 
 
 def _build_us76_bases() -> tuple:
-    """Chain base temperature and pressure layer by layer (hydrostatic, eq 1.6/1.7 of US76)."""
+    """Chain base temperature and pressure layer by layer (hydrostatic, eq 1.6/1.7 of US76).
+
+    Each layer: (base h', lapse, T_b, P_b, g0 / (R lapse) or 0, R T_b), the last two
+    precomputed for :func:`isa1976` (the same floating-point values as computing them per call).
+    """
     bases = []
     t_b, p_b = T0_K, P0_PA
     for i, (h_b, lapse) in enumerate(_US76_LAYERS):
-        bases.append((h_b, lapse, t_b, p_b))
+        expo = G0_MPS2 / (R_AIR_US76_JKGK * lapse) if lapse != 0.0 else 0.0
+        bases.append((h_b, lapse, t_b, p_b, expo, R_AIR_US76_JKGK * t_b))
         if i + 1 == len(_US76_LAYERS):
             break
         dh = _US76_LAYERS[i + 1][0] - h_b
@@ -51,11 +56,8 @@ def _build_us76_bases() -> tuple:
 
 
 _US76_BASES = _build_us76_bases()
-
-
-def geopotential_m(altitude_m: float) -> float:
-    """Geometric -> geopotential height (US76 eq 18)."""
-    return EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)
+_US76_UPPER = _US76_BASES[1:]
+_US76_TROPOPAUSE_M = _US76_BASES[1][0]
 
 
 def isa1976(altitude_m: float) -> Tuple[float, float, float]:
@@ -63,20 +65,21 @@ def isa1976(altitude_m: float) -> Tuple[float, float, float]:
 
     Valid from -2 km to 86 km; below, the first layer is extrapolated, above, T is held.
     """
-    h = EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)
+    h = EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)  # geopotential, US76 eq 18
     layer = _US76_BASES[0]
-    for base in _US76_BASES:
-        if h >= base[0]:
-            layer = base
-        else:
-            break
-    h_b, lapse, t_b, p_b = layer
+    if h >= _US76_TROPOPAUSE_M:
+        for base in _US76_UPPER:
+            if h >= base[0]:
+                layer = base
+            else:
+                break
+    h_b, lapse, t_b, p_b, expo, rt_b = layer
     if lapse == 0.0:
         t = t_b
-        p = p_b * math.exp(-G0_MPS2 * (h - h_b) / (R_AIR_US76_JKGK * t_b))
+        p = p_b * math.exp(-G0_MPS2 * (h - h_b) / rt_b)
     else:
         t = t_b + lapse * (h - h_b)
-        p = p_b * (t_b / t) ** (G0_MPS2 / (R_AIR_US76_JKGK * lapse))
+        p = p_b * (t_b / t) ** expo
     return p, t, p / (R_AIR_US76_JKGK * t)
 
 

@@ -12,10 +12,11 @@ Signals are NamedTuples (named fields, tuple speed):
   disturbance sets them;
 * :class:`FastOutput` y: what the sensors and the true state read.
 
-:func:`derivative` is the hot path (two calls per Heun step); :func:`outputs`
-runs once per frame. Both compose the named physics functions of plant.gas,
-plant.valve, plant.dynamics and plant.atmosphere; ``tests/plant/test_model.py``
-pins the composition to those functions over random states.
+:func:`derivative` (its hot-path form :func:`rates`, two calls per Heun step)
+and :func:`outputs` (once per frame). :func:`outputs` composes the named
+physics functions of plant.gas, plant.valve, plant.dynamics and
+plant.atmosphere; :func:`rates` writes the one-line laws out for speed, and
+``tests/plant/test_model.py`` pins both to those functions over random states.
 
 P_in follows from the ideal-gas law (eq 31 integrated, plant.gas).
 
@@ -31,6 +32,7 @@ of the equations, not the plant's "ballonet empty" test (plant.gas.ballonet_empt
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, NamedTuple, Tuple
 
@@ -86,7 +88,6 @@ class FastOutput(NamedTuple):
 @dataclass(frozen=True)
 class FastParams:
     atmosphere: Callable[[float], Tuple[float, float, float]]  # Environment.atmosphere: h -> (P, T, rho)
-    gas_rates: Callable  # plant.gas.gas_rates, or gas_rates_as_printed for the "as_printed" variant
     volume_m3: float
     ref_area_m2: float  # eq 21: S = V^(2/3)
     length_m: float  # Reynolds length of eq 22 (hull length a1 + a2)
@@ -101,23 +102,42 @@ class FastParams:
     m_air_floor_kg: float
     m_he_floor_kg: float
     ground_m: float = 0.0  # launch-site altitude: the ground carries the hull (moored before takeoff)
+    as_printed: bool = False  # model variant "as_printed": the paper's printed eq 29 and 31
 
 
 _state = tuple.__new__  # NamedTuple construction without the keyword-parsing __new__ (4x cheaper)
 
 
 def derivative(t: float, x: FastState, u: FastInput, p: FastParams) -> FastState:
-    """dx/dt at (t, x, u): eq 20-23 (dynamics), 29-33 (gas, valve) with the held eq 30 heat inputs."""
+    """dx/dt at (t, x, u) as a named record (see :func:`rates`)."""
+    return _state(FastState, rates(t, x, u, p))
+
+
+def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
+    """dx/dt at (t, x, u) in FastState field order: the hot path (two calls per Heun step).
+
+    Eq 20-23 (dynamics), 29-33 (gas, valve) with the held eq 30 heat inputs. A
+    plain tuple because the integrator only indexes it; ``x`` may be a plain tuple
+    in FastState order too. The laws are written out here (a call costs as much
+    as a one-line law); tests/plant/test_model.py pins them to the named functions
+    of plant.gas, plant.valve and plant.dynamics that :func:`outputs` calls.
+    """
     h, v, m_air, t_air, t_he, m_he = x
     valve, thrust, ua_air, uat_air, ua_he, uat_he, ua_dia, he_leak, air_leak = u
     p_atm, t_atm, rho = p.atmosphere(h)
-    r_air, r_he, vol = p.r_air, p.r_he, p.volume_m3
+    r_air, r_he, cp_air, cp_he, vol = p.r_air, p.r_he, p.cp_air, p.cp_he, p.volume_m3
     p_in = (m_air * r_air * t_air + m_he * r_he * t_he) / vol  # eq 31 integrated (gas.internal_pressure_pa)
-    v_air = m_air * r_air * t_air / p_in
+    v_air = m_air * r_air * t_air / p_in  # gas.air_volume_m3
+    v_he = vol - v_air
+    dp = p_in - p_atm  # eq 4
     wet = m_air / p.m_air_floor_kg
     if wet > 1.0:
         wet = 1.0
-    mdot = valve_mass_flow_kgps(valve, p_in, p_in - p_atm, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
+    # Valve, ERRATA eq 33 (outflow only): valve.valve_mass_flow_kgps.
+    if dp > 0.0 and valve > 0.0:
+        mdot = -p.valve_cd * p.valve_area_m2 * valve * math.sqrt(2.0 * p_in * dp / (r_air * t_air)) * wet
+    else:
+        mdot = 0.0
     mdot_air = mdot - air_leak * wet
     if he_leak > 0.0 and m_he < p.m_he_floor_kg:
         he_leak *= m_he / p.m_he_floor_kg  # the leak dies out with the gas, so m_He stays positive
@@ -125,28 +145,45 @@ def derivative(t: float, x: FastState, u: FastInput, p: FastParams) -> FastState
     q_dia = ua_dia * (t_he - t_air)
     q_air = (uat_air - ua_air * t_air + q_dia) * wet
     q_he = uat_he - ua_he * t_he - q_dia * wet
-    ta_dot, th_dot, _ = p.gas_rates(q_air, q_he, mdot_air, t_air, m_air, m_he, v_air, vol - v_air, vol, r_air,
-                                    r_he, p.cp_air, p.cp_he, t_he, -he_leak)
+    # Gas, corrected eq 29-32 (gas.gas_rates); the printed forms are gas.gas_rates_as_printed.
+    flow = mdot_air
+    if p.as_printed:
+        q_air = q_air - cp_air * t_air * mdot_air  # printed eq 29: the extra -c_p T mdot
+        flow = -mdot_air  # printed eq 31: the sign of the flow term
+    d = cp_he * r_air * v_air + cp_air * r_he * v_he - cp_he * cp_air * vol
+    p_dot = -(cp_he * r_air * q_air + cp_air * r_he * q_he
+              + cp_he * cp_air * r_air * t_air * flow - cp_he * cp_air * r_he * t_he * he_leak) / d
+    ta_dot = (q_air + v_air * p_dot) / (cp_air * m_air)
+    th_dot = (q_he + v_he * p_dot) / (cp_he * m_he)
+    # Dynamics, eq 20-23 (dynamics.net_buoyancy_n, drag_n, vertical_acceleration_mps2).
     mass = m_air + m_he + p.m_s_kg  # eq 1
-    accel = _acceleration(h, v, net_buoyancy_n(rho, vol, mass, p.g_mps2), _drag(v, rho, t_atm, p), thrust, mass, p)
-    return _state(FastState, (v, accel, mdot_air, ta_dot, th_dot, -he_leak))
+    buoy = (rho * vol - mass) * p.g_mps2  # eq 20
+    av = v if v >= 0.0 else -v
+    drag = 0.5 * rho * v * av * p.ref_area_m2 * drag_coefficient(rho * av * p.length_m / sutherland_viscosity_pas(t_atm))
+    accel = (buoy - drag + thrust) / mass  # eq 23
+    if h <= p.ground_m and v <= 0.0 and accel < 0.0:
+        accel = 0.0  # ground reaction (see _acceleration)
+    return (v, accel, mdot_air, ta_dot, th_dot, -he_leak)
 
 
 def outputs(t: float, x: FastState, u: FastInput, p: FastParams) -> FastOutput:
     """y at (t, x, u): atmosphere, pressures, volumes, valve flow and the vertical forces."""
     h, v, m_air, t_air, t_he, m_he = x
+    valve, thrust, _, _, _, _, _, _, air_leak = u
     p_atm, t_atm, rho = p.atmosphere(h)
     r_air, vol = p.r_air, p.volume_m3
     p_in = (m_air * r_air * t_air + m_he * p.r_he * t_he) / vol  # eq 31 integrated
     v_air = m_air * r_air * t_air / p_in
     dp = p_in - p_atm  # eq 4
-    wet = min(1.0, m_air / p.m_air_floor_kg)
-    mdot = valve_mass_flow_kgps(u.valve_opening, p_in, dp, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
+    wet = m_air / p.m_air_floor_kg
+    if wet > 1.0:
+        wet = 1.0
+    mdot = valve_mass_flow_kgps(valve, p_in, dp, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
     mass = m_air + m_he + p.m_s_kg  # eq 1
     buoy = net_buoyancy_n(rho, vol, mass, p.g_mps2)  # eq 20
     drag = _drag(v, rho, t_atm, p)
-    accel = _acceleration(h, v, buoy, drag, u.thrust_n, mass, p)
-    return _state(FastOutput, (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - u.air_leak_kgps * wet,
+    accel = _acceleration(h, v, buoy, drag, thrust, mass, p)
+    return _state(FastOutput, (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - air_leak * wet,
                                buoy, drag, accel))
 
 

@@ -2,7 +2,7 @@
 
 Rates:
 * every step (typ. 0.1 s): the fast state h, v, m_air, T_air, T_He, m_He by Heun
-  RK2 (plant.model.derivative on named records), with the film-to-gas
+  RK2 (plant.model.rates, the hot form of plant.model.derivative), with the film-to-gas
   conductances held;
 * every ``membrane.thermal_step_s``: the film panels (plant.membrane), then the
   conductances for the next interval;
@@ -22,8 +22,8 @@ import numpy as np
 
 from plant import gas, membrane as mem, sensors as sens
 from plant.environment import Environment, environment_for_scenario
-from plant.integrate import heun_step
-from plant.model import FastInput, FastOutput, FastParams, FastState, derivative, outputs
+from plant.integrate import heun_stepper
+from plant.model import FastInput, FastOutput, FastParams, FastState, outputs, rates
 from plant.scenario import Scenario
 from plant.state import ActuatorInput, PlantDisturbance, SensorFrame, TrueState
 from plant import sun as sunmod
@@ -33,6 +33,7 @@ log = logging.getLogger(__name__)
 
 MAX_FAST_STEP_S = 0.25  # larger requested steps are split
 _input = tuple.__new__  # FastInput from a plain tuple (see plant.model)
+_heun = heun_stepper(len(FastState._fields))
 
 
 class Plant:
@@ -51,13 +52,13 @@ class Plant:
         g = sc.gas
         self._p = FastParams(
             atmosphere=env.atmosphere,
-            gas_rates=gas.gas_rates_as_printed if sc.model.variant == "as_printed" else gas.gas_rates,
             volume_m3=sc.volume_m3, ref_area_m2=sc.volume_m3 ** (2.0 / 3.0),
             length_m=sc.hull.length_m, m_s_kg=sc.masses.structure_kg,
             r_air=g.r_air_jkgk, r_he=g.r_he_jkgk, cp_air=g.cp_air_jkgk, cp_he=g.cp_he_jkgk,
             valve_area_m2=sc.valve.area_m2, valve_cd=sc.valve.flow_coefficient,
             g_mps2=sc.dynamics.gravity_mps2, m_air_floor_kg=1e-3 * sc.air_initial_kg,
-            m_he_floor_kg=1e-3 * sc.helium_kg, ground_m=sc.site.altitude_m)
+            m_he_floor_kg=1e-3 * sc.helium_kg, ground_m=sc.site.altitude_m,
+            as_printed=sc.model.variant == "as_printed")
         t_atm0 = sc.initial_t_atm_k
         t_gas = t_atm0 + sc.initial.gas_superheat_k
         self._t = 0.0
@@ -67,6 +68,7 @@ class Plant:
         self._map_binning: dict = {}
         self._ideal_sensors = sens.all_ideal(sc.sensors)
         self._valve = 0.0
+        self._thrust_min_n, self._thrust_max_n = sc.thrust.min_n, sc.thrust.max_n
         self._thrust = min(max(0.0, sc.thrust.min_n), sc.thrust.max_n)
         self._disturbance = PlantDisturbance()
         self._sun_el = 0.0
@@ -111,10 +113,10 @@ class Plant:
         """Advance the true state by dt_s with the actuators held (zero-order hold)."""
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
-        sc = self.scenario
         f = actuators.valve_opening
-        valve = 0.0 if f != f else min(1.0, max(0.0, f))  # NaN -> closed
-        thrust = min(sc.thrust.max_n, max(sc.thrust.min_n, actuators.thrust_n))
+        valve = f if 0.0 < f <= 1.0 else (1.0 if f > 1.0 else 0.0)  # clipped to [0, 1]; NaN -> closed
+        f, lo, hi = actuators.thrust_n, self._thrust_min_n, self._thrust_max_n
+        thrust = f if lo < f <= hi else (hi if f > hi else lo)  # clipped to the scenario's range; NaN -> min
         if valve != self._valve or thrust != self._thrust:
             self._valve, self._thrust = valve, thrust
             self._u = _input(FastInput, (valve, thrust) + self._u_held)
@@ -126,11 +128,10 @@ class Plant:
             self._fast_step(dt_s / n_sub)
 
     def sensors(self) -> SensorFrame:
-        y = self._outputs()
-        x = self._x
+        p_atm, t_atm, _, _, dp, v_air, _, _, _, _, _, accel = self._outputs()  # FastOutput, unpacked (cheaper)
+        h, v, _, t_air, t_he, _ = self._x
         fmin, fmean, fmax = self._film_stats
-        values = (y.p_atm_pa, y.dp_pa, x.t_air_k, x.t_he_k, y.t_atm_k, x.altitude_m, x.climb_mps, y.accel_mps2,
-                  y.v_air_m3, fmin, fmean, fmax)
+        values = (p_atm, dp, t_air, t_he, t_atm, h, v, accel, v_air, fmin, fmean, fmax)
         if self._ideal_sensors:
             return sens.frame((self._t,) + values)
         return sens.measure_values(self._t, values, self.scenario.sensors, self._rng)
@@ -181,16 +182,16 @@ class Plant:
 
     def _fast_step(self, dt: float) -> None:
         x = self._x
-        x1 = self._x = heun_step(derivative, self._t, x, self._u, self._p, dt)
-        ground = self._p.ground_m
-        if x1[0] < ground:  # touched down: the field stops the hull
-            x1 = self._x = x1._replace(altitude_m=ground, climb_mps=0.0)
+        t = self._t
+        x1 = self._x = _heun(rates, t, x, self._u, self._p, dt)
+        if x1[0] < self._p.ground_m:  # touched down: the field stops the hull
+            x1 = self._x = x1._replace(altitude_m=self._p.ground_m, climb_mps=0.0)
         # Trapezoidal time-average of the gas temperatures for the film's inside terms.
         h = 0.5 * dt
         self._acc_dt += dt
         self._acc_ta += h * (x[3] + x1[3])
         self._acc_th += h * (x[4] + x1[4])
-        t = self._t = self._t + dt
+        t = self._t = t + dt
         self._n_fast += 1
         if t >= self._next_sun_t - 1e-9:
             self._update_sun()
