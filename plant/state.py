@@ -18,6 +18,8 @@ class PlantDisturbance:
     """Gas losses through the hull, held by the plant until replaced (``Plant.set_disturbance``).
 
     Both are mass flows out of the hull (kg/s, >= 0, finite); the default is none.
+    Each fades out as its gas runs out (plant.model), but the model keeps the hull
+    volume fixed: losing most of the helium takes it outside its validity.
     """
 
     he_leak_kgps: float = 0.0  # helium lost from the cell: m_He falls, the lift with it
