@@ -1,4 +1,4 @@
-"""Plant-side HIL adapter: the plant behind the MAVLink boundary (issue #3 section 2).
+"""Plant-side HIL adapter: the plant behind the MAVLink boundary.
 
 :class:`HilBridge` turns each plant frame into messages and steps the plant only
 when the flight computer has answered that frame (PX4-style lockstep). The
