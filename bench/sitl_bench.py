@@ -1,11 +1,11 @@
-"""SITL speed bench (issue #3 section 7): the full default ascent, control 10 Hz, 24x48 grid.
+"""SITL speed bench: the full default ascent, control 10 Hz, 24x48 grid.
 
 Two setups, each to the end of the mission (HOLD settled at 20 km):
   1. in-process lockstep (target < 20 s wall, real-time factor >= 1,400);
   2. two processes over UDP in lockstep (``airship-plant hil udpin:...`` + the firmware; target < 60 s, RTF >= 480).
 Then the split of the step cost between plant, controllers and transport, from a
 shorter instrumented in-process run (timers around Plant.step/sensors/film map and
-Vehicle.control_tick; the rest of the frame is transport + glue: message objects,
+Vehicle.step; the rest of the frame is transport + glue: message objects,
 link hand-over, HIL parsing, scheduler, summary). For UDP the plant's share is
 taken from the in-process figure (same code) and the rest of the frame is transport.
 
@@ -55,7 +55,7 @@ def run_inproc(max_sim_s: float, until_done: bool, instrument: bool):
         timers = {"plant": Timer(), "controllers": Timer()}
         for name in ("step", "sensors", "film_temperature_map"):
             setattr(plant, name, timers["plant"].wrap(getattr(plant, name)))
-        sitl.vehicle.control_tick = timers["controllers"].wrap(sitl.vehicle.control_tick)
+        sitl.vehicle.step = timers["controllers"].wrap(sitl.vehicle.step)
     t0 = time.perf_counter()
     r = sitl.run()
     return r, time.perf_counter() - t0, timers
@@ -78,7 +78,7 @@ def run_udp(max_sim_s: float, until_done: bool):
             sitl = Sitl(SitlConfig(hil_url=f"udpout:127.0.0.1:{port}", until_done=until_done, max_sim_s=max_sim_s,
                                    control_rate_hz=10.0))
             ctl = Timer()
-            sitl.vehicle.control_tick = ctl.wrap(sitl.vehicle.control_tick)
+            sitl.vehicle.step = ctl.wrap(sitl.vehicle.step)
             t0 = time.perf_counter()
             r = sitl.run()
             wall = time.perf_counter() - t0

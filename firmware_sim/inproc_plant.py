@@ -7,8 +7,8 @@ external plant would (HIL_SENSOR, HIL_GPS, ENVELOPE_SENSORS, FILM_TEMPERATURE_MA
 in; HIL_ACTUATOR_CONTROLS out), passed as objects without serialising.
 
 :func:`vehicle_config` reads the vehicle constants a ground crew would load into
-the flight computer (thrust range, valve, masses, hull volume) from a scenario
-file. It reads configuration, never the plant's state.
+the flight computer (thrust range, valve, masses, hull volume, R_air) from a
+scenario file. It reads configuration, never the plant's state.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ def vehicle_config(path: Path | None) -> dict[str, float]:
         "M_HE_KG": s.masses.helium_kg,
         "M_S_KG": s.masses.structure_kg,
         "HULL_VOL_M3": s.volume_m3,
+        "R_AIR_JKGK": s.gas.r_air_jkgk,
     }
 
 

@@ -66,13 +66,15 @@ class ParamTable:
         self._owners[owner] = obj
         hooks = {}
         for d in self.defs:
-            for holder in self._write(d, owner):
+            for holder in self._write(d, owner, strict=True):
                 hooks[id(holder)] = holder
         for holder in hooks.values():
             _changed(holder)
 
-    def _write(self, d: ParamDef, only_owner: str | None = None) -> list:
-        """Write d's value into its bound attributes; returns the objects written."""
+    def _write(self, d: ParamDef, only_owner: str | None = None, strict: bool = False) -> list:
+        """Write d's value into its bound attributes; returns the objects written.
+
+        ``strict``: the attribute must exist already (a misspelt binding fails at bind time)."""
         written = []
         value = self._values[d.name]
         for b in d.bind:
@@ -86,6 +88,8 @@ class ParamTable:
             *chain, attr = rest.split(".")
             for part in chain:
                 obj = getattr(obj, part)
+            if strict and not hasattr(obj, attr):
+                raise AttributeError(f"{d.name} is bound to {path}, which does not exist")
             setattr(obj, attr, convert(value) if convert is not None else value)
             written.append(obj)
         return written

@@ -16,10 +16,14 @@ FILM_TEMPERATURE_MAP, MISSION_CURRENT; SYSTEM_TIME on request or by interval.
 
 from __future__ import annotations
 
+import logging
 import math
+import struct
 from typing import Callable
 
 from mavlink_dialect import mavlink
+
+log = logging.getLogger(__name__)
 
 M = mavlink
 HZ = 1_000_000
@@ -105,7 +109,13 @@ class Streams:
             self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, self.gl.telemetry())
 
     def _emit(self, msg_id: int, tel) -> bool:
-        msg = self._builders[msg_id](tel)
+        try:
+            msg = self._builders[msg_id](tel)
+        except (ArithmeticError, ValueError, TypeError, struct.error) as exc:  # e.g. int(round(nan))
+            # one bad value drops that one message, never the link or the process
+            self.gl.stats["tx_build_failed"] = self.gl.stats.get("tx_build_failed", 0) + 1
+            log.warning("message %d not built: %s", msg_id, exc)
+            return False
         if msg is None:
             return False
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:

@@ -1,9 +1,11 @@
-"""Issue #3 sections 3-4: the parameter table, its sync with the default scenario, the scheduler and clocks."""
+"""The parameter table and its bindings, its sync with the default scenario, the scheduler and clocks."""
+
+import math
 
 import pytest
 
 from firmware_sim.clock import LockstepClock, WallClock
-from firmware_sim.params import PARAM_DEFS, ParamDef, default_table
+from firmware_sim.params import PARAM_DEFS, ParamDef, ParamTable, default_table
 from firmware_sim.scheduler import Scheduler
 
 
@@ -23,11 +25,14 @@ def test_every_param_is_documented_and_valid():
 def test_defaults_equal_the_default_scenario():
     from plant import load_scenario
 
+    from firmware_sim.inproc_plant import vehicle_config
+
     s = load_scenario(None)
     t = default_table()
     expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
                 "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.masses.helium_kg,
-                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3}
+                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3, "R_AIR_JKGK": s.gas.r_air_jkgk}
+    assert vehicle_config(None) == expected
     for name, value in expected.items():
         assert t.get(name) == pytest.approx(value, rel=1e-9), name
 
@@ -76,3 +81,49 @@ def test_clocks():
     assert w.lag_us(20_000) >= 0
     with pytest.raises(ValueError):
         WallClock(0)
+
+
+def _bound_value(obj, path):
+    for part in path.split(".")[1:]:
+        obj = getattr(obj, part)
+    return obj
+
+
+def test_every_binding_reaches_its_attribute_now_and_on_change():
+    from firmware_sim.hil_link import HilLink
+    from firmware_sim.vehicle import Vehicle
+
+    t = default_table()
+    owners = {"vehicle": Vehicle(t), "hil": HilLink(None, lambda s: None, params=t)}
+    bound = [d for d in PARAM_DEFS if d.bind]
+    assert len(bound) >= 25
+    for d in bound:
+        new = d.max if t.get(d.name) != d.max else d.min
+        assert t.set(d.name, new)[0], d.name
+        for b in d.bind:
+            path, convert = (b, None) if isinstance(b, str) else b
+            want = convert(new) if convert else new
+            assert _bound_value(owners[path.split(".")[0]], path) == want, (d.name, path)
+        t.set(d.name, d.default)
+
+
+def test_a_misspelt_binding_fails_when_bound():
+    class Holder:
+        gain = 0.0
+
+    t = ParamTable([ParamDef("X_GAIN", "", 0, 1, 0.5, "x", bind=("thing.gian",))])
+    with pytest.raises(AttributeError, match="X_GAIN"):
+        t.bind("thing", Holder())
+
+
+def test_derived_values_follow_their_parameters():
+    from firmware_sim.vehicle import Vehicle
+
+    v = Vehicle()
+    c1 = v.ecs.c1
+    v.params.set("ECS_N", 20)
+    assert v.ecs.c1 != c1 and v.ecs.c1 == pytest.approx((0.2 / 20) / (0.2 / 20 + 0.1))
+    v.params.set("VALVE_DIAM_M", 0.2)
+    assert v.ecs.valve_area_m2 == pytest.approx(math.pi * 0.01)
+    v.params.set("CTRL_RATE_HZ", 20)
+    assert v.ecs.period_s == 0.05

@@ -71,3 +71,16 @@ def test_set_get_interval_and_one_shot(harness):
     assert h.wait_for("SCALED_PRESSURE", 1)
     h.command(M.MAV_CMD_REQUEST_MESSAGE, 4242)
     assert h.ack(M.MAV_CMD_REQUEST_MESSAGE).result == M.MAV_RESULT_DENIED
+
+
+def test_a_builder_that_fails_drops_only_its_message(harness):
+    import dataclasses
+
+    h = harness
+    real = h.vehicle.telemetry
+    h.vehicle.telemetry = lambda: dataclasses.replace(real(), thrust_n=float("nan"))  # int(round(nan)) in VFR_HUD
+    h.gcs.take()
+    h.step(2 * SIM_S, wall_per_tick_s=1e-5)
+    got = {m.get_type() for m in h.gcs.take()}
+    assert "VFR_HUD" not in got and {"HEARTBEAT", "ENVELOPE_STATUS", "GLOBAL_POSITION_INT"} <= got
+    assert h.link.stats["tx_build_failed"] >= 3
