@@ -137,13 +137,7 @@ class VehicleClient:
         self.param_count = m.param_count
 
     def send(self, msg) -> None:
-        mav = self.link.mav
-        before = mav.seq
-        self.link.send(msg)
-        if mav.seq == before:
-            # mavlink_dialect.transport packs with mav.seq but (unlike pymavlink's MAVLink.send) never
-            # advances it; advance it here so the vehicle can count our gaps. Harmless once it does.
-            mav.seq = (before + 1) % 256
+        self.link.send(msg)  # the transport's codec advances the sequence number, as pymavlink's send does
 
     def send_heartbeat(self) -> None:
         self.send(

@@ -1,9 +1,11 @@
 """Ascent profiles (altitude/climb-speed segments) from TOML, CSV or a name, and their mission form.
 
-Mission form per CONTRACTS.md: each segment is the pair
+The mission form and its validation rules are the dialect's (:mod:`mavlink_dialect.ascent`),
+the same the vehicle applies: each segment is the pair
 ``MAV_CMD_DO_CHANGE_SPEED(param1=2 climb, param2=v)`` then
-``MAV_CMD_NAV_WAYPOINT(frame GLOBAL_RELATIVE_ALT_INT, z=top altitude)``, seq from 0.
-The paper's profile (§4.1.2, eq 35-37 with v_r = 0.5 m/s) is 0.5 m/s to 7 km,
+``MAV_CMD_NAV_WAYPOINT(frame GLOBAL_RELATIVE_ALT_INT, z=top altitude)``, seq from 0. A
+mission that breaks a rule (e.g. a trailing speed item) raises ProfileError here as it is
+refused there. The paper's profile (§4.1.2, eq 35-37 with v_r = 0.5 m/s) is 0.5 m/s to 7 km,
 then 2 v_r = 1.0 m/s to 20 km; the vehicle shapes the transitions.
 """
 
@@ -17,19 +19,19 @@ from importlib import resources
 from pathlib import Path
 
 from gcs.mission import MissionItem
-from mavlink_dialect import mavlink
+from mavlink_dialect import ascent, mavlink
 
-SPEED_TYPE_CLIMB = 2
-
-
-class ProfileError(ValueError):
-    """Bad profile file; one line for the user."""
+SPEED_TYPE_CLIMB = ascent.SPEED_TYPE_CLIMB
 
 
-@dataclass(frozen=True)
-class Segment:
-    top_altitude_m: float
-    climb_mps: float
+class ProfileError(ascent.ProfileError):
+    """Bad profile file or mission; one line for the user."""
+
+    def __init__(self, text: str, result: int = mavlink.MAV_MISSION_ERROR):
+        super().__init__(result, text)
+
+
+Segment = ascent.Segment
 
 
 @dataclass(frozen=True)
@@ -42,15 +44,11 @@ class Profile:
         return self.segments[-1].top_altitude_m
 
     def validate(self) -> "Profile":
-        if not self.segments:
-            raise ProfileError(f"profile {self.name!r}: no segments")
-        prev = 0.0
-        for s in self.segments:
-            if not s.top_altitude_m > prev:
-                raise ProfileError(f"profile {self.name!r}: altitudes must increase ({s.top_altitude_m:g} after {prev:g})")
-            if not s.climb_mps > 0:
-                raise ProfileError(f"profile {self.name!r}: climb speed must be > 0 (got {s.climb_mps:g})")
-            prev = s.top_altitude_m
+        """The dialect's structural rules (the vehicle adds its parameter limits)."""
+        try:
+            ascent.check_segments(self.segments)
+        except ascent.ProfileError as exc:
+            raise ProfileError(f"profile {self.name!r}: {exc}", exc.result) from None
         return self
 
 
@@ -101,25 +99,16 @@ def parse_csv(text: str, name: str) -> Profile:
 
 
 def to_mission(profile: Profile) -> list[MissionItem]:
-    items = []
-    for s in profile.segments:
-        items.append(
-            MissionItem(mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_FRAME_MISSION, SPEED_TYPE_CLIMB, s.climb_mps, -1.0)
-        )
-        items.append(
-            MissionItem(mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, z=s.top_altitude_m)
-        )
-    return items
+    return [MissionItem(e.command, e.frame, e.param1, e.param2, e.param3, z=e.z) for e in ascent.encode(profile.segments)]
 
 
 def from_mission(items: list[MissionItem], name: str = "downloaded") -> Profile:
-    segs, speed = [], None
-    for it in items:
-        if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            speed = it.param2
-        elif it.command == mavlink.MAV_CMD_NAV_WAYPOINT and speed is not None:
-            segs.append(Segment(float(it.z), float(speed)))
-    return Profile(name, tuple(segs))
+    """Items -> Profile by the dialect's rules; raises ProfileError as the vehicle would refuse them."""
+    try:
+        segments, _ = ascent.decode(items)
+    except ascent.ProfileError as exc:
+        raise ProfileError(f"mission {name!r}: {exc}", exc.result) from None
+    return Profile(name, segments)
 
 
 def to_toml(profile: Profile) -> str:

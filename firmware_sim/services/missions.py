@@ -1,6 +1,6 @@
-"""Mission protocol: the ascent profile as a MAVLink mission (issue #4 section 5).
+"""Mission protocol: the ascent profile as a MAVLink mission.
 
-Items (CONTRACTS.md): MAV_CMD_DO_CHANGE_SPEED (param1 = 2 "climb", param2 = v m/s)
+Items (encoding and rules in :mod:`mavlink_dialect.ascent`, shared with the GCS): MAV_CMD_DO_CHANGE_SPEED (param1 = 2 "climb", param2 = v m/s)
 followed by MAV_CMD_NAV_WAYPOINT (frame GLOBAL_RELATIVE_ALT[_INT], z = segment top
 in m); each (speed, waypoint) pair is one AscentSegment. A waypoint without a
 speed item of its own keeps the previous speed. seq starts at 0 (no home item).
@@ -47,9 +47,10 @@ import dataclasses
 import logging
 import math
 
-from firmware_sim.mission import AscentProfile, AscentSegment
+from firmware_sim.mission import AscentProfile
 from firmware_sim.services.params import float32_decimal
-from mavlink_dialect import mavlink
+from mavlink_dialect import ascent, mavlink
+from mavlink_dialect.ascent import ProfileError
 
 M = mavlink
 log = logging.getLogger(__name__)
@@ -58,7 +59,6 @@ ITEM_TIMEOUT_S = 1.5
 MAX_RETRIES = 5
 MAX_ITEMS = 128
 FINAL_ACK_WINDOW_S = 5.0
-_WAYPOINT_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 _UPLOAD_TYPES = ("MISSION_ITEM_INT", "MISSION_ITEM")
 
 
@@ -86,56 +86,20 @@ class Item:
         return cls(m.frame, m.command, f[0], f[1], f[2], f[3], x, y, f[4])
 
 
-class MissionError(Exception):
-    def __init__(self, result: int, text: str):
-        super().__init__(text)
-        self.result = result
+#: Raised for a mission that breaks a rule; ``result`` is the MISSION_ACK type.
+MissionError = ProfileError
 
 
 def profile_from_items(items: list[Item], vmin: float, vmax: float, ceil_max: float):
-    """Items -> (AscentProfile, waypoint item seqs); raises MissionError."""
-    segments: list[AscentSegment] = []
-    wp_seqs: list[int] = []
-    speed = None
-    speed_unused = False
-    prev_alt = -math.inf
-    for seq, it in enumerate(items):
-        if it.command == M.MAV_CMD_DO_CHANGE_SPEED:
-            if it.param1 != 2:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM1, f"item {seq}: speed type {it.param1:g}, expected 2 (climb)")
-            if not (math.isfinite(it.param2) and vmin <= it.param2 <= vmax):
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM2, f"item {seq}: climb {it.param2:g} m/s outside {vmin:g}..{vmax:g}")
-            speed, speed_unused = float(it.param2), True
-        elif it.command == M.MAV_CMD_NAV_WAYPOINT:
-            if it.frame not in _WAYPOINT_FRAMES:
-                raise MissionError(M.MAV_MISSION_UNSUPPORTED_FRAME, f"item {seq}: frame {it.frame} unsupported")
-            alt = float(it.z)
-            if not math.isfinite(alt) or alt <= 0:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM7, f"item {seq}: altitude {alt:g} m invalid")
-            if alt > ceil_max:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM7, f"item {seq}: altitude {alt:g} m above {ceil_max:g} m")
-            if alt <= prev_alt:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM7, f"item {seq}: altitude {alt:g} m not above {prev_alt:g} m")
-            if speed is None:
-                raise MissionError(M.MAV_MISSION_INVALID_SEQUENCE, f"item {seq}: waypoint before any climb speed")
-            segments.append(AscentSegment(alt, speed))
-            wp_seqs.append(seq)
-            prev_alt, speed_unused = alt, False
-        else:
-            raise MissionError(M.MAV_MISSION_UNSUPPORTED, f"item {seq}: command {it.command} unsupported")
-    if speed_unused or not segments:
-        raise MissionError(M.MAV_MISSION_INVALID_SEQUENCE, "mission must end with a waypoint")
-    return AscentProfile(tuple(segments)), wp_seqs
+    """Items -> (AscentProfile, waypoint item seqs) by the dialect's rules; raises MissionError."""
+    segments, wp_seqs = ascent.decode(items, ascent.Limits(vmin, vmax, ceil_max))
+    return AscentProfile(segments), wp_seqs
 
 
 def items_from_profile(profile: AscentProfile) -> tuple[list[Item], list[int]]:
-    items, wp = [], []
-    for s in profile.segments:
-        items.append(Item(M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 2.0, float(s.climb_mps), -1.0, 0.0, 0, 0, 0.0))
-        wp.append(len(items))
-        items.append(Item(M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0, 0.0, 0, 0,
-                          float(s.top_altitude_m)))
-    return items, wp
+    items = [Item(e.frame, e.command, e.param1, e.param2, e.param3, 0.0, 0, 0, e.z)
+             for e in ascent.encode(profile.segments)]
+    return items, [i for i, it in enumerate(items) if it.command == M.MAV_CMD_NAV_WAYPOINT]
 
 
 @dataclasses.dataclass

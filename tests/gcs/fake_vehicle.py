@@ -15,16 +15,17 @@ import threading
 import time
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.contract import Phase
 from mavlink_dialect.transport import open_link
 
-IDLE, ARMED, ASCENT, DECEL, HOLD = 0, 1, 2, 3, 4
+IDLE, ARMED, ASCENT, DECEL, HOLD = (int(Phase[n]) for n in ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD"))
 
 PARAMS = {  # name: (value, type, min, max)
     "ASC_CEIL_M": (20000.0, mavlink.MAV_PARAM_TYPE_REAL32, 100.0, 25000.0),
     "ASC_VMAX_MPS": (2.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.1, 5.0),
     "DP_BAND_MIN": (300.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.0, 1000.0),
     "DP_BAND_MAX": (600.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.0, 1000.0),
-    "CTL_RATE_HZ": (10.0, mavlink.MAV_PARAM_TYPE_INT32, 1.0, 100.0),
+    "CTRL_RATE_HZ": (10.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.5, 100.0),
 }
 
 

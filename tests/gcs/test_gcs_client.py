@@ -60,7 +60,7 @@ def test_params_list_get_set(client, make_vehicle):
     make_vehicle()
     client.wait_heartbeat(5)
     ps = client.param_list(timeout_s=5)
-    assert set(ps) >= {"ASC_CEIL_M", "DP_BAND_MIN", "CTL_RATE_HZ"}
+    assert set(ps) >= {"ASC_CEIL_M", "DP_BAND_MIN", "CTRL_RATE_HZ"}
     assert client.param_get("DP_BAND_MAX").value == 600
     ok, pv = client.param_set("ASC_CEIL_M", 18000)
     assert ok and pv.value == 18000
