@@ -1,8 +1,8 @@
-"""airship-sitl onboard computer: ECS + FCS of the paper behind a HIL-ready MAVLink boundary (issue #3).
+"""airship-sitl onboard computer: ECS + FCS of the paper behind a HIL-ready MAVLink boundary.
 
 Modules: params (parameter table), clock (lockstep / wall clocks), scheduler,
 mission (profile + references eq 34-37), ecs (eq 38-45), estimator + fcs (eq 46-51),
 phases (state machine), alarms, vehicle (the Vehicle API of CONTRACTS.md),
 hil_link (the plant boundary), app + cli (the SITL run), inproc_plant (the only
-bridge to ``plant``), services (ground link, issue #4).
+bridge to ``plant``), services (ground link).
 """

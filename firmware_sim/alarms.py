@@ -19,7 +19,7 @@ thresholds are bound parameters (see :mod:`firmware_sim.params`).
 
 from __future__ import annotations
 
-from firmware_sim import phases
+from firmware_sim.phases import THRUST_ACTIVE
 from firmware_sim.records import SensorChannel
 from mavlink_dialect.contract import Alarm, EnvelopeFlags, Severity
 
@@ -30,6 +30,7 @@ VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = Alarm.VALVE_SATURATED.value, Al
 SENSOR_REJECTED = Alarm.SENSOR_REJECTED.value
 NAMES = {a.value: a.name.lower().replace("_", " ").replace("dp ", "dP ") for a in Alarm}
 _EMPTY_FLAG = EnvelopeFlags.BALLONET_EMPTY.value
+_PERSISTENT = THRUST_SATURATED | CLIMB_RUNAWAY | VALVE_SATURATED
 
 
 def describe(flags: int) -> str:
@@ -50,6 +51,7 @@ class AlarmMonitor:
         self.ballonet_empty_at_m: float | None = None
         self._since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
         self._off_since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
+        self._pending = False  # a debounce timer runs
         # bound parameters (firmware_sim.params)
         self.delay_s, self.thr_marg, self.verr, self.bal_empty_m3 = 10.0, 20.0, 0.3, 0.5
         self.band_lo, self.band_hi = 300.0, 600.0
@@ -88,17 +90,26 @@ class AlarmMonitor:
         if sample.failed:
             flags |= SENSOR_REJECTED
         sat = run = False
-        if status.phase in phases.THRUST_ACTIVE:
+        if status.phase in THRUST_ACTIVE:
             d, t_min, t_max, thrust = status.thrust_demand_n, status.thrust_min_n, status.thrust_max_n, status.thrust_n
             sat = d > t_max + self.thr_marg or d < t_min - self.thr_marg
             e_v = sample.climb_mps - status.climb_ref_mps
             band = self.verr if not self.flags & CLIMB_RUNAWAY else 0.5 * self.verr  # hysteresis
             run = (e_v > band and thrust <= t_min) or (e_v < -band and thrust >= t_max)
+        vs = status.valve_saturated
+        if sat or run or vs or self.flags & _PERSISTENT or self._pending:  # else nothing to debounce
+            flags |= self._debounce(t, sat, run, vs)
+        if flags != self.flags:
+            self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
+        return flags
+
+    def _debounce(self, t: float, sat: bool, run: bool, vs: bool) -> int:
+        """The persistent alarms' flags after this tick's conditions."""
+        flags = 0
         if (sat or self.flags & THRUST_SATURATED) and self._persist(THRUST_SATURATED, sat, t):
             flags |= THRUST_SATURATED
         if (run or self.flags & CLIMB_RUNAWAY) and self._persist(CLIMB_RUNAWAY, run, t):
             flags |= CLIMB_RUNAWAY
-        vs = status.valve_saturated
         if (vs or self.flags & VALVE_SATURATED) and self._persist(VALVE_SATURATED, vs, t):
             flags |= VALVE_SATURATED
         if not sat and self._since[THRUST_SATURATED] is not None and not self.flags & THRUST_SATURATED:
@@ -107,8 +118,8 @@ class AlarmMonitor:
             self._since[CLIMB_RUNAWAY] = None
         if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
             self._since[VALVE_SATURATED] = None
-        if flags != self.flags:
-            self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
+        self._pending = any(v is not None for v in self._since.values()) or \
+            any(v is not None for v in self._off_since.values())
         return flags
 
     def set_sensor_timeout(self, on: bool, altitude_m: float, t: float) -> None:

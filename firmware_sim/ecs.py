@@ -1,6 +1,6 @@
 """Environment control system: ΔP by exhausting ballonet air (paper §4.2.1).
 
-Per control period T (eq 38-45, with the ERRATA corrections to 43-45):
+Per control period T (eq 38-45, with the corrections to 43-45 explained in docs/model.md):
 
     e(k)  = ΔP(k) - r_ΔP(k)                                     (38)
     u'(k) = k_p e(k) + k_d (e(k) - e(k-1)) / T                   (39, 40)

@@ -3,7 +3,7 @@
     e_v = v - r_v                                  (46)
     ė_v = (B - D + T)/M - ṙ_v                      (47, 48)
     ė_v = -K1 e_v  (K1 > 0)                        (49, 50)
-    T   = sat(M (-K1 e_v + ṙ_v) - (B - D), T_min, T_max)   (51, corrected per ERRATA:
+    T   = sat(M (-K1 e_v + ṙ_v) - (B - D), T_min, T_max)   (51, corrected, see docs/model.md:
           applied for every e_v, saturated to the actuator range instead of switched off)
 
 M and B - D come from :mod:`firmware_sim.estimator` (sensor data only).

@@ -80,6 +80,7 @@ _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
 _ZEROS14 = [0.0] * 14
+_TIME, _FRAME_SEQ = SensorChannel.TIME.value, SensorChannel.FRAME_SEQ.value
 
 C = SensorChannel
 #: Physical range of each channel, (low, high) inclusive; outside it (or NaN/inf) a value is rejected.
@@ -169,59 +170,35 @@ class HilLink:
 
     def _frame(self, m) -> bool:
         seq, t_raw = m.frame_seq, m.time_usec
-        st = self.stats
         last = self.last_seq
         rej = 0
-        if last >= 0:
-            if seq == last and t_raw == self.last_raw_time_us:
-                st["duplicates"] += 1
-                log.debug("duplicate frame %d: answer re-sent", seq)
-                if self.last_answer is not None:
-                    self.link.send(self.last_answer)
+        steps = 1
+        if seq != last + 1 or last < 0 or m.flags & _RESET:  # not simply the next frame: the full rules
+            seen = self._sequence(m, seq, t_raw, last)
+            if seen is None:
                 return False
-            if m.flags & _RESET:
-                st["resets"] += 1
-                log.warning("plant reset detected (frame %d after %d)", seq, last)
-                self.last_time_us = self.last_raw_time_us = -1
-                self.period_us = _DEFAULT_PERIOD_US
-                self._rej_since.clear()
-                if self.on_reset is not None:
-                    self.on_reset()
-            elif seq <= last:
-                if t_raw <= self.last_raw_time_us:
-                    st["stale"] += 1
-                    log.debug("stale frame %d after %d dropped", seq, last)
-                    return False
-                st["seq_errors"] += 1
-                log.warning("frame_seq %d after %d with later time_usec: taken as frame %d", seq, last, last + 1)
-                seq = last + 1
-                rej = C.FRAME_SEQ.value
-            elif seq > last + 1:
-                st["lost"] += seq - last - 1
-                log.warning("lost %d plant frame(s) before frame %d", seq - last - 1, seq)
+            seq, steps, rej = seen
         if self._hs_time != t_raw or self._gps_time != t_raw:
-            st["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
+            self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
         t_us = t_raw
         last_t = self.last_time_us
         stale = False
         if last_t >= 0:
-            steps = seq - last if seq > last else 1
             dt = t_raw - last_t
             if 0 < dt <= steps * self.time_jump_us:
                 if steps == 1:
                     self.period_us = dt
                 if dt > self.sensor_timeout_us:
-                    st["gaps"] += 1
+                    self.stats["gaps"] += 1
                     stale = True
             else:
                 t_us = last_t + steps * self.period_us
-                rej |= C.TIME.value
-                st["time_rejected"] += 1
+                rej |= _TIME
+                self.stats["time_rejected"] += 1
                 log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
         self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw
         self.answer_time_us = t_raw
-        st["frames"] += 1
-        prev = self.sample
+        self.stats["frames"] += 1
         p_atm, dp, p_in = self._p_atm, self._dp, m.p_in_pa
         t_air, t_he, t_atm = m.t_air_k, m.t_he_k, m.t_atm_k
         alt, climb, accel, lat, lon = self._alt, self._climb, self._accel, self._lat, self._lon
@@ -239,8 +216,8 @@ class HilLink:
                 lo, hi = RANGES[ch]
                 if not lo <= value <= hi:
                     rej |= ch.value
-                    raw[ch] = getattr(prev, FIELDS[ch])
-                    st["values_rejected"] += 1
+                    raw[ch] = getattr(self.sample, FIELDS[ch])
+                    self.stats["values_rejected"] += 1
             p_atm, dp, p_in = raw[C.P_ATM], raw[C.DP], raw[C.P_IN]
             t_air, t_he, t_atm = raw[C.T_AIR], raw[C.T_HE], raw[C.T_ATM]
             alt, climb, accel, lat, lon = raw[C.ALTITUDE], raw[C.CLIMB], raw[C.ACCEL_UP], raw[C.LAT], raw[C.LON]
@@ -253,6 +230,39 @@ class HilLink:
         self.sample = sample
         self.on_frame(sample)
         return True
+
+    def _sequence(self, m, seq: int, t_raw: int, last: int):
+        """frame_seq rules for anything but the next frame: (seq to use, steps since the last, rejected bits),
+        or None when the frame is not to be used."""
+        st = self.stats
+        if last < 0:
+            return seq, 1, 0  # the first frame
+        if seq == last and t_raw == self.last_raw_time_us:
+            st["duplicates"] += 1
+            log.debug("duplicate frame %d: answer re-sent", seq)
+            if self.last_answer is not None:
+                self.link.send(self.last_answer)
+            return None
+        if m.flags & _RESET:
+            st["resets"] += 1
+            log.warning("plant reset detected (frame %d after %d)", seq, last)
+            self.last_time_us = self.last_raw_time_us = -1
+            self.period_us = _DEFAULT_PERIOD_US
+            self._rej_since.clear()
+            if self.on_reset is not None:
+                self.on_reset()
+            return seq, 1, 0
+        if seq <= last:
+            if t_raw <= self.last_raw_time_us:
+                st["stale"] += 1
+                log.debug("stale frame %d after %d dropped", seq, last)
+                return None
+            st["seq_errors"] += 1
+            log.warning("frame_seq %d after %d with later time_usec: taken as frame %d", seq, last, last + 1)
+            return last + 1, 1, _FRAME_SEQ
+        st["lost"] += seq - last - 1
+        log.warning("lost %d plant frame(s) before frame %d", seq - last - 1, seq)
+        return seq, seq - last, 0
 
     def _persistence(self, rej: int, t_us: int) -> int:
         """Count this frame's rejections per channel; returns the channels rejected for FS_SENS_REJ_S."""

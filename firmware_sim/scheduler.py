@@ -1,4 +1,4 @@
-"""Fixed-rate tasks on an injected clock (issue #3 section 4).
+"""Fixed-rate tasks on an injected clock.
 
 Each task has a period in integer µs of simulation time and runs when the
 clock has reached its due time. A task that finds more than one period

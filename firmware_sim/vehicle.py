@@ -336,13 +336,15 @@ class Vehicle:
         else:
             self.thrust_n = fcs.idle()
         status = self._status()
-        flags = self.alarms.update(t, sample, status)
-        if self.alarms.ballonet_empty and self.abort_on_ballonet and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
+        alarms = self.alarms
+        flags0, done0 = alarms.flags, self.mission_done
+        alarms.update(t, sample, status)
+        if alarms.ballonet_empty and self.abort_on_ballonet and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
             machine.go(ABORT, f"ballonet empty at {alt:.0f} m: dP can no longer be held")
         if machine.phase == ABORT:
             self.mission_done = True
-        if flags != status.alarms or machine.phase != status.phase or self.mission_done != status.mission_done:
-            status = self._status()
+        if alarms.flags != flags0 or machine.phase != ph or self.mission_done != done0:
+            status = self._status()  # what the alarms changed
         self.status = status
         self.command = cmd = self._command()
         return cmd, status

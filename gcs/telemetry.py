@@ -14,25 +14,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.contract import Alarm, Phase
 
-PHASE_NAMES = MappingProxyType({
-    mavlink.AIRSHIP_PHASE_IDLE: "IDLE",
-    mavlink.AIRSHIP_PHASE_ARMED: "ARMED",
-    mavlink.AIRSHIP_PHASE_ASCENT: "ASCENT",
-    mavlink.AIRSHIP_PHASE_DECELERATION: "DECELERATION",
-    mavlink.AIRSHIP_PHASE_HOLD: "HOLD",
-    mavlink.AIRSHIP_PHASE_ABORT: "ABORT",
-})
+PHASE_NAMES = MappingProxyType({p.value: p.name for p in Phase})  # from the dialect (mavlink_dialect.contract)
 PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
 
-ALARM_NAMES = MappingProxyType({
-    mavlink.AIRSHIP_ALARM_BALLONET_EMPTY: "BALLONET_EMPTY",
-    mavlink.AIRSHIP_ALARM_DP_OUT_OF_BAND: "DP_OUT_OF_BAND",
-    mavlink.AIRSHIP_ALARM_THRUST_SATURATED: "THRUST_SATURATED",
-    mavlink.AIRSHIP_ALARM_VALVE_SATURATED: "VALVE_SATURATED",
-    mavlink.AIRSHIP_ALARM_CLIMB_RUNAWAY: "CLIMB_RUNAWAY",
-    mavlink.AIRSHIP_ALARM_SENSOR_TIMEOUT: "SENSOR_TIMEOUT",
-})
+ALARM_NAMES = MappingProxyType({a.value: a.name for a in Alarm})
 
 
 def alarm_text(mask: int) -> str:

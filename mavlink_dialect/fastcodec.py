@@ -1,4 +1,4 @@
-"""A fast MAVLink 2 codec for the byte links (issue #3 §7: UDP lockstep speed).
+"""A fast MAVLink 2 codec for the byte links (the speed of UDP lockstep).
 
 pymavlink's ``msg.pack`` costs ~10 µs and ``parse_buffer`` ~20 µs per message
 (header objects, a byte-wise state machine, generic decode). Per message class

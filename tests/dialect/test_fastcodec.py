@@ -1,4 +1,4 @@
-"""issue #3 §7: the fast MAVLink 2 codec of the byte links is indistinguishable from pymavlink.
+"""The fast MAVLink 2 codec of the byte links is indistinguishable from pymavlink.
 
 Every message class of the dialect, random field values (zeros included, so the
 MAVLink 2 truncation of trailing zero bytes is exercised): same wire bytes, same

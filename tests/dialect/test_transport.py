@@ -1,4 +1,4 @@
-"""Transports picked by URL: in-process, UDP, serial (issue #3, the plant<->firmware boundary)."""
+"""Transports picked by URL: in-process, UDP, serial (the plant<->firmware boundary among them)."""
 
 import os
 import time

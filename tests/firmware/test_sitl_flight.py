@@ -109,7 +109,7 @@ def test_paper_scenario_runs_briefly():
 @pytest.mark.slow
 def test_paper_scenario_full_flight_reports_its_outcome():
     r = run_sitl(SitlConfig(scenario=PAPER, until_done=True, max_sim_s=10 * 3600.0))
-    # Corrected physics (ERRATA): either the mission completes, or alarms say why not.
+    # Corrected physics (docs/model.md): either the mission completes, or alarms say why not.
     assert r.mission_done or r.alarms_ever
     if r.phase == ABORT:
         assert r.alarms_ever

@@ -167,7 +167,7 @@ def test_persistent_alarms_debounce_both_ways():
 
 
 def test_ecs_protects_the_envelope_while_disarmed():
-    """issue #3: the valve is a safety function; in IDLE on a sunny field ΔP must not climb past the band."""
+    """The valve is a safety function; in IDLE on a sunny field ΔP must not climb past the band."""
     v = Vehicle()
     feed(v, 0.0, dp=580.0)  # gas warmed on the field, far above the 500 Pa start of eq 34
     tick(v, 0)

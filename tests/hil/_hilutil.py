@@ -1,4 +1,4 @@
-"""Helpers for the HIL tests (issue #3): start processes for the plant and the firmware."""
+"""Helpers for the HIL tests: start processes for the plant and the firmware."""
 
 import os
 import subprocess

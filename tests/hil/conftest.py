@@ -1,4 +1,4 @@
-"""Fixtures for the HIL tests (issue #3)."""
+"""Fixtures for the HIL tests."""
 
 import subprocess
 import sys
