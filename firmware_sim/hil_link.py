@@ -124,7 +124,6 @@ class HilLink:
         self.last_time_us = -1  # firmware time of the last frame (validated)
         self.last_raw_time_us = -1  # the plant's time_usec of the last frame
         self.period_us = _DEFAULT_PERIOD_US
-        self.answer_time_us = 0
         self.last_answer = None
         self.sample = NO_SAMPLE
         self.film_map: FilmMap | None = None
@@ -196,8 +195,7 @@ class HilLink:
                 rej |= _TIME
                 self.stats["time_rejected"] += 1
                 log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
-        self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw
-        self.answer_time_us = t_raw
+        self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw  # the answer carries t_raw
         self.stats["frames"] += 1
         p_atm, dp, p_in = self._p_atm, self._dp, m.p_in_pa
         t_air, t_he, t_atm = m.t_air_k, m.t_he_k, m.t_atm_k
@@ -282,7 +280,7 @@ class HilLink:
     # --------------------------------------------------------------- output
     def send_actuators(self, cmd: ActuatorCommand) -> None:
         """Answer the current frame (its plant time_usec) with ``cmd``."""
-        msg = _MAKE_ACT(self.answer_time_us, [cmd.valve_opening, cmd.thrust_fraction, *_ZEROS14],
+        msg = _MAKE_ACT(self.last_raw_time_us, [cmd.valve_opening, cmd.thrust_fraction, *_ZEROS14],
                         _ARMED if cmd.armed else 0, _LOCKSTEP)
         self.last_answer = msg
         self.link.send(msg)
