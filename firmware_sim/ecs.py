@@ -65,24 +65,25 @@ class PressureController:
         e = dp_pa - dp_ref_pa
         de = (e - self.e_prev) if self.has_prev else 0.0  # no derivative kick on the first sample
         self.e_prev, self.has_prev = e, True
-        u_prime = self.kp * e + self.kd * de / self.period_s
-        u = self.c1 * self.u + self.c2 * u_prime
+        u = self.c1 * self.u + self.c2 * (self.kp * e + self.kd * de / self.period_s)  # u' of eq 40 into eq 43
         if dp_pa > 0.0 and p_in_pa > 0.0 and t_air_k > 0.0:
             mdot_max = self.valve_cd * self.valve_area_m2 * math.sqrt(2.0 * p_in_pa * dp_pa / (self.r_air * t_air_k))
         else:
             mdot_max = 0.0  # no outward flow without overpressure (eq 33 corrected)
         self.mdot_max = mdot_max
-        self.saturated = e > 0.0 and u > mdot_max
         if u > mdot_max:  # anti-windup: the state never exceeds what the valve can pass
+            self.saturated = e > 0.0
             u = mdot_max
-        elif u < 0.0:
-            u = 0.0
+        else:
+            self.saturated = False
+            if u < 0.0:
+                u = 0.0
         self.u = u
         if e > 0.0 and mdot_max > 0.0:  # eq 44-45
             self.mdot = -u
             f = u / mdot_max
-            self.valve = 1.0 if f > 1.0 else f
-        else:
-            self.mdot = 0.0
-            self.valve = 0.0
-        return self.valve
+            self.valve = f = 1.0 if f > 1.0 else f
+            return f
+        self.mdot = 0.0
+        self.valve = 0.0
+        return 0.0

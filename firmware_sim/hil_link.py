@@ -60,6 +60,7 @@ never writes into the vehicle: it hands each sample to ``on_frame``.
 from __future__ import annotations
 
 import logging
+import operator
 from typing import Callable
 
 from firmware_sim.params import ParamTable, default_table
@@ -100,10 +101,18 @@ RANGES: dict[SensorChannel, tuple[float, float]] = {
 #: SensorSample field of each value channel (the last good value is read back from it).
 FIELDS: dict[SensorChannel, str] = {
     C.P_ATM: "p_atm_pa", C.DP: "dp_pa", C.P_IN: "p_in_pa", C.T_AIR: "t_air_k", C.T_HE: "t_he_k",
-    C.T_ATM: "t_atm_k", C.FILM_MIN: "film_t_min_k", C.FILM_MEAN: "film_t_mean_k", C.FILM_MAX: "film_t_max_k",
-    C.ALTITUDE: "altitude_m", C.CLIMB: "climb_mps", C.ACCEL_UP: "accel_up_mps2", C.LAT: "lat_deg",
-    C.LON: "lon_deg", C.BALLONET_VOLUME: "ballonet_volume_m3",
+    C.T_ATM: "t_atm_k", C.ALTITUDE: "altitude_m", C.CLIMB: "climb_mps", C.ACCEL_UP: "accel_up_mps2",
+    C.LAT: "lat_deg", C.LON: "lon_deg", C.BALLONET_VOLUME: "ballonet_volume_m3", C.FILM_MIN: "film_t_min_k",
+    C.FILM_MEAN: "film_t_mean_k", C.FILM_MAX: "film_t_max_k",
 }
+_FIRST_VALUE = SensorSample._fields.index("p_atm_pa")
+_VALUE_CHANNELS = tuple(sorted(FIELDS, key=lambda ch: SensorSample._fields.index(FIELDS[ch])))
+assert [FIELDS[ch] for ch in _VALUE_CHANNELS] == list(SensorSample._fields[_FIRST_VALUE:_FIRST_VALUE + len(FIELDS)])
+_LOW = tuple(RANGES[ch][0] for ch in _VALUE_CHANNELS)
+_HIGH = tuple(RANGES[ch][1] for ch in _VALUE_CHANNELS)
+_le = operator.le
+_NO_HIL_SENSOR = _HIL_SENSOR(-1, 0, 0, -G0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+_NO_HIL_GPS = _HIL_GPS(-1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _DEFAULT_PERIOD_US = 100_000  # frame period assumed until two good frames have been seen
 
 
@@ -127,9 +136,7 @@ class HilLink:
         self.last_answer = None
         self.sample = NO_SAMPLE
         self.film_map: FilmMap | None = None
-        self._hs_time = self._gps_time = -1
-        self._p_atm = self._dp = self._accel = 0.0
-        self._alt = self._climb = self._lat = self._lon = 0.0
+        self._hs, self._gps = _NO_HIL_SENSOR, _NO_HIL_GPS  # the latest of each (zeros before the first)
         self._rej_since: dict[int, int] = {}  # channel bit -> firmware time its current rejection began
         self.stats = {"frames": 0, "lost": 0, "duplicates": 0, "resets": 0, "stale": 0, "partial": 0, "gaps": 0,
                       "seq_errors": 0, "time_rejected": 0, "values_rejected": 0, "film_rejected": 0}
@@ -142,16 +149,9 @@ class HilLink:
         for m in msgs:
             cls = m.__class__
             if cls is _HIL_SENSOR:
-                self._p_atm = m.abs_pressure * 100.0
-                self._dp = m.diff_pressure * 100.0
-                self._accel = -m.zacc - G0
-                self._hs_time = m.time_usec
+                self._hs = m  # decoded with the frame's ENVELOPE_SENSORS
             elif cls is _HIL_GPS:
-                self._alt = m.alt * 0.001
-                self._climb = m.vd * -0.01
-                self._lat = m.lat * 1e-7
-                self._lon = m.lon * 1e-7
-                self._gps_time = m.time_usec
+                self._gps = m
             elif cls is _ENV:
                 if self._frame(m):
                     n += 1
@@ -177,7 +177,8 @@ class HilLink:
             if seen is None:
                 return False
             seq, steps, rej = seen
-        if self._hs_time != t_raw or self._gps_time != t_raw:
+        hs, gps = self._hs, self._gps
+        if hs.time_usec != t_raw or gps.time_usec != t_raw:
             self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
         t_us = t_raw
         last_t = self.last_time_us
@@ -197,37 +198,32 @@ class HilLink:
                 log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
         self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw  # the answer carries t_raw
         self.stats["frames"] += 1
-        p_atm, dp, p_in = self._p_atm, self._dp, m.p_in_pa
-        t_air, t_he, t_atm = m.t_air_k, m.t_he_k, m.t_atm_k
-        alt, climb, accel, lat, lon = self._alt, self._climb, self._accel, self._lat, self._lon
-        v_bal, f_min, f_mean, f_max = m.ballonet_volume_m3, m.film_t_min_k, m.film_t_mean_k, m.film_t_max_k
-        # Chained comparisons are False for NaN too; the common case costs one test per value.
-        if not (1.0 <= p_atm <= 120_000.0 and -2_000.0 <= dp <= 5_000.0 and 1.0 <= p_in <= 125_000.0
-                and 150.0 <= t_air <= 400.0 and 150.0 <= t_he <= 400.0 and 150.0 <= t_atm <= 400.0
-                and -500.0 <= alt <= 60_000.0 and -200.0 <= climb <= 200.0 and -200.0 <= accel <= 200.0
-                and -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and 0.0 <= v_bal <= 1e6
-                and 150.0 <= f_min <= 400.0 and 150.0 <= f_mean <= 400.0 and 150.0 <= f_max <= 400.0):
-            raw = {C.P_ATM: p_atm, C.DP: dp, C.P_IN: p_in, C.T_AIR: t_air, C.T_HE: t_he, C.T_ATM: t_atm,
-                   C.ALTITUDE: alt, C.CLIMB: climb, C.ACCEL_UP: accel, C.LAT: lat, C.LON: lon,
-                   C.BALLONET_VOLUME: v_bal, C.FILM_MIN: f_min, C.FILM_MEAN: f_mean, C.FILM_MAX: f_max}
-            for ch, value in raw.items():
-                lo, hi = RANGES[ch]
-                if not lo <= value <= hi:
-                    rej |= ch.value
-                    raw[ch] = getattr(self.sample, FIELDS[ch])
-                    self.stats["values_rejected"] += 1
-            p_atm, dp, p_in = raw[C.P_ATM], raw[C.DP], raw[C.P_IN]
-            t_air, t_he, t_atm = raw[C.T_AIR], raw[C.T_HE], raw[C.T_ATM]
-            alt, climb, accel, lat, lon = raw[C.ALTITUDE], raw[C.CLIMB], raw[C.ACCEL_UP], raw[C.LAT], raw[C.LON]
-            v_bal, f_min, f_mean, f_max = raw[C.BALLONET_VOLUME], raw[C.FILM_MIN], raw[C.FILM_MEAN], raw[C.FILM_MAX]
+        vals = (hs.abs_pressure * 100.0, hs.diff_pressure * 100.0, m.p_in_pa, m.t_air_k, m.t_he_k, m.t_atm_k,
+                gps.alt * 0.001, gps.vd * -0.01, -hs.zacc - G0, gps.lat * 1e-7, gps.lon * 1e-7,
+                m.ballonet_volume_m3, m.film_t_min_k, m.film_t_mean_k, m.film_t_max_k)  # SensorSample's values, in order
+        # Range checks in C (operator.le over the bounds); every comparison with NaN is False.
+        if not (all(map(_le, _LOW, vals)) and all(map(_le, vals, _HIGH))):
+            vals, bad = self._substitute(vals)
+            rej |= bad
         failed = self._persistence(rej, t_us) if (rej or self._rej_since) else 0
         # Field order of SensorSample (a test pins this to the keyword form).
-        sample = tuple.__new__(SensorSample, (
-            t_us, seq, p_atm, dp, p_in, t_air, t_he, t_atm, alt, climb, accel, lat, lon, v_bal,
-            f_min, f_mean, f_max, m.flags, rej, failed, stale, self.film_map))
+        sample = tuple.__new__(SensorSample, (t_us, seq, *vals, m.flags, rej, failed, stale, self.film_map))
         self.sample = sample
         self.on_frame(sample)
         return True
+
+    def _substitute(self, vals: tuple) -> tuple[tuple, int]:
+        """Replace each value outside its range by the last good one; returns (values, rejected bits)."""
+        prev = self.sample
+        out = list(vals)
+        bad = 0
+        for i, (ch, value) in enumerate(zip(_VALUE_CHANNELS, vals)):
+            lo, hi = RANGES[ch]
+            if not lo <= value <= hi:
+                bad |= ch.value
+                out[i] = prev[_FIRST_VALUE + i]
+                self.stats["values_rejected"] += 1
+        return tuple(out), bad
 
     def _sequence(self, m, seq: int, t_raw: int, last: int):
         """frame_seq rules for anything but the next frame: (seq to use, steps since the last, rejected bits),
