@@ -75,6 +75,25 @@ class AlarmMonitor:
             self._since[bit] = t
         return t - self._since[bit] >= self.delay_s
 
+    def _debounce(self, t: float, sat: bool, run: bool, vs: bool) -> int:
+        """The persistent alarms' flags after this tick's conditions."""
+        flags = 0
+        if (sat or self.flags & THRUST_SATURATED) and self._persist(THRUST_SATURATED, sat, t):
+            flags |= THRUST_SATURATED
+        if (run or self.flags & CLIMB_RUNAWAY) and self._persist(CLIMB_RUNAWAY, run, t):
+            flags |= CLIMB_RUNAWAY
+        if (vs or self.flags & VALVE_SATURATED) and self._persist(VALVE_SATURATED, vs, t):
+            flags |= VALVE_SATURATED
+        if not sat and self._since[THRUST_SATURATED] is not None and not self.flags & THRUST_SATURATED:
+            self._since[THRUST_SATURATED] = None
+        if not run and self._since[CLIMB_RUNAWAY] is not None and not self.flags & CLIMB_RUNAWAY:
+            self._since[CLIMB_RUNAWAY] = None
+        if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
+            self._since[VALVE_SATURATED] = None
+        self._pending = any(v is not None for v in self._since.values()) or \
+            any(v is not None for v in self._off_since.values())
+        return flags
+
     def update(self, t: float, sample, status) -> int:
         """One tick from the sample and the status it produced; returns the flags."""
         flags = self.flags & SENSOR_TIMEOUT
@@ -101,25 +120,6 @@ class AlarmMonitor:
             flags |= self._debounce(t, sat, run, vs)
         if flags != self.flags:
             self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
-        return flags
-
-    def _debounce(self, t: float, sat: bool, run: bool, vs: bool) -> int:
-        """The persistent alarms' flags after this tick's conditions."""
-        flags = 0
-        if (sat or self.flags & THRUST_SATURATED) and self._persist(THRUST_SATURATED, sat, t):
-            flags |= THRUST_SATURATED
-        if (run or self.flags & CLIMB_RUNAWAY) and self._persist(CLIMB_RUNAWAY, run, t):
-            flags |= CLIMB_RUNAWAY
-        if (vs or self.flags & VALVE_SATURATED) and self._persist(VALVE_SATURATED, vs, t):
-            flags |= VALVE_SATURATED
-        if not sat and self._since[THRUST_SATURATED] is not None and not self.flags & THRUST_SATURATED:
-            self._since[THRUST_SATURATED] = None
-        if not run and self._since[CLIMB_RUNAWAY] is not None and not self.flags & CLIMB_RUNAWAY:
-            self._since[CLIMB_RUNAWAY] = None
-        if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
-            self._since[VALVE_SATURATED] = None
-        self._pending = any(v is not None for v in self._since.values()) or \
-            any(v is not None for v in self._off_since.values())
         return flags
 
     def set_sensor_timeout(self, on: bool, altitude_m: float, t: float) -> None:
