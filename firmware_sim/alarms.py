@@ -90,8 +90,9 @@ class AlarmMonitor:
             self._since[CLIMB_RUNAWAY] = None
         if not vs and self._since[VALVE_SATURATED] is not None and not self.flags & VALVE_SATURATED:
             self._since[VALVE_SATURATED] = None
-        self._pending = any(v is not None for v in self._since.values()) or \
-            any(v is not None for v in self._off_since.values())
+        on, off = self._since, self._off_since
+        self._pending = not (on[THRUST_SATURATED] is on[CLIMB_RUNAWAY] is on[VALVE_SATURATED] is None
+                             and off[THRUST_SATURATED] is off[CLIMB_RUNAWAY] is off[VALVE_SATURATED] is None)
         return flags
 
     def update(self, t: float, sample, status) -> int:

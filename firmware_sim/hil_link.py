@@ -60,7 +60,6 @@ never writes into the vehicle: it hands each sample to ``on_frame``.
 from __future__ import annotations
 
 import logging
-import operator
 from typing import Callable
 
 from firmware_sim.params import ParamTable, default_table
@@ -108,9 +107,6 @@ FIELDS: dict[SensorChannel, str] = {
 _FIRST_VALUE = SensorSample._fields.index("p_atm_pa")
 _VALUE_CHANNELS = tuple(sorted(FIELDS, key=lambda ch: SensorSample._fields.index(FIELDS[ch])))
 assert [FIELDS[ch] for ch in _VALUE_CHANNELS] == list(SensorSample._fields[_FIRST_VALUE:_FIRST_VALUE + len(FIELDS)])
-_LOW = tuple(RANGES[ch][0] for ch in _VALUE_CHANNELS)
-_HIGH = tuple(RANGES[ch][1] for ch in _VALUE_CHANNELS)
-_le = operator.le
 _NO_HIL_SENSOR = _HIL_SENSOR(-1, 0, 0, -G0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _NO_HIL_GPS = _HIL_GPS(-1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _DEFAULT_PERIOD_US = 100_000  # frame period assumed until two good frames have been seen
@@ -198,16 +194,28 @@ class HilLink:
                 log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
         self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw  # the answer carries t_raw
         self.stats["frames"] += 1
-        vals = (hs.abs_pressure * 100.0, hs.diff_pressure * 100.0, m.p_in_pa, m.t_air_k, m.t_he_k, m.t_atm_k,
-                gps.alt * 0.001, gps.vd * -0.01, -hs.zacc - G0, gps.lat * 1e-7, gps.lon * 1e-7,
-                m.ballonet_volume_m3, m.film_t_min_k, m.film_t_mean_k, m.film_t_max_k)  # SensorSample's values, in order
-        # Range checks in C (operator.le over the bounds); every comparison with NaN is False.
-        if not (all(map(_le, _LOW, vals)) and all(map(_le, vals, _HIGH))):
-            vals, bad = self._substitute(vals)
+        p_atm, dp, p_in = hs.abs_pressure * 100.0, hs.diff_pressure * 100.0, m.p_in_pa
+        t_air, t_he, t_atm = m.t_air_k, m.t_he_k, m.t_atm_k
+        alt, climb, accel, lat, lon = gps.alt * 0.001, gps.vd * -0.01, -hs.zacc - G0, gps.lat * 1e-7, gps.lon * 1e-7
+        v_bal, f_min, f_mean, f_max = m.ballonet_volume_m3, m.film_t_min_k, m.film_t_mean_k, m.film_t_max_k
+        # RANGES spelt out (the interpreter specialises these float comparisons; a test pins them to RANGES).
+        # Chained comparisons are False for NaN too.
+        if (1.0 <= p_atm <= 120_000.0 and -2_000.0 <= dp <= 5_000.0 and 1.0 <= p_in <= 125_000.0
+                and 150.0 <= t_air <= 400.0 and 150.0 <= t_he <= 400.0 and 150.0 <= t_atm <= 400.0
+                and -500.0 <= alt <= 60_000.0 and -200.0 <= climb <= 200.0 and -200.0 <= accel <= 200.0
+                and -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and 0.0 <= v_bal <= 1e6
+                and 150.0 <= f_min <= 400.0 and 150.0 <= f_mean <= 400.0 and 150.0 <= f_max <= 400.0
+                and not rej and not self._rej_since):
+            # Field order of SensorSample (a test pins this to the keyword form).
+            sample = tuple.__new__(SensorSample, (t_us, seq, p_atm, dp, p_in, t_air, t_he, t_atm, alt, climb, accel,
+                                                  lat, lon, v_bal, f_min, f_mean, f_max, m.flags, 0, 0, stale,
+                                                  self.film_map))
+        else:
+            vals, bad = self._substitute((p_atm, dp, p_in, t_air, t_he, t_atm, alt, climb, accel, lat, lon, v_bal,
+                                          f_min, f_mean, f_max))
             rej |= bad
-        failed = self._persistence(rej, t_us) if (rej or self._rej_since) else 0
-        # Field order of SensorSample (a test pins this to the keyword form).
-        sample = tuple.__new__(SensorSample, (t_us, seq, *vals, m.flags, rej, failed, stale, self.film_map))
+            failed = self._persistence(rej, t_us) if (rej or self._rej_since) else 0
+            sample = tuple.__new__(SensorSample, (t_us, seq, *vals, m.flags, rej, failed, stale, self.film_map))
         self.sample = sample
         self.on_frame(sample)
         return True
