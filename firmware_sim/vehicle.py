@@ -302,9 +302,8 @@ class Vehicle:
         self.sample = sample
         t = now_us * 1e-6
         est, fcs, machine = self.est, self.fcs, self.machine
-        alt, climb_mps = sample.altitude_m, sample.climb_mps
-        est.update(self.ecs.period_s, sample.p_in_pa, sample.ballonet_volume_m3, sample.t_air_k,
-                   sample.accel_up_mps2, self.thrust_n)
+        alt, climb_mps, p_in, t_air = sample.altitude_m, sample.climb_mps, sample.p_in_pa, sample.t_air_k
+        est.update(self.ecs.period_s, p_in, sample.ballonet_volume_m3, t_air, sample.accel_up_mps2, self.thrust_n)
         ph = machine.phase
         if ph == ASCENT or ph == DECELERATION:
             climb = self.climb
@@ -330,7 +329,7 @@ class Vehicle:
             self.r_v = self.rdot_v = 0.0
         self.r_dp = self.dpref.update(t - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
         # The ECS runs in every phase: the valve protects the envelope also while disarmed.
-        self.valve_opening = self.ecs.step(sample.dp_pa, self.r_dp, sample.p_in_pa, sample.t_air_k)
+        self.valve_opening = self.ecs.step(sample.dp_pa, self.r_dp, p_in, t_air)
         if ph == ASCENT or ph == DECELERATION or ph == HOLD:  # phases.THRUST_ACTIVE
             self.thrust_n = fcs.step(climb_mps, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:
