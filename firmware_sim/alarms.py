@@ -30,7 +30,9 @@ VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = Alarm.VALVE_SATURATED.value, Al
 SENSOR_REJECTED = Alarm.SENSOR_REJECTED.value
 NAMES = {a.value: a.name.lower().replace("_", " ").replace("dp ", "dP ") for a in Alarm}
 _EMPTY_FLAG = EnvelopeFlags.BALLONET_EMPTY.value
-_PERSISTENT = THRUST_SATURATED | CLIMB_RUNAWAY | VALVE_SATURATED
+
+
+_PERSISTENT = THRUST_SATURATED | CLIMB_RUNAWAY | VALVE_SATURATED  # debounced both ways
 
 
 def describe(flags: int) -> str:

@@ -14,12 +14,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.contract import Alarm, Phase
+from mavlink_dialect.contract import Phase
 
 PHASE_NAMES = MappingProxyType({p.value: p.name for p in Phase})  # from the dialect (mavlink_dialect.contract)
 PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
 
-ALARM_NAMES = MappingProxyType({a.value: a.name for a in Alarm})
+#: Every AIRSHIP_ALARM bit of the dialect, named as in the XML (new bits need no edit here).
+ALARM_NAMES = MappingProxyType({
+    value: e.name[len("AIRSHIP_ALARM_"):] for value, e in sorted(mavlink.enums["AIRSHIP_ALARM"].items())
+    if not e.name.endswith("_ENUM_END")})
 
 
 def alarm_text(mask: int) -> str:

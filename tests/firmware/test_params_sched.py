@@ -25,16 +25,18 @@ def test_every_param_is_documented_and_valid():
 def test_defaults_equal_the_default_scenario():
     from plant import load_scenario
 
-    from firmware_sim.inproc_plant import vehicle_config
-
     s = load_scenario(None)
     t = default_table()
     expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
                 "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.masses.helium_kg,
-                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3, "R_AIR_JKGK": s.gas.r_air_jkgk}
-    assert vehicle_config(None) == expected
+                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3}
     for name, value in expected.items():
         assert t.get(name) == pytest.approx(value, rel=1e-9), name
+
+    from firmware_sim.inproc_plant import vehicle_config
+
+    assert t.get("R_AIR_JKGK") == s.gas.r_air_jkgk
+    assert vehicle_config(None) == {**expected, "R_AIR_JKGK": s.gas.r_air_jkgk}
 
 
 def test_set_validates_and_notifies(tmp_path):
