@@ -7,8 +7,8 @@ external plant would (HIL_SENSOR, HIL_GPS, ENVELOPE_SENSORS, FILM_TEMPERATURE_MA
 in; HIL_ACTUATOR_CONTROLS out), passed as objects without serialising.
 
 :func:`vehicle_config` reads the vehicle constants a ground crew would load into
-the flight computer (thrust range, valve, masses, hull volume, R_air) from a
-scenario file. It reads configuration, never the plant's state.
+the flight computer (thrust range, valve, masses, hull volume) from a scenario
+file. It reads configuration, never the plant's state.
 """
 
 from __future__ import annotations
