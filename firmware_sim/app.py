@@ -8,8 +8,15 @@ link is serviced with the sim time; the actuator answer goes back to the plant.
 With the in-process plant (:mod:`firmware_sim.inproc_plant`) the plant is
 stepped right after the answer, over the same messages as an external plant.
 
-Loop overruns = scheduler ticks missed + frames handled more than one control
-period later than real time × speedup.
+Loop overruns = control ticks missed: scheduler ticks skipped + the control
+periods lost whenever a paced frame is handled more than one period later than
+real time × speedup (a 1 s stall at 10 Hz counts 10, not 1).
+
+Boot: with ``manual=False`` (the library default, for batch runs) the vehicle
+arms and takes off by itself at t = 0; the CLI boots disarmed and waits for a
+ground station (``manual=True``) unless given ``--auto``. Parameters, lowest precedence first: defaults,
+the scenario's vehicle constants, the parameter file (read here, whatever links
+exist; :mod:`firmware_sim.param_file`), ``param_overrides`` (``--set``).
 """
 
 from __future__ import annotations
@@ -74,8 +81,16 @@ class RunResult:
 class Sitl:
     def __init__(self, cfg: SitlConfig):
         self.cfg = cfg
+        self.param_warnings: list[str] = []
         self.params = default_table()
-        self._apply_vehicle_config()
+        constants = self._apply_vehicle_config()
+        if cfg.param_file is not None and cfg.param_file.exists():
+            from firmware_sim.param_file import ParamFileError, apply_param_file
+
+            try:
+                self.param_warnings = apply_param_file(self.params, cfg.param_file, constants)
+            except ParamFileError as exc:
+                raise SitlError(str(exc)) from None
         for name, value in cfg.param_overrides.items():
             self._set_param(name, value)
         if cfg.control_rate_hz is not None:
@@ -108,10 +123,12 @@ class Sitl:
         if not ok:
             raise SitlError(why)
 
-    def _apply_vehicle_config(self) -> None:
-        """Vehicle constants from the scenario file, as a ground crew loads them (never plant state)."""
-        if self.cfg.scenario is None:
-            return
+    def _apply_vehicle_config(self) -> dict[str, float]:
+        """Vehicle constants of the scenario flown, as a ground crew loads them (never plant state): the
+        given scenario, or the in-process plant's default one. Returns them (empty with an external
+        plant and no scenario: then only the parameter file knows the vehicle)."""
+        if self.cfg.scenario is None and self.cfg.hil_url is not None:
+            return {}
         from firmware_sim.inproc_plant import ConfigError, vehicle_config
 
         try:
@@ -120,6 +137,7 @@ class Sitl:
             raise SitlError(str(exc)) from None
         for name, value in values.items():
             self._set_param(name, value)
+        return {name: self.params.get(name) for name in values}
 
     def _open_links(self) -> None:
         from mavlink_dialect.transport import InprocHub, LinkError, open_link
@@ -140,7 +158,8 @@ class Sitl:
                     link.close()
                     raise SitlError(str(exc)) from None
             else:
-                link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid)
+                link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid,
+                                 clock=_SimSeconds(self.clock))  # URL options run on sim time
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
@@ -154,7 +173,8 @@ class Sitl:
                 try:
                     self.ground.append(GroundLink(
                         url, self.vehicle, sysid=cfg.sysid, compid=cfg.compid, signing_key=cfg.signing_key,
-                        allow_unsigned_heartbeat=cfg.allow_unsigned_heartbeat, param_file=cfg.param_file))
+                        allow_unsigned_heartbeat=cfg.allow_unsigned_heartbeat, param_file=cfg.param_file,
+                        load_param_file=False))  # read above, in precedence order
                 except LinkError as exc:
                     self.close()
                     raise SitlError(str(exc)) from None
@@ -211,8 +231,8 @@ class Sitl:
         wall = self.wall
         if not wall.anchored:
             wall.anchor(t_us)
-        elif wall.lag_us(t_us) > self.control_task.period_us:
-            self.pace_overruns += 1
+        elif (lag_us := wall.lag_us(t_us)) > self.control_task.period_us:
+            self.pace_overruns += int(lag_us // self.control_task.period_us)  # control ticks missed
             self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
             wall.anchor(t_us)  # do not try to catch up a backlog
         while not wall.sleep_until(t_us):
@@ -289,6 +309,16 @@ class Sitl:
                          hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
                          alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
                          mission_done=v.mission_done, plant_lost=self.plant_lost)
+
+
+class _SimSeconds:
+    """``monotonic_s()`` of the lockstep clock, for link options (latency ...) on the HIL link."""
+
+    def __init__(self, clock: LockstepClock):
+        self.clock = clock
+
+    def monotonic_s(self) -> float:
+        return self.clock.now_us * 1e-6
 
 
 def run_sitl(cfg: SitlConfig) -> RunResult:

@@ -1,10 +1,20 @@
 """``airship-sitl`` / ``python -m firmware_sim``: the onboard computer in the loop.
 
 In-process plant by default; ``--hil URL`` flies against an external plant
-(``airship-plant hil ...``). Exit codes: 0 run finished (whatever the mission's
-outcome: the summary and the alarms say what happened), 1 the plant went silent
-mid-run, 2 bad input (unknown URL scheme, unreachable peer, bad scenario or
-parameter) with one line on stderr.
+(``airship-plant hil ...``). The vehicle boots disarmed and waits for a ground
+station to arm it and take off, as ArduPilot and PX4 SITL do; ``--auto`` starts
+the default mission at t = 0 without one (batch runs:
+``airship-sitl --lockstep --until-done --auto``).
+
+SIGTERM and SIGINT end the run cleanly: the summary is still printed and written.
+``--exit-with-parent`` ends the run when the process that started it dies (Linux:
+PR_SET_PDEATHSIG; elsewhere a parent-pid watch), so a SITL started by a ground
+station never outlives it.
+
+Exit codes: 0 run finished (whatever the mission's outcome: the summary and the
+alarms say what happened), 1 the plant went silent mid-run, 2 bad input (unknown
+URL scheme, unreachable peer, bad scenario, parameter or parameter file) with one
+line on stderr, 128 + N after signal N (summary written).
 """
 
 from __future__ import annotations
@@ -44,7 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--signing-key", type=Path, default=None, help="MAVLink 2 signing key file (32 bytes)")
     g.add_argument("--allow-unsigned-heartbeat", action="store_true")
     g.add_argument("--param-file", default="airship-sitl.parm", help="parameter persistence file ('none' disables)")
-    g.add_argument("--manual", action="store_true", help="wait for the GCS to arm and take off")
+    g.add_argument("--auto", action="store_true",
+                   help="arm and start the mission at t = 0 without a ground station (default: boot disarmed, wait)")
+    g.add_argument("--manual", action="store_true", help=argparse.SUPPRESS)  # the default now; kept for old scripts
+    p.add_argument("--exit-with-parent", action="store_true", help="end when the parent process dies")
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
 
@@ -58,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                         format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
-    from firmware_sim.app import SitlConfig, SitlError, run_sitl
+    from firmware_sim.app import Sitl, SitlConfig, SitlError
 
     if not (args.speedup > 0 and math.isfinite(args.speedup)):
         return _fail(f"--speedup must be > 0 (got {args.speedup})")
@@ -71,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     gcs = args.gcs if args.gcs is not None else ["udpout:127.0.0.1:14550"]
     gcs = [] if any(u.lower() == "none" for u in gcs) else gcs
     key = None
+    if args.auto and args.manual:
+        return _fail("--auto and --manual contradict each other")
     if args.signing_key is not None and gcs:
         from firmware_sim.services import SigningKeyError, load_signing_key  # 32 raw bytes or 64 hex digits
 
@@ -81,21 +96,34 @@ def main(argv: list[str] | None = None) -> int:
     param_file = None if str(args.param_file).lower() == "none" else Path(args.param_file)
     cfg = SitlConfig(scenario=args.scenario, seed=args.seed, hil_url=args.hil, lockstep=args.lockstep,
                      speedup=args.speedup, until_done=args.until_done, max_sim_s=args.max_sim_s,
-                     control_rate_hz=args.control_rate_hz, plant_dt_s=args.plant_dt_s, manual=args.manual,
+                     control_rate_hz=args.control_rate_hz, plant_dt_s=args.plant_dt_s, manual=not args.auto,
                      gcs_urls=gcs, sysid=args.sysid, compid=args.compid, signing_key=key,
                      allow_unsigned_heartbeat=args.allow_unsigned_heartbeat, param_file=param_file,
                      hil_timeout_s=args.hil_timeout_s, param_overrides=overrides)
     if args.until_done and args.max_sim_s is None:
         cfg.max_sim_s = 12 * 3600.0  # a mission that never settles still ends
+    if args.exit_with_parent:
+        from firmware_sim.lifecycle import exit_with_parent
+
+        exit_with_parent()
     try:
-        result = run_sitl(cfg)
+        sitl = Sitl(cfg)
     except SitlError as exc:
         return _fail(str(exc).splitlines()[0])
-    except KeyboardInterrupt:
-        return 130
+    if cfg.manual and not gcs:
+        log.warning("no ground link (--gcs none) and no --auto: the vehicle waits on the ground")
+    from firmware_sim.lifecycle import stop_on_signals
+
+    try:
+        with stop_on_signals(sitl) as caught:
+            result = sitl.run()
+    except SitlError as exc:
+        return _fail(str(exc).splitlines()[0])
     if args.summary is not None:
         args.summary.write_text(json.dumps(result.summary, indent=2) + "\n")
     _print_human(result)
+    if caught:
+        return 128 + caught[0]
     return 1 if getattr(result, "plant_lost", False) else 0
 
 

@@ -15,6 +15,17 @@ URL                                    transport
 ``serial:DEVICE[:BAUD]``               pyserial (default 57600 baud)
 =====================================  ==========================================
 
+A byte link URL may end in ``?OPTIONS`` that impair it (seeded loss, latency,
+jitter, duplication, reordering, bandwidth; :mod:`mavlink_dialect.impair`). Time-based
+options need ``open_link(..., clock=...)``: any object with ``monotonic_s()``.
+
+UDP is parsed one datagram at a time: a frame never spans datagrams, so whatever
+is left of a truncated frame at the end of a datagram is dropped (and counted in
+``truncated``) instead of swallowing the start of the next datagram.
+``recv(max_packets=N)`` reads at most N datagrams (serial: N reads' worth of bytes,
+in-process: N messages); the rest waits in the kernel buffer, so a caller with a
+time budget (the vehicle's control loop) bounds its own work.
+
 Every link has ``send(msg)``, ``recv()`` (all complete messages now pending,
 never blocking unless ``timeout_s`` is given), ``fileno()`` where there is one,
 and ``close()``. ``link.mav`` is the pymavlink ``MAVLink`` codec (sequence
@@ -34,11 +45,13 @@ from typing import Callable, Protocol
 
 from mavlink_dialect.bindings import load
 from mavlink_dialect.fastcodec import LinkCodec
+from mavlink_dialect.impair import Impairer, Impairment, ImpairmentError, parse_impairment
 
 log = logging.getLogger(__name__)
 mavlink = load()
 
 _MAX_DATAGRAM = 65535
+_SERIAL_READ = 280  # bytes per "packet" of a serial read budget: one MAVLink 2 frame at most
 
 
 class LinkError(ValueError):
@@ -50,7 +63,7 @@ class Link(Protocol):
 
     def send(self, msg) -> None: ...
 
-    def recv(self, timeout_s: float = 0.0) -> list: ...
+    def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list: ...
 
     def close(self) -> None: ...
 
@@ -68,11 +81,60 @@ class _ByteLink:
         self.mav = _codec(source_system, source_component)
         self.codec = LinkCodec(self.mav)
         self.bad_frames = 0
+        self.truncated = 0  # datagrams that ended inside a frame
         #: Optional hook(msg_bytes, direction) for tlog recording; direction is "in" or "out".
         self.on_bytes: Callable[[bytes, str], None] | None = None
+        self.impairment: Impairment | None = None
+        self._imp_tx: Impairer | None = None
+        self._imp_rx: Impairer | None = None
+        self._clock = None
+
+    def impair(self, imp: Impairment, clock=None) -> None:
+        """Impair both directions of this end (see :mod:`mavlink_dialect.impair`)."""
+        if imp.needs_clock and clock is None:
+            raise ImpairmentError("time-based link options (latency_ms, jitter_ms, bw_bps, reorder) need a clock")
+        self.impairment, self._clock = imp, clock
+        self._imp_tx, self._imp_rx = Impairer(imp, "tx"), Impairer(imp, "rx")
+
+    @property
+    def impair_stats(self) -> dict:
+        """Per direction: packets, dropped, duplicated, reordered, overflow (empty when not impaired)."""
+        if self._imp_tx is None:
+            return {}
+        return {"tx": dict(self._imp_tx.stats), "rx": dict(self._imp_rx.stats)}
+
+    def _now(self) -> float:
+        return self._clock.monotonic_s() if self._clock is not None else 0.0
+
+    def _out(self, buf: bytes) -> None:
+        imp = self._imp_tx
+        if imp is None:
+            self._write(buf)
+            return
+        now = self._now()
+        imp.push(buf, now)
+        for b in imp.due(now):
+            self._write(b)
+
+    def _flush_tx(self) -> None:
+        imp = self._imp_tx
+        if imp is not None and len(imp):
+            for b in imp.due(self._now()):
+                self._write(b)
 
     def _bad(self) -> None:  # a corrupt frame must not kill the link
         self.bad_frames += 1
+
+    def _end_of_datagram(self) -> None:
+        """Drop a partial frame left at a datagram's end: the next datagram starts a new frame."""
+        mav = self.mav
+        if mav.buf_index < len(mav.buf):
+            self.truncated += 1
+            self.bad_frames += 1
+            mav.buf = bytearray()
+            mav.buf_index = 0
+            mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+            mav.have_prefix_error = False
 
     def _parse(self, data: bytes) -> list:
         out: list = []
@@ -88,7 +150,7 @@ class _ByteLink:
 
     def send(self, msg) -> None:
         buf = self.codec.encode(msg)
-        self._write(buf)
+        self._out(buf)
         if self.on_bytes is not None:
             self.on_bytes(buf, "out")
 
@@ -96,7 +158,7 @@ class _ByteLink:
         """Several messages in one write (one datagram on UDP); the hook still sees each message."""
         encode = self.codec.encode
         bufs = [encode(m) for m in msgs]
-        self._write(b"".join(bufs))
+        self._out(b"".join(bufs))
         hook = self.on_bytes
         if hook is not None:
             for b in bufs:
@@ -143,8 +205,11 @@ class UdpLink(_ByteLink):
                 # Nobody listening yet, or the kernel buffer is full: UDP semantics, drop.
                 pass
 
-    def recv(self, timeout_s: float = 0.0) -> list:
+    def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
         out: list = []
+        self._flush_tx()
+        imp = self._imp_rx
+        budget = max_packets if max_packets is not None else -1
         # A registered poll object answers "anything pending?" in ~0.6 us; a failing recvfrom costs ~2.3 us
         # and select.select ~1.5 us. Lockstep asks twice per frame on each side.
         poll = self._poll
@@ -157,8 +222,17 @@ class UdpLink(_ByteLink):
                 return out
             if self.mode == "udpin" and addr not in self.peers:
                 self.peers.append(addr)
-            out.extend(self._parse(data))
-            ready = poll(0)
+            if imp is None:
+                out.extend(self._parse(data))
+                self._end_of_datagram()
+            else:
+                imp.push(data, self._now())
+            budget -= 1
+            ready = poll(0) if budget else None
+        if imp is not None and len(imp):
+            for data in imp.due(self._now()):
+                out.extend(self._parse(data))
+                self._end_of_datagram()
         return out
 
     def close(self) -> None:
@@ -183,11 +257,23 @@ class SerialLink(_ByteLink):
     def _write(self, buf: bytes) -> None:
         self.port.write(buf)
 
-    def recv(self, timeout_s: float = 0.0) -> list:
+    def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
+        self._flush_tx()
         if timeout_s > 0:
             select.select([self.port.fileno()], [], [], timeout_s)
-        data = self.port.read(self.port.in_waiting or 0)
-        return self._parse(data) if data else []
+        n = self.port.in_waiting or 0
+        if max_packets is not None:
+            n = min(n, max_packets * _SERIAL_READ)
+        data = self.port.read(n) if n else b""
+        imp = self._imp_rx
+        if imp is None:
+            return self._parse(data) if data else []
+        if data:
+            imp.push(data, self._now())
+        out: list = []
+        for chunk in imp.due(self._now()):  # a serial line is a byte stream: frames may span chunks
+            out.extend(self._parse(chunk))
+        return out
 
     def close(self) -> None:
         self.port.close()
@@ -221,11 +307,14 @@ class InprocLink:
         for m in msgs:
             self.send(m)
 
-    def recv(self, timeout_s: float = 0.0) -> list:
-        if not self.inbox:
+    def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
+        inbox = self.inbox
+        if not inbox:
             return []
-        out = list(self.inbox)
-        self.inbox.clear()
+        if max_packets is not None and len(inbox) > max_packets:
+            return [inbox.popleft() for _ in range(max_packets)]
+        out = list(inbox)
+        inbox.clear()
         return out
 
     def close(self) -> None:
@@ -257,9 +346,32 @@ def open_link(
     source_system: int = 1,
     source_component: int = 1,
     hub: InprocHub | None = None,
+    clock=None,
 ):
-    """Open a link from a URL (see module docstring). Raises :class:`LinkError`."""
-    scheme, sep, rest = url.partition(":")
+    """Open a link from a URL (see module docstring). Raises :class:`LinkError`.
+
+    ``clock`` (``monotonic_s()``) times the URL's latency/jitter/bandwidth/reorder options.
+    """
+    base, qmark, query = url.partition("?")
+    imp = None
+    if qmark:
+        try:
+            imp = parse_impairment(query)
+        except ImpairmentError as exc:
+            raise LinkError(f"{url}: {exc}") from None
+        if imp.needs_clock and clock is None:
+            raise LinkError(f"{url}: time-based link options need a clock (sim or wall time) from the caller")
+    link = _open(base, url, source_system, source_component, hub)
+    if imp is not None:
+        if not isinstance(link, _ByteLink):
+            link.close()
+            raise LinkError(f"{url}: impairment options need a byte link (udpin, udpout, serial)")
+        link.impair(imp, clock)
+    return link
+
+
+def _open(base: str, url: str, source_system: int, source_component: int, hub):
+    scheme, sep, rest = base.partition(":")
     if not sep or scheme not in SCHEMES:
         raise LinkError(f"unknown link URL {url!r}: expected one of {', '.join(s + ':' for s in SCHEMES)}")
     if scheme == "inproc":

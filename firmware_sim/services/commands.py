@@ -14,7 +14,10 @@ again is both safe and up to date (the user may have fixed the cause). Queries
 and are simply executed again. Either way every request gets one ACK.
 
 Results: ACCEPTED; DENIED when invalid in the current phase or out of range (with
-a STATUSTEXT saying why); UNSUPPORTED for commands this vehicle does not know.
+a STATUSTEXT saying why): values are checked before any conversion, so NaN, inf and
+FLT_MAX get DENIED, never a clamped ACCEPTED; UNSUPPORTED for commands this
+vehicle does not know; FAILED if a handler raised. ARM needs no prior HEARTBEAT: the
+command itself proves the link (MAVSDK arms right after it connects).
 Commands addressed to another system/component are ignored (no ACK).
 """
 
@@ -35,6 +38,7 @@ DUP_WINDOW_S = 1.0
 RETRY_WINDOW_S = 10.0
 SPEED_TYPE_CLIMB = 2  # MAV_CMD_DO_CHANGE_SPEED param1
 ARM_MAGIC_FORCE = 21196
+_INT32_MAX = 2**31 - 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,7 +60,13 @@ class _Cached:
 
 
 def _nan_or_zero(x: float) -> bool:
-    return not math.isfinite(x) or x == 0.0
+    """The "use the default" values of a MAVLink command parameter (inf is a value, and out of range)."""
+    return math.isnan(x) or x == 0.0
+
+
+def _msg_id(x: float) -> int:
+    """A message id from a float parameter; -1 when it is not a whole number in 0..65535."""
+    return int(x) if math.isfinite(x) and x == int(x) and 0 <= x <= 0xFFFF else -1
 
 
 class CommandService:
@@ -93,6 +103,7 @@ class CommandService:
         params = tuple(float32_decimal(p) if math.isfinite(p) else p for p in params)
         req = Request(msg.command, params, confirmation, msg.get_srcSystem(), msg.get_srcComponent(), is_int, frame)
         self.gl.stats["commands"] += 1
+        self.gl.note_peer()  # a command that arrives proves the link, heartbeat or not
         handler = self._handlers.get(req.command)
         if handler is None:
             self._ack(req, M.MAV_RESULT_UNSUPPORTED)
@@ -124,7 +135,10 @@ class CommandService:
                 self.gl.statustext(M.MAV_SEVERITY_WARNING, reason)
         self._ack(req, result)
         if after is not None:
-            after()
+            try:
+                after()
+            except Exception:  # the ACK went out; a failed follow-up message is logged, not raised
+                log.exception("command %d: follow-up failed", req.command)
 
     @staticmethod
     def _is_repeat(cached: _Cached, req: Request, now_s: float) -> bool:
@@ -163,8 +177,6 @@ class CommandService:
         if p1 == 1.0:
             if v.armed:
                 return M.MAV_RESULT_ACCEPTED, "", None
-            if not self.gl.link_up:
-                return M.MAV_RESULT_DENIED, "Arm denied: no GCS heartbeat (link down)", None
             return self._vehicle_call("Arm", v.arm)
         if p1 == 0.0:
             if not v.armed:
@@ -202,21 +214,23 @@ class CommandService:
         return self._vehicle_call("dP target", self.gl.vehicle.set_dp_target, dp, tau)
 
     def _set_interval(self, req: Request):
-        msg_id = req.params[0]
-        if not math.isfinite(msg_id):
+        msg_id, interval = _msg_id(req.params[0]), req.params[1]
+        if msg_id < 0:
             return M.MAV_RESULT_DENIED, "", None
-        result, reason = self.gl.streams.set_interval(int(msg_id), req.params[1])
+        if not (math.isfinite(interval) and -1 <= interval <= _INT32_MAX):  # MESSAGE_INTERVAL.interval_us is int32
+            return M.MAV_RESULT_DENIED, f"Set interval: {interval:g} us invalid", None
+        result, reason = self.gl.streams.set_interval(msg_id, interval)
         return result, (f"Set interval: {reason}" if reason else ""), None
 
     def _get_interval(self, req: Request):
-        msg_id = int(req.params[0]) if math.isfinite(req.params[0]) else -1
+        msg_id = _msg_id(req.params[0])
         if msg_id < 0:
             return M.MAV_RESULT_DENIED, "", None
         interval = self.gl.streams.interval_us(msg_id)
         return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.send(self.gl.mav.message_interval_encode(msg_id, interval))
 
     def _request_message(self, req: Request):
-        msg_id = int(req.params[0]) if math.isfinite(req.params[0]) else -1
+        msg_id = _msg_id(req.params[0])
         if not self.gl.streams.known(msg_id) or msg_id == M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP and not self._has_film_map():
             return M.MAV_RESULT_DENIED, "", None  # probes for messages we do not have: no STATUSTEXT spam
         return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.streams.send_once(msg_id)

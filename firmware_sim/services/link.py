@@ -1,4 +1,4 @@
-"""GroundLink: one vehicle-side MAVLink ground link (issue #4).
+"""GroundLink: one vehicle-side MAVLink ground link.
 
 ``GroundLink(url, vehicle, ...)`` opens ``url`` with
 :func:`mavlink_dialect.transport.open_link` (default in the CLI:
@@ -13,7 +13,15 @@ in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
 and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 
-``link_up``: a HEARTBEAT from a peer arrived within the last ``LINK_SIM_S`` of sim
+Bounded work: one ``service`` call reads at most ``RX_PACKET_BUDGET`` datagrams
+and handles at most ``RX_MSG_BUDGET`` messages; the rest of what it read is
+dropped and counted (``rx_dropped``), what it did not read waits in the kernel
+buffer (which drops a flood's tail). So a flood can delay or lose requests but
+never the control loop that calls ``service``.
+
+Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
+
+``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
 time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
 second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
 wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
@@ -44,6 +52,8 @@ from firmware_sim.services.streams import Streams
 M = mavlink
 log = logging.getLogger(__name__)
 
+RX_PACKET_BUDGET = 64
+RX_MSG_BUDGET = 128
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 REACHED_POLL_US = 100_000
@@ -61,30 +71,41 @@ _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
 _STAT_KEYS = (
-    "rx_msgs", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "rx_msgs", "rx_dropped", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
 ) + STAT_KEYS
 
 
+class _SimTime:
+    """The impairment clock of a ground link: sim seconds of its last service call."""
+
+    def __init__(self, gl):
+        self.gl = gl
+
+    def monotonic_s(self) -> float:
+        return self.gl.time_us * 1e-6
+
+
 class GroundLink:
     def __init__(self, url, vehicle, *, sysid: int = 1, compid: int = 1, signing_key: bytes | None = None,
                  allow_unsigned_heartbeat: bool = False, param_file: Path | None = None,
-                 clock=None, link=None, hub=None):
+                 load_param_file: bool = True, clock=None, link=None, hub=None):
         self.vehicle = vehicle
         self.sysid, self.compid = sysid, compid
         self.clock = clock if clock is not None else WallClock()
         self.stats: collections.Counter = collections.Counter({k: 0 for k in _STAT_KEYS})
         if signing_key is not None:
             signing_key = check_key(signing_key)  # fail before opening a socket
-        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub)
+        self.time_us = 0
+        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub,
+                                                            clock=_SimTime(self))
         self.mav = self.link.mav
         self.signing = None
         if signing_key is not None:
             self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
                                         allow_unsigned_heartbeat=allow_unsigned_heartbeat)
-        self.time_us = 0
         self._gcs_seen_sim_us: int | None = None
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
@@ -92,7 +113,7 @@ class GroundLink:
         self._tel = None
         self._closed = False
         self.streams = Streams(self)
-        self.params = ParamService(self, param_file)
+        self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
         self.missions = MissionService(self)
         self._dispatch = {
@@ -127,7 +148,11 @@ class GroundLink:
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        for msg in self.link.recv():
+        msgs = self.link.recv(max_packets=RX_PACKET_BUDGET)
+        if len(msgs) > RX_MSG_BUDGET:
+            self.stats["rx_dropped"] += len(msgs) - RX_MSG_BUDGET
+            del msgs[RX_MSG_BUDGET:]
+        for msg in msgs:
             self.stats["rx_msgs"] += 1
             handler = self._dispatch.get(msg.get_type())
             if handler is not None:
@@ -137,6 +162,7 @@ class GroundLink:
                     log.exception("handling %s", msg.get_type())
                 self._tel = None  # the handler may have changed the vehicle
         self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+        self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
         self.params.service()
         self.streams.service(self.time_us)
         tel = None
@@ -196,12 +222,16 @@ class GroundLink:
     def _on_vehicle_event(self, severity: int, text: str) -> None:
         self.statustext(severity, text)
 
+    def note_peer(self) -> None:
+        """A ground station spoke (HEARTBEAT or a command): the link is up."""
+        self._gcs_seen_sim_us = self.time_us
+        self._gcs_seen_wall_s = self.clock.monotonic_s()
+
     def _on_heartbeat(self, msg) -> None:
         if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid):
             return  # our own echo on a shared bus
         self.stats["gcs_heartbeats"] += 1
-        self._gcs_seen_sim_us = self.time_us
-        self._gcs_seen_wall_s = self.clock.monotonic_s()
+        self.note_peer()
 
     def _on_timesync(self, msg) -> None:
         if msg.tc1 == 0:  # a request; tc1 != 0 is an answer to someone else

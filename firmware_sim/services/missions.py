@@ -10,7 +10,8 @@ MISSION_ITEM accepted too) -> MISSION_ACK. Items may arrive out of order or
 twice; every item with a valid seq is kept, and the next request is for the
 lowest missing seq. Without an item for ``ITEM_TIMEOUT_S`` (monotonic clock: the
 GCS lives in wall time, whatever the sim speed-up) the request is repeated, up
-to ``MAX_RETRIES`` times; then MISSION_ACK OPERATION_CANCELLED ends the upload.
+to ``MAX_RETRIES`` times, each ``ITEM_TIMEOUT_S`` after the last; then MISSION_ACK
+OPERATION_CANCELLED ends the upload (1.5 s x 6 = 9 s after the last item).
 A late duplicate after the end is answered with the same final MISSION_ACK.
 Validation, first failure wins, the old mission is kept:
 
@@ -22,6 +23,8 @@ climb speed outside [ASC_VMIN_MPS, ASC_VMAX_MPS]       MAV_MISSION_INVALID_PARAM
 altitude not above the previous one (non-monotonic)    MAV_MISSION_INVALID_PARAM7
 altitude above ASC_CEIL_MAX_M, or not finite/positive  MAV_MISSION_INVALID_PARAM7
 waypoint before any speed, speed with no waypoint      MAV_MISSION_INVALID_SEQUENCE
+latitude not finite or beyond +-90 deg                 MAV_MISSION_INVALID_PARAM5_X
+longitude not finite or beyond +-180 deg               MAV_MISSION_INVALID_PARAM6_Y
 waypoint frame other than GLOBAL_RELATIVE_ALT[_INT]    MAV_MISSION_UNSUPPORTED_FRAME
 other commands; fence/rally mission types              MAV_MISSION_UNSUPPORTED
 more than MAX_ITEMS items                              MAV_MISSION_NO_SPACE
@@ -60,6 +63,14 @@ MAX_ITEMS = 128
 FINAL_ACK_WINDOW_S = 5.0
 _WAYPOINT_FRAMES = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
 _UPLOAD_TYPES = ("MISSION_ITEM_INT", "MISSION_ITEM")
+_LAT_MAX_E7 = 900_000_000
+_LON_MAX_E7 = 1_800_000_000
+
+
+class MissionError(Exception):
+    def __init__(self, result: int, text: str):
+        super().__init__(text)
+        self.result = result
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,18 +89,21 @@ class Item:
 
     @classmethod
     def from_msg(cls, m) -> "Item":
-        if m.get_type() == "MISSION_ITEM":  # float lat/lon
+        """Raises MissionError for a latitude/longitude that is not a finite angle in range."""
+        if m.get_type() == "MISSION_ITEM":  # float lat/lon: check before any conversion (NaN, inf, 1e30)
+            if not (math.isfinite(m.x) and abs(m.x) <= 90.0):
+                raise MissionError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {m.seq}: latitude {m.x:g} invalid")
+            if not (math.isfinite(m.y) and abs(m.y) <= 180.0):
+                raise MissionError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {m.seq}: longitude {m.y:g} invalid")
             x, y = int(round(m.x * 1e7)), int(round(m.y * 1e7))
         else:
             x, y = m.x, m.y
+            if abs(x) > _LAT_MAX_E7:
+                raise MissionError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {m.seq}: latitude {x / 1e7:g} invalid")
+            if abs(y) > _LON_MAX_E7:
+                raise MissionError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {m.seq}: longitude {y / 1e7:g} invalid")
         f = [float32_decimal(v) if math.isfinite(v) else v for v in (m.param1, m.param2, m.param3, m.param4, m.z)]
         return cls(m.frame, m.command, f[0], f[1], f[2], f[3], x, y, f[4])
-
-
-class MissionError(Exception):
-    def __init__(self, result: int, text: str):
-        super().__init__(text)
-        self.result = result
 
 
 def profile_from_items(items: list[Item], vmin: float, vmax: float, ceil_max: float):
@@ -183,6 +197,7 @@ class MissionService:
                 self.gl.statustext(M.MAV_SEVERITY_WARNING, "Mission upload timed out; old mission kept")
             else:
                 up.retries += 1
+                up.last_s = self.gl.clock.monotonic_s()  # the next re-request is ITEM_TIMEOUT_S from this one
                 self.gl.stats["mission_rerequests"] += 1
                 self._request_next(up)
         if tel is not None:
@@ -286,17 +301,25 @@ class MissionService:
             return
         up.last_s = self.gl.clock.monotonic_s()
         up.retries = 0
+        result = None
         if 0 <= msg.seq < up.count:
             if msg.seq in up.items:
                 self.gl.stats["mission_items_duplicate"] += 1
             elif msg.seq != len(up.items) or any(i not in up.items for i in range(msg.seq)):
                 self.gl.stats["mission_items_out_of_order"] += 1
-            up.items.setdefault(msg.seq, Item.from_msg(msg))
-        if len(up.items) < up.count:
-            self._request_next(up)
-            return
+            try:
+                if msg.seq not in up.items:
+                    up.items[msg.seq] = Item.from_msg(msg)
+            except MissionError as exc:  # a bad item ends the upload with its error; the old mission stays
+                self.gl.stats["mission_uploads_rejected"] += 1
+                self.gl.statustext(M.MAV_SEVERITY_WARNING, f"Mission rejected: {exc}")
+                result = exc.result
+        if result is None:
+            if len(up.items) < up.count:
+                self._request_next(up)
+                return
+            result = self._accept([up.items[i] for i in range(up.count)])
         self._upload = None
-        result = self._accept([up.items[i] for i in range(up.count)])
         self._final = (src, up.count, result, self.gl.clock.monotonic_s())
         self._ack(src, result)
 

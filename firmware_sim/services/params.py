@@ -9,8 +9,10 @@
   current value) plus a STATUSTEXT saying why. A wrong ``param_type`` is
   rejected the same way. Unknown names get only a STATUSTEXT (there is no value
   to report).
-* Every accepted set is saved to ``param_file`` (atomically, .parm text format);
-  the file is loaded when the link starts.
+* Every accepted set is saved to ``param_file`` (atomically, .parm text format).
+  The SITL application reads the file itself at boot, whatever links exist
+  (:mod:`firmware_sim.param_file` gives the precedence); a link made on its own
+  (``load_file=True``) reads it when it starts.
 
 Wire encoding: every value goes out as MAV_PARAM_TYPE_REAL32 holding the number
 itself (C cast; AUTOPILOT_VERSION advertises PARAM_FLOAT and PARAM_ENCODE_C_CAST).
@@ -28,6 +30,7 @@ import os
 import struct
 from pathlib import Path
 
+from firmware_sim.param_file import apply_param_file
 from mavlink_dialect import mavlink
 
 M = mavlink
@@ -42,24 +45,30 @@ _INT_TYPES = {
 
 def float32_decimal(x: float) -> float:
     """The shortest decimal that is the same float32: a GCS typing 0.02 sends
-    0.0199999996; storing (and saving) 0.02 is what the user meant."""
-    packed = struct.pack("<f", x)
-    for digits in range(1, 10):
-        y = float(f"{x:.{digits}g}")
-        if struct.pack("<f", y) == packed:
-            return y
+    0.0199999996; storing (and saving) 0.02 is what the user meant. Values that are
+    not finite, or whose rounding leaves float32's range (near FLT_MAX), come back as they are."""
+    if not math.isfinite(x):
+        return x
+    try:
+        packed = struct.pack("<f", x)
+        for digits in range(1, 10):
+            y = float(f"{x:.{digits}g}")
+            if struct.pack("<f", y) == packed:
+                return y
+    except OverflowError:  # e.g. FLT_MAX rounds to 3.402824e38, beyond float32
+        pass
     return x
 
 
 class ParamService:
-    def __init__(self, gl, param_file: Path | None):
+    def __init__(self, gl, param_file: Path | None, load_file: bool = True):
         self.gl = gl
         self.table = gl.vehicle.params
         self.param_file = Path(param_file) if param_file is not None else None
         self._pending: list[int] = []
         self._own_set: str | None = None
-        if self.param_file is not None and self.param_file.exists():
-            self.table.load(self.param_file)
+        if load_file and self.param_file is not None and self.param_file.exists():
+            apply_param_file(self.table, self.param_file)  # ParamFileError: refused as a whole
             log.info("parameters loaded from %s", self.param_file)
         self.table.add_listener(self._changed)
 

@@ -17,6 +17,14 @@ pymavlink's own ``check_signature`` records a stream's timestamp *before* it
 compares the signature, so one forged frame with a far-future timestamp would
 lock the real GCS out. The check here verifies the signature first.
 
+Future bound: a correctly signed frame stamped more than ``MAX_AHEAD_S`` (60 s)
+ahead of the vehicle's own clock is rejected (``rejected_future``) and moves no
+timestamp. Without the bound, one frame from a key holder with a wrong clock
+(stamped a year ahead) would advance the vehicle's timestamp by a year, and every
+new, correctly timed stream would then read as a replay until that year had passed.
+The vehicle's clock must therefore be within 60 s of the ground station's (SITL:
+the same machine; hardware: GPS time).
+
 Key file: exactly 32 raw bytes, or a text file holding 64 hex digits.
 """
 
@@ -35,6 +43,9 @@ log = logging.getLogger(__name__)
 _EPOCH_2015_US = 1_420_070_400_000_000
 #: A new stream may start at most this far behind our timestamp (MAVLink spec: 1 minute).
 _NEW_STREAM_SLACK = 6_000_000
+#: Largest lead of a signed timestamp over the vehicle's clock.
+MAX_AHEAD_S = 60.0
+_MAX_AHEAD = int(MAX_AHEAD_S * 100_000)
 
 _COMMANDS = {mavlink.MAVLINK_MSG_ID_COMMAND_LONG, mavlink.MAVLINK_MSG_ID_COMMAND_INT}
 _PARAM_WRITES = {mavlink.MAVLINK_MSG_ID_PARAM_SET}
@@ -51,6 +62,7 @@ STAT_KEYS = (
     "rejected_unsigned",
     "rejected_bad_signature",
     "rejected_replay",
+    "rejected_future",
     "rejected_commands",
     "rejected_param_writes",
     "rejected_mission_uploads",
@@ -85,13 +97,14 @@ class SigningGuard:
         s.secret_key = self.key
         s.sign_outgoing = True
         s.link_id = 0
-        s.timestamp = signing_timestamp(unix_us)
+        s.timestamp = self._clock_ts = signing_timestamp(unix_us)
         s.allow_unsigned_callback = self._allow_unsigned
         mav.check_signature = self._check  # instance attribute overrides the codec's method
 
     def tick(self, unix_us: int) -> None:
-        """Keep the outgoing timestamp no earlier than the wall clock."""
-        self.mav.signing.timestamp = max(self.mav.signing.timestamp, signing_timestamp(unix_us))
+        """Keep the outgoing timestamp no earlier than the vehicle's clock."""
+        self._clock_ts = signing_timestamp(unix_us)
+        self.mav.signing.timestamp = max(self.mav.signing.timestamp, self._clock_ts)
 
     def _count(self, why: str, msg_id: int) -> None:
         self.stats[why] += 1
@@ -116,6 +129,10 @@ class SigningGuard:
             return False
         tlow, thigh = struct.unpack("<IH", bytes(msgbuf[-12:-6]))
         timestamp = tlow + (thigh << 32)
+        if timestamp > self._clock_ts + _MAX_AHEAD:
+            self._signed_frame_failed = True
+            self._count("rejected_future", msg_id)
+            return False
         stream = (msgbuf[-13], src_system, src_component)
         last = self._streams.get(stream)
         stale = timestamp <= last if last is not None else timestamp + _NEW_STREAM_SLACK < self.mav.signing.timestamp

@@ -8,13 +8,25 @@ def _acks(h, cmd, ticks=5):
     return [m for m in h.gcs.take("COMMAND_ACK") if m.command == cmd]
 
 
-def test_arm_needs_link_and_healthy_sensors():
+def test_arm_without_gcs_heartbeat_is_accepted_and_brings_the_link_up():
+    """MAVSDK arms right after it connects, before its first HEARTBEAT: the command proves the link."""
     h = make_harness()
     try:
         h.wait_for("HEARTBEAT")
-        h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # no GCS heartbeat yet: link down
-        assert h.ack(M.MAV_CMD_COMPONENT_ARM_DISARM).result == M.MAV_RESULT_DENIED
-        assert "link down" in h.wait_for("STATUSTEXT", 5).text
+        assert not h.link.link_up
+        h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert h.ack(M.MAV_CMD_COMPONENT_ARM_DISARM).result == M.MAV_RESULT_ACCEPTED
+        assert h.link.link_up and h.vehicle.phase == ARMED
+        assert not [m for m in h.gcs.take("COMMAND_ACK") if m.command == M.MAV_CMD_COMPONENT_ARM_DISARM]
+    finally:
+        h.link.close()
+        h.gcs.close()
+
+
+def test_arm_needs_healthy_sensors():
+    h = make_harness()
+    try:
+        h.wait_for("HEARTBEAT")
         h.gcs.heartbeat()
         h.vehicle.sensors_ok = False
         h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
