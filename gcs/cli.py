@@ -70,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--no-report", action="store_true", help="skip DIR/report/")
     f.add_argument("--sitl-arg", action="append", default=[], help="extra argument for the SITL (repeatable)")
     f.add_argument("--signing-key", type=Path, help="32-byte key file given to both the SITL and the GCS")
+    f.add_argument("--link-impair", metavar="OPTS", default=None,
+                   help="impair the link both ways, e.g. loss=0.3,latency_ms=200 (also jitter_ms, dup, reorder, "
+                        "bw_bps, seed)")
     rp = sub.add_parser("replay", help="send a recorded .tlog to Rerun")
     _common(rp, link=False, rerun_default="spawn")
     rp.add_argument("tlog", type=Path)

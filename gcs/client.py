@@ -76,7 +76,8 @@ class VehicleClient:
         target_component: int = 0,
         heartbeat_period_s: float = 1.0,
         command_timeout_s: float = 1.0,
-        retries: int = 3,
+        retries: int = 5,
+        backoff: float = 1.5,
     ):
         self.link = link
         self.clock = clock
@@ -85,6 +86,8 @@ class VehicleClient:
         self.heartbeat_period_s = heartbeat_period_s
         self.command_timeout_s = command_timeout_s
         self.retries = retries
+        #: Each retry waits ``backoff`` times longer than the one before, at most 4 x the timeout.
+        self.backoff = backoff
         self.seq = SequenceTracker()
         #: Missing ENVELOPE_STATUS by timestamp (catches bursts that 8-bit sequence gaps undercount).
         self.envelope_gaps = TimeGapTracker()
@@ -180,10 +183,12 @@ class VehicleClient:
 
     # ------------------------------------------------------------------ commands
     def command_long(self, command: int, *params: float, timeout_s: float | None = None) -> CommandResult:
-        """Send COMMAND_LONG, retransmitting (confirmation += 1) until its COMMAND_ACK arrives."""
+        """Send COMMAND_LONG, retransmitting (confirmation += 1) with growing waits until its COMMAND_ACK
+        arrives. The vehicle runs a retransmission once and repeats its result, so a lost ACK is harmless."""
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
-        timeout_s = self.command_timeout_s if timeout_s is None else timeout_s
+        base_s = self.command_timeout_s if timeout_s is None else timeout_s
         for attempt in range(self.retries + 1):
+            timeout_s = min(base_s * self.backoff ** attempt, 4 * base_s)
             self.send(
                 mavlink.MAVLink_command_long_message(
                     self.target_system, self.target_component, command, attempt, *p
@@ -227,7 +232,7 @@ class VehicleClient:
         return self.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
 
     # ------------------------------------------------------------------ parameters
-    def param_list(self, timeout_s: float = 10.0, idle_s: float = 1.0) -> dict[str, ParamValue]:
+    def param_list(self, timeout_s: float = 30.0, idle_s: float = 1.0) -> dict[str, ParamValue]:
         """PARAM_REQUEST_LIST, then re-request missing indices by PARAM_REQUEST_READ."""
         self.params.clear()
         self.param_count = -1

@@ -1,11 +1,17 @@
 """``airship-gcs fly``: start the SITL as a child process and fly a scripted full ascent (issue #5 §6).
 
 Like sim_vehicle.py beside MAVProxy: the GCS binds ``udpin:127.0.0.1:0`` first,
-starts ``python -m firmware_sim --lockstep --manual --until-done --gcs
-udpout:127.0.0.1:PORT``, and flies the ascent as a console script (one command
-table): 10 Hz ENVELOPE_STATUS, upload the profile, arm, ascend, wait for HOLD.
-Outputs DIR/flight.tlog, DIR/flight.rrd, DIR/report/, DIR/sitl.log. The child is
-always ended. Exit 1 if the ceiling is not reached, dP leaves its band
+starts ``python -m firmware_sim --lockstep --until-done --exit-with-parent --gcs
+udpout:127.0.0.1:PORT`` (it boots disarmed and waits), and flies the ascent as a
+console script (one command table): 10 Hz ENVELOPE_STATUS, upload the profile,
+arm, ascend, wait for HOLD. Outputs DIR/flight.tlog, DIR/flight.rrd, DIR/report/,
+DIR/sitl.log. The child is always ended, by us or, if we are killed, by its own
+parent watch (``--exit-with-parent``: PR_SET_PDEATHSIG on Linux).
+
+``--link-impair loss=0.3,latency_ms=200`` impairs the GCS end of the link in both
+directions (:mod:`mavlink_dialect.impair`, on the GCS clock); the client then
+retries longer, and the report counts the telemetry gaps and what the impairment
+dropped. Exit 1 if the ceiling is not reached, dP leaves its band
 (report.summarize), or the SITL dies before the end.
 """
 
@@ -29,14 +35,14 @@ from gcs.flightdata import FlightRecorder
 from gcs.report import summarize, write_report
 from gcs.script import run_lines
 from gcs.session import Session
-from mavlink_dialect.transport import open_link
+from mavlink_dialect.transport import LinkError, open_link
 
 log = logging.getLogger(__name__)
 
 
 def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
     cmd = [
-        sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--until-done",
+        sys.executable, "-m", "firmware_sim", "--lockstep", "--until-done", "--exit-with-parent",
         "--gcs", f"udpout:127.0.0.1:{port}", "--param-file", str(out / "params.parm"),
     ]
     if scenario is not None:
@@ -131,7 +137,13 @@ def fly(a) -> int:
     profile = trajectory.load_profile(a.profile)
     (out / "profile.toml").write_text(trajectory.to_toml(profile))
     clock = WallClock()
-    link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
+    impair = getattr(a, "link_impair", None)
+    url = "udpin:127.0.0.1:0" + (f"?{impair}" if impair else "")
+    try:
+        link = open_link(url, source_system=255, source_component=190, clock=clock)
+    except LinkError as exc:
+        print(f"airship-gcs fly: --link-impair: {exc}", file=sys.stderr)
+        return 2
     port = link.address[1]
     extra = list(a.sitl_arg)
     key = None
@@ -139,7 +151,7 @@ def fly(a) -> int:
         key = load_signing_key(a.signing_key)  # checked before anything starts
         extra += ["--signing-key", str(a.signing_key)]
     sitl = SitlProcess(sitl_command(port, out, a.scenario, extra), out / "sitl.log")
-    client = VehicleClient(link, clock)
+    client = VehicleClient(link, clock, retries=10 if impair else 5)
     if key is not None:
         client.setup_signing(key, send_to_vehicle=False)  # both ends hold the key file
     recorder = FlightRecorder(client.seq)
@@ -196,7 +208,8 @@ def fly(a) -> int:
                    wall_marks_s=s.extra.get("wall_marks", {}),
                    cpu_s={"gcs": cpu_gcs.ru_utime + cpu_gcs.ru_stime, "sitl": cpu_sitl.ru_utime + cpu_sitl.ru_stime},
                    files_bytes={p.name: p.stat().st_size for p in (out / "flight.tlog", out / "flight.rrd") if p.exists()},
-                   fast_decoded=link.codec.fast, slow_decoded=link.codec.slow)
+                   fast_decoded=link.codec.fast, slow_decoded=link.codec.slow,
+                   link_impairment={"options": impair or "", **link.impair_stats})
     if failure:
         summary["ok"] = False
         summary["failures"] = [failure] + summary.get("failures", [])
@@ -209,6 +222,10 @@ def fly(a) -> int:
         print(f"  - {f}")
     if lost:
         print(f"  warning: {lost} telemetry frames lost")
+    if impair:
+        st = link.impair_stats
+        print(f"  link impairment {impair}: dropped {st['rx']['dropped']} of {st['rx']['packets']} datagrams in, "
+              f"{st['tx']['dropped']} of {st['tx']['packets']} out")
     for sender in client.seq.frozen_senders:
         print(f"  warning: sender {sender} never advances its MAVLink sequence number, so sequence gaps "
               "cannot be counted for it; ENVELOPE_STATUS time gaps are counted instead")

@@ -48,7 +48,7 @@ def _is(m, *types) -> bool:
     return m.get_type() in types and getattr(m, "mission_type", 0) == _MISSION_TYPE
 
 
-def upload(client: VehicleClient, items: list[MissionItem], *, timeout_s: float = 1.5, retries: int = 5) -> None:
+def upload(client: VehicleClient, items: list[MissionItem], *, timeout_s: float = 1.5, retries: int = 10) -> None:
     """Upload ``items``; raises ClientError with the vehicle's MISSION_ACK result if refused."""
     ts, tc = client.target_system, client.target_component
     count_msg = mavlink.MAVLink_mission_count_message(ts, tc, len(items), _MISSION_TYPE)
@@ -76,7 +76,7 @@ def upload(client: VehicleClient, items: list[MissionItem], *, timeout_s: float 
         client.send(last_sent)
 
 
-def download(client: VehicleClient, *, timeout_s: float = 1.5, retries: int = 5) -> list[MissionItem]:
+def download(client: VehicleClient, *, timeout_s: float = 1.5, retries: int = 10) -> list[MissionItem]:
     ts, tc = client.target_system, client.target_component
     count = None
     for _ in range(retries + 1):

@@ -17,9 +17,14 @@ _STAMP = struct.Struct(">Q")
 
 
 class TlogWriter:
-    """Append frames with wall-clock stamps; flushes at least every ``flush_period_s``."""
+    """Append frames with wall-clock stamps.
 
-    def __init__(self, path: Path, clock, *, flush_period_s: float = 0.5):
+    Flush policy: the buffer goes to the OS (which keeps it across a SIGKILL of this
+    process) on the first record or tick at least ``flush_period_s`` after the last
+    flush, so a kill loses at most the last ``2 * flush_period_s`` = 0.5 s of frames.
+    """
+
+    def __init__(self, path: Path, clock, *, flush_period_s: float = 0.25):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.clock = clock
@@ -31,6 +36,10 @@ class TlogWriter:
     def record(self, buf: bytes, direction: str = "in") -> None:
         self._f.write(_STAMP.pack(self.clock.epoch_us()) + bytes(buf))
         self.frames += 1
+        now_s = self.clock.monotonic_s()
+        if now_s >= self._next_flush_s:
+            self._next_flush_s = now_s + self.flush_period_s
+            self._f.flush()
 
     def tick(self, now_s: float) -> None:
         if now_s >= self._next_flush_s:

@@ -58,7 +58,7 @@ def test_lockstep_is_deterministic():
 
 
 def _cli(tmp_path, *args, timeout=300):
-    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", *args]
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--auto", *args]
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
     import os
 
@@ -86,7 +86,7 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
 
 
 def test_gcs_none_imports_no_services(tmp_path):
-    code = ("import sys; from firmware_sim.cli import main; rc = main(['--gcs', 'none', '--lockstep', "
+    code = ("import sys; from firmware_sim.cli import main; rc = main(['--gcs', 'none', '--auto', '--lockstep', "
             "'--max-sim-s', '2', '--param-file', 'none']); print(rc, 'firmware_sim.services' in sys.modules)")
     import os
 

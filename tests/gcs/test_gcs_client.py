@@ -52,6 +52,7 @@ def test_command_retries_until_ack(client, make_vehicle):
 def test_command_gives_up_without_ack(client, make_vehicle):
     make_vehicle(drop_commands=100)
     client.wait_heartbeat(5)
+    client.retries = 2
     r = client.arm()
     assert not r.ok and r.name == "NO_ACK" and r.attempts == client.retries + 1
 

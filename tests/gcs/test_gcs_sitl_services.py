@@ -27,7 +27,7 @@ def sitl_client(tmp_path):
     link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     key = tmp_path / "key"
     key.write_bytes(bytes(range(1, 33)))
-    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--max-sim-s", "300",
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "300",
            "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", str(tmp_path / "p.parm"),
            "--signing-key", str(key), "--allow-unsigned-heartbeat"]
     log = open(tmp_path / "sitl.log", "wb")

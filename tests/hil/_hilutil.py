@@ -27,5 +27,5 @@ def wait_for_file(path: Path, proc: subprocess.Popen, timeout_s: float = 30.0) -
 
 
 def run_firmware(tmp_path, *args, timeout_s=600):
-    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", *args]
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--auto", *args]
     return subprocess.run(cmd, cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=timeout_s)

@@ -109,7 +109,7 @@ def test_plant_restart_is_detected_as_reset(tmp_path, plant_proc):
     port_file = tmp_path / "port"
     first = plant_proc("udpin:127.0.0.1:0", "--port-file", str(port_file), "--duration-s", "10")
     port = wait_for_file(port_file, first)
-    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--hil",
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--auto", "--hil",
            f"udpout:127.0.0.1:{port}", "--lockstep", "--max-sim-s", "30", "--hil-timeout-s", "30"]
     fw = subprocess.Popen(cmd, cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

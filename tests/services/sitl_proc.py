@@ -50,10 +50,10 @@ def stop(proc: subprocess.Popen, grace_s: float = 3.0) -> None:
 
 @contextlib.contextmanager
 def sitl(tmp_path: Path, gcs_port: int, *extra: str):
-    """``python -m firmware_sim --lockstep --manual --gcs udpout:127.0.0.1:PORT`` (paced while on the ground)."""
+    """``python -m firmware_sim --lockstep --gcs udpout:127.0.0.1:PORT`` (paced while on the ground)."""
     log = open(tmp_path / "sitl.log", "w")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+        [sys.executable, "-m", "firmware_sim", "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
          "--param-file", str(tmp_path / "airship-sitl.parm"), *extra],
         cwd=tmp_path, env=env(), stdout=log, stderr=subprocess.STDOUT)
     try:
