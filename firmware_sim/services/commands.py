@@ -171,6 +171,12 @@ class CommandService:
         except (KeyError, ValueError):
             return default
 
+    def _param_max(self, name: str, default: float) -> float:
+        try:
+            return float(self.gl.vehicle.params.definition(name).max)
+        except (KeyError, AttributeError):
+            return default
+
     def _arm_disarm(self, req: Request):
         p1 = req.params[0]
         v = self.gl.vehicle
@@ -209,8 +215,9 @@ class CommandService:
         dp, tau = req.params[0], req.params[1]
         if not math.isfinite(dp) or dp < 0:
             return M.MAV_RESULT_DENIED, f"dP target denied: {dp:g} Pa invalid", None
-        if not math.isfinite(tau) or tau < 0:
-            return M.MAV_RESULT_DENIED, f"dP target denied: time constant {tau:g} s invalid", None
+        tau_max = self._param_max("DP_TGT_TAU_S", math.inf)
+        if not math.isfinite(tau) or tau < 0 or tau > tau_max:
+            return M.MAV_RESULT_DENIED, f"dP target denied: time constant {tau:g} s outside 0..{tau_max:g} s", None
         return self._vehicle_call("dP target", self.gl.vehicle.set_dp_target, dp, tau)
 
     def _set_interval(self, req: Request):
