@@ -106,24 +106,21 @@ def main(argv: list[str] | None = None) -> int:
         from firmware_sim.lifecycle import exit_with_parent
 
         exit_with_parent()
-    try:
-        sitl = Sitl(cfg)
-    except SitlError as exc:
-        return _fail(str(exc).splitlines()[0])
-    if cfg.manual and not gcs:
-        log.warning("no ground link (--gcs none) and no --auto: the vehicle waits on the ground")
     from firmware_sim.lifecycle import stop_on_signals
 
-    try:
-        with stop_on_signals(sitl) as caught:
+    with stop_on_signals() as signals:
+        try:
+            signals.target = sitl = Sitl(cfg)
+            if cfg.manual and not gcs:
+                log.warning("no ground link (--gcs none) and no --auto: the vehicle waits on the ground")
             result = sitl.run()
-    except SitlError as exc:
-        return _fail(str(exc).splitlines()[0])
+        except SitlError as exc:
+            return _fail(str(exc).splitlines()[0])
     if args.summary is not None:
         args.summary.write_text(json.dumps(result.summary, indent=2) + "\n")
     _print_human(result)
-    if caught:
-        return 128 + caught[0]
+    if signals.caught:
+        return 128 + signals.caught[0]
     return 1 if getattr(result, "plant_lost", False) else 0
 
 

@@ -53,21 +53,41 @@ def exit_with_parent(sig: int = signal.SIGTERM) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
+class SignalStop:
+    """What the handlers act on: ``target.stop = True`` once a target is set (or as soon as it is)."""
+
+    def __init__(self):
+        self.caught: list[int] = []
+        self._target = None
+
+    @property
+    def target(self):
+        return self._target
+
+    @target.setter
+    def target(self, obj) -> None:
+        self._target = obj
+        if self.caught and obj is not None:
+            obj.stop = True
+
+
 @contextlib.contextmanager
-def stop_on_signals(sitl, signals=(signal.SIGTERM, signal.SIGINT)):
-    """Within the block, the first of ``signals`` sets ``sitl.stop``; yields the list of signals caught."""
-    caught: list[int] = []
+def stop_on_signals(signals=(signal.SIGTERM, signal.SIGINT)):
+    """Within the block, the first of ``signals`` stops ``state.target`` after its current frame; yields the
+    :class:`SignalStop` (``caught`` lists the signals). A signal before a target exists stops it at once."""
+    state = SignalStop()
 
     def handler(signum, _frame):
-        if caught:  # asked twice: stop now
+        if state.caught:  # asked twice: stop now
             raise KeyboardInterrupt
-        caught.append(signum)
-        sitl.stop = True
+        state.caught.append(signum)
+        if state.target is not None:
+            state.target.stop = True
         log.warning("signal %d: stopping after this frame", signum)
 
     old = {s: signal.signal(s, handler) for s in signals}
     try:
-        yield caught
+        yield state
     finally:
         for s, h in old.items():
             signal.signal(s, h)

@@ -139,3 +139,19 @@ def test_tlog_readable_by_mavlogdump(tmp_path):
                        timeout=60, env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2])))
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("ENVELOPE_STATUS") == 5 and "altitude_m : 1004.0" in r.stdout
+
+
+def test_tlog_on_disk_is_never_more_than_half_a_second_behind(tmp_path):
+    """What the OS holds survives a SIGKILL: with records only (no ticks), the file lags <= 0.5 s."""
+    clock = _Clock()
+    path = tmp_path / "k.tlog"
+    w = TlogWriter(path, clock)
+    mav = mavlink.MAVLink(None, 1, 1)
+    frame = bytes(mavlink.MAVLink_heartbeat_message(1, 2, 3, 0, 4, 3).pack(mav))
+    rec = 8 + len(frame)
+    for i in range(500):  # 100 Hz for 5 s
+        clock.t = i * 0.01
+        w.record(frame)
+        on_disk = path.stat().st_size // rec
+        assert on_disk >= sum(1 for k in range(i + 1) if k * 0.01 <= clock.t - 0.5 + 1e-9), (i, on_disk)
+    w.close()
