@@ -7,11 +7,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import socket
+import threading
+import time
 
 from firmware_sim.mission import AscentProfile
 from firmware_sim.params import default_table
 from firmware_sim.services import GroundLink
-from firmware_sim.clock import ManualClock
+from firmware_sim.clock import ManualClock, WallClock
 from firmware_sim.vehicle import VehicleTelemetry
 from mavlink_dialect import mavlink
 
@@ -233,3 +235,26 @@ def make_harness(tmp_path=None, **kw) -> Harness:
     clock = ManualClock()
     link = GroundLink(f"udpout:127.0.0.1:{gcs.port}", vehicle, clock=clock, **kw)
     return Harness(vehicle, link, gcs, clock)
+
+
+class VehicleThread:
+    """Services the vehicle's GroundLink every 5 ms with sim time = wall time (like --speedup 1)."""
+
+    def __init__(self, url):
+        self.vehicle = FakeVehicle()
+        self.gl = GroundLink(url, self.vehicle, clock=WallClock())
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    def _run(self):
+        t0 = time.perf_counter()
+        while not self._stop.wait(0.005):
+            t_us = int((time.perf_counter() - t0) * 1e6)
+            self.vehicle.time_us = t_us
+            self.gl.service(t_us)
+
+    def close(self):
+        self._stop.set()
+        self._t.join(5)
+        self.gl.close()
