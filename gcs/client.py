@@ -100,6 +100,8 @@ class VehicleClient:
         self.params: dict[str, ParamValue] = {}
         self.param_count = -1
         self._next_heartbeat_s = 0.0
+        #: Clock time of the last pump that received something (-inf before the first).
+        self.last_rx_s = -math.inf
 
     # ------------------------------------------------------------------ pumping
     def pump(self, timeout_s: float = 0.0) -> list:
@@ -121,6 +123,8 @@ class VehicleClient:
             for fn in listeners:
                 fn(m)
         now = self.clock.monotonic_s()
+        if msgs:
+            self.last_rx_s = now
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self.send_heartbeat()

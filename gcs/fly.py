@@ -159,8 +159,7 @@ def fly(a) -> int:
     s = Session(client)
     progress = _Progress(client, estimate_ascent_s(profile), not a.no_progress)
     s.out = progress.write
-    s.health_check = lambda: sitl.died() or (
-        "vehicle in ABORT" if client.telemetry.phase_name == "ABORT" else None)
+    s.health_check = _health_check(sitl, client, clock)
     failure = None
     t_start = clock.monotonic_s()
     s.extra["t_start"] = t_start
@@ -177,7 +176,7 @@ def fly(a) -> int:
             while sitl.proc.poll() is None and clock.monotonic_s() < deadline:
                 if len(client.pump(0.05)) < 64:
                     clock.sleep_s(0.004)
-            client.pump(0.2)
+            _drain(client, clock)
             s.extra.setdefault("wall_marks", {})["sitl_exit"] = clock.monotonic_s() - t_start
             if sitl.proc.returncode not in (0, None):
                 failure = sitl.died()
@@ -232,6 +231,32 @@ def fly(a) -> int:
     if rc_sitl == 2 and client.seq.received == 0:
         return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
     return 0 if summary["ok"] else 1
+
+
+#: After the SITL ends by itself, its last frames may still be on the way (a delayed link): wait for this much quiet.
+DRAIN_QUIET_S = 2.0
+
+
+def _health_check(sitl: SitlProcess, client: VehicleClient, clock):
+    """A failure line, or None. A SITL that ended with code 0 (--until-done) is a failure only once the link has
+    been quiet for DRAIN_QUIET_S without the awaited state showing up: on a delayed link its last telemetry arrives
+    after it has exited."""
+    def check() -> str | None:
+        if client.telemetry.phase_name == "ABORT":
+            return "vehicle in ABORT"
+        rc = sitl.proc.poll()
+        if rc is None or (rc == 0 and clock.monotonic_s() - client.last_rx_s < DRAIN_QUIET_S):
+            return None
+        return sitl.died()
+
+    return check
+
+
+def _drain(client: VehicleClient, clock, limit_s: float = 30.0) -> None:
+    """Pump until the link has been quiet for DRAIN_QUIET_S (at most ``limit_s``)."""
+    t_end = clock.monotonic_s() + limit_s
+    while clock.monotonic_s() < t_end and clock.monotonic_s() - client.last_rx_s < DRAIN_QUIET_S:
+        client.pump(0.05)
 
 
 def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -> str | None:

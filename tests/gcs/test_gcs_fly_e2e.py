@@ -89,3 +89,14 @@ def test_report_written(flight):
     s = json.loads((rep / "summary.json").read_text())
     assert s["ok"] and s["thermal_regime"] in ("supercool", "superheat", "mixed")
     assert s["link"]["envelope_missing"] == 0
+
+
+def test_first_arm_is_accepted_and_no_command_is_denied(flight):
+    """The SITL boots disarmed and waits; the GCS's first ARM (before or after its first heartbeat) is accepted."""
+    from gcs.tlog import read_tlog
+
+    out, _, _ = flight
+    acks = [m for _, m in read_tlog(out / "flight.tlog") if m.get_type() == "COMMAND_ACK"]
+    arm = [m.result for m in acks if m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM]
+    assert arm and arm[0] == mavlink.MAV_RESULT_ACCEPTED
+    assert all(m.result == mavlink.MAV_RESULT_ACCEPTED for m in acks), [(m.command, m.result) for m in acks]
