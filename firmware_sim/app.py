@@ -158,8 +158,10 @@ class Sitl:
                     link.close()
                     raise SitlError(str(exc)) from None
             else:
+                # URL options (latency ...) run on the wall clock here: in lockstep sim time advances only when
+                # a frame has been answered, so a delay in sim time would never elapse. Results stay the same.
                 link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid,
-                                 clock=_SimSeconds(self.clock))  # URL options run on sim time
+                                 clock=self.wall)
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
@@ -309,16 +311,6 @@ class Sitl:
                          hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
                          alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
                          mission_done=v.mission_done, plant_lost=self.plant_lost)
-
-
-class _SimSeconds:
-    """``monotonic_s()`` of the lockstep clock, for link options (latency ...) on the HIL link."""
-
-    def __init__(self, clock: LockstepClock):
-        self.clock = clock
-
-    def monotonic_s(self) -> float:
-        return self.clock.now_us * 1e-6
 
 
 def run_sitl(cfg: SitlConfig) -> RunResult:

@@ -123,3 +123,21 @@ def test_plant_restart_is_detected_as_reset(tmp_path, plant_proc):
         if fw.poll() is None:
             fw.kill()
             fw.wait()
+
+
+def test_two_process_udp_with_an_impaired_link_flies_the_same(tmp_path, plant_proc):
+    """Loss, duplication and latency on the firmware's HIL URL: lockstep waits for the lost answers (the plant
+    re-sends), so the flight is the same as over a clean link; only the wall time grows."""
+    clean, _ = _udp_flight(tmp_path, plant_proc, 5)
+    port_file = tmp_path / "port2"
+    plant = plant_proc("udpin:127.0.0.1:0", "--port-file", str(port_file))
+    port = wait_for_file(port_file, plant)
+    summary = tmp_path / "impaired.json"
+    fw = run_firmware(tmp_path, "--hil", f"udpout:127.0.0.1:{port}?loss=0.1&dup=0.1&latency_ms=5&seed=4",
+                      "--lockstep", "--max-sim-s", "5", "--summary", str(summary), timeout_s=600)
+    assert fw.returncode == 0, fw.stderr
+    assert plant.wait(timeout=30) == 0
+    s = json.loads(summary.read_text())
+    for key in ("thrust_max_n", "air_exhausted_kg", "loop_overruns"):
+        assert s[key] == clean[key], key
+    assert "HIL frames 51 " in fw.stderr and " dup 0 " not in fw.stderr
