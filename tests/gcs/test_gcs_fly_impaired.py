@@ -28,7 +28,7 @@ def _check(rc, out, s):
 
 def test_short_flight_under_30_percent_loss_and_200_ms_reaches_hold(tmp_path, capsys):
     profile = tmp_path / "short.toml"
-    profile.write_text('name = "short"\n[[segment]]\ntop_altitude_m = 800\nclimb_mps = 1.0\n')
+    profile.write_text('name = "short"\n[[segment]]\ntop_altitude_m = 2000\nclimb_mps = 1.0\n')
     rc, out, s = _fly(tmp_path, capsys, "--profile", str(profile))
     _check(rc, out, s)
 
