@@ -24,7 +24,8 @@ is left of a truncated frame at the end of a datagram is dropped (and counted in
 ``truncated``) instead of swallowing the start of the next datagram.
 ``recv(max_packets=N)`` reads at most N datagrams (serial: N reads' worth of bytes,
 in-process: N messages); the rest waits in the kernel buffer, so a caller with a
-time budget (the vehicle's control loop) bounds its own work.
+time budget (the vehicle's control loop) bounds its own work. ``UdpLink.discard(N)``
+drops up to N pending datagrams unparsed (a flood's excess).
 
 Every link has ``send(msg)``, ``recv()`` (all complete messages now pending,
 never blocking unless ``timeout_s`` is given), ``fileno()`` where there is one,
@@ -185,6 +186,7 @@ class UdpLink(_ByteLink):
             self.sock.close()
             raise LinkError(f"{mode}:{host}:{port}: {exc.strerror or exc}") from None
         self.sock.setblocking(False)
+        self._scratch = bytearray(_MAX_DATAGRAM)
         poller = select.poll()
         poller.register(self.sock, select.POLLIN)
         self._poll = poller.poll
@@ -234,6 +236,18 @@ class UdpLink(_ByteLink):
                 out.extend(self._parse(data))
                 self._end_of_datagram()
         return out
+
+    def discard(self, max_packets: int) -> int:
+        """Read and drop up to ``max_packets`` pending datagrams unparsed (a flood's excess); returns how many."""
+        sock, buf, poll = self.sock, self._scratch, self._poll
+        n = 0
+        while n < max_packets and poll(0):
+            try:
+                sock.recv_into(buf)
+            except (BlockingIOError, ConnectionRefusedError):
+                break
+            n += 1
+        return n
 
     def close(self) -> None:
         self.sock.close()

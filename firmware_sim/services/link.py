@@ -13,11 +13,13 @@ in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
 and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 
-Bounded work: one ``service`` call reads at most ``RX_PACKET_BUDGET`` datagrams
-and handles at most ``RX_MSG_BUDGET`` messages; the rest of what it read is
-dropped and counted (``rx_dropped``), what it did not read waits in the kernel
-buffer (which drops a flood's tail). So a flood can delay or lose requests but
-never the control loop that calls ``service``.
+Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH``
+and handles them until ``RX_TIME_BUDGET_S`` of the injected clock or
+``RX_MSG_BUDGET`` messages are used; messages beyond the count are dropped
+(``rx_dropped``), and datagrams still pending then are read and discarded unparsed,
+up to ``RX_DISCARD_BUDGET`` (``rx_dropped_datagrams``), so the queue stays short
+and a request arriving during a flood waits at most one tick. A flood can lose
+requests but never stall the control loop that calls ``service``.
 
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
 
@@ -52,8 +54,10 @@ from firmware_sim.services.streams import Streams
 M = mavlink
 log = logging.getLogger(__name__)
 
-RX_PACKET_BUDGET = 64
-RX_MSG_BUDGET = 128
+RX_BATCH = 64
+RX_MSG_BUDGET = 2048
+RX_TIME_BUDGET_S = 0.004
+RX_DISCARD_BUDGET = 4096
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 REACHED_POLL_US = 100_000
@@ -71,7 +75,7 @@ _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
 _STAT_KEYS = (
-    "rx_msgs", "rx_dropped", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "rx_msgs", "rx_dropped", "rx_dropped_datagrams", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
@@ -148,19 +152,7 @@ class GroundLink:
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        msgs = self.link.recv(max_packets=RX_PACKET_BUDGET)
-        if len(msgs) > RX_MSG_BUDGET:
-            self.stats["rx_dropped"] += len(msgs) - RX_MSG_BUDGET
-            del msgs[RX_MSG_BUDGET:]
-        for msg in msgs:
-            self.stats["rx_msgs"] += 1
-            handler = self._dispatch.get(msg.get_type())
-            if handler is not None:
-                try:
-                    handler(msg)
-                except Exception:  # one malformed request must not take the link down
-                    log.exception("handling %s", msg.get_type())
-                self._tel = None  # the handler may have changed the vehicle
+        self._receive()
         self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
         self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
         self.params.service()
@@ -171,6 +163,35 @@ class GroundLink:
             tel = self.telemetry()
         self.missions.service(tel)
         self._tel = None
+
+    def _receive(self) -> None:
+        """Handle what arrived, within the tick's budget (see module docstring)."""
+        stats, clock = self.stats, self.clock
+        t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
+        handled = 0
+        while True:
+            msgs = self.link.recv(max_packets=RX_BATCH)
+            if not msgs:
+                return
+            room = RX_MSG_BUDGET - handled
+            if len(msgs) > room:
+                stats["rx_dropped"] += len(msgs) - room
+                del msgs[room:]
+            for msg in msgs:
+                stats["rx_msgs"] += 1
+                handler = self._dispatch.get(msg.get_type())
+                if handler is not None:
+                    try:
+                        handler(msg)
+                    except Exception:  # one malformed request must not take the link down
+                        log.exception("handling %s", msg.get_type())
+                    self._tel = None  # the handler may have changed the vehicle
+            handled += len(msgs)
+            if handled >= RX_MSG_BUDGET or clock.monotonic_s() >= t_end:
+                discard = getattr(self.link, "discard", None)
+                if discard is not None:
+                    stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
+                return
 
     def telemetry(self):
         """vehicle.telemetry(), built at most once per service call."""

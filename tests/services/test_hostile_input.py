@@ -152,7 +152,7 @@ def test_a_flood_is_bounded_per_tick_and_counted(harness):
     try:
         hb = bytes(h.gcs.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(h.gcs.mav))
         burst = hb * 40  # 40 messages per datagram
-        for _ in range(200):
+        for _ in range(400):
             raw.sendto(burst, h.gcs.peer)
         before = h.link.stats["rx_msgs"]
         for _ in range(100):  # wait until the datagrams are in the vehicle's socket buffer
@@ -161,10 +161,13 @@ def test_a_flood_is_bounded_per_tick_and_counted(harness):
                 break
         handled = h.link.stats["rx_msgs"] - before
         assert 0 < handled <= link_mod.RX_MSG_BUDGET
-        assert h.link.stats["rx_dropped"] > 0
+        assert h.link.stats["rx_dropped"] + h.link.stats["rx_dropped_datagrams"] > 0
         h.step(50)
         per_tick = (h.link.stats["rx_msgs"] - before) / 51
         assert per_tick <= link_mod.RX_MSG_BUDGET
+        # the queue was emptied: a command sent now is answered on the next tick
+        h.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        assert h.ack(M.MAV_CMD_REQUEST_MESSAGE, max_steps=3).result == M.MAV_RESULT_ACCEPTED
     finally:
         raw.close()
 
