@@ -150,3 +150,32 @@ def test_udp_link_with_latency_delivers_on_the_clock(udp):
         assert client.impair_stats["tx"]["packets"] == 1
     finally:
         client.close()
+
+
+def test_serial_link_takes_the_options_too():
+    import os
+    import select
+
+    master, slave = os.openpty()
+    clock = Clock()
+    link = open_link(f"serial:{os.ttyname(slave)}:115200?dup=1&latency_ms=100&seed=2", clock=clock)
+    try:
+        os.write(master, _hb(mavlink.MAVLink(None, 2, 1)))
+        got = []
+        for _ in range(100):  # bytes reach the link; delivery waits for the clock
+            got += link.recv(timeout_s=0.01)
+            if link._imp_rx and len(link._imp_rx):
+                break
+        assert got == []
+        clock.t = 0.1
+        got = link.recv()
+        assert [m.get_type() for m in got] == ["HEARTBEAT", "HEARTBEAT"]  # duplicated
+        link.send(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))
+        assert select.select([master], [], [], 0.05)[0] == []  # delayed
+        clock.t = 0.2
+        link.recv()
+        assert select.select([master], [], [], 1.0)[0] == [master]
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)
