@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -155,3 +157,43 @@ def test_tlog_on_disk_is_never_more_than_half_a_second_behind(tmp_path):
         on_disk = path.stat().st_size // rec
         assert on_disk >= sum(1 for k in range(i + 1) if k * 0.01 <= clock.t - 0.5 + 1e-9), (i, on_disk)
     w.close()
+
+
+def test_tlog_survives_sigkill_minus_at_most_half_a_second(tmp_path):
+    """A writer process killed with SIGKILL: every record older than 0.5 s (its clock) is on disk."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, time\n"
+        "from gcs.tlog import TlogWriter\n"
+        "from mavlink_dialect import mavlink\n"
+        "class C:\n"
+        "    t = 0.0\n"
+        "    def monotonic_s(self): return self.t\n"
+        "    def epoch_us(self): return 1_700_000_000_000_000 + int(self.t * 1e6)\n"
+        "c = C(); w = TlogWriter(sys.argv[1], c)\n"
+        "f = bytes(mavlink.MAVLink_heartbeat_message(1, 2, 3, 0, 4, 3).pack(mavlink.MAVLink(None, 1, 1)))\n"
+        "for i in range(100000):\n"
+        "    c.t = i * 0.01\n"
+        "    w.record(f)\n"
+        "    print(i, flush=True)\n"
+        "    time.sleep(0.001)\n")
+    path = tmp_path / "kill.tlog"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    try:
+        last = -1
+        while last < 300:
+            last = int(proc.stdout.readline())
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    stamps = [t for t, _ in read_tlog(path)]
+    assert len(stamps) >= last + 1 - 50  # at most 0.5 s (50 records at 100 Hz) lost
+    assert stamps == sorted(stamps)

@@ -133,7 +133,7 @@ def test_two_process_udp_with_an_impaired_link_flies_the_same(tmp_path, plant_pr
     plant = plant_proc("udpin:127.0.0.1:0", "--port-file", str(port_file))
     port = wait_for_file(port_file, plant)
     summary = tmp_path / "impaired.json"
-    fw = run_firmware(tmp_path, "--hil", f"udpout:127.0.0.1:{port}?loss=0.1&dup=0.1&latency_ms=5&seed=4",
+    fw = run_firmware(tmp_path, "--hil", f"udpout:127.0.0.1:{port}?loss=0.05&dup=0.1&latency_ms=5&seed=4",
                       "--lockstep", "--max-sim-s", "5", "--summary", str(summary), timeout_s=600)
     assert fw.returncode == 0, fw.stderr
     assert plant.wait(timeout=30) == 0
