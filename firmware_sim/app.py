@@ -14,9 +14,11 @@ real time × speedup (a 1 s stall at 10 Hz counts 10, not 1).
 
 Boot: with ``manual=False`` (the library default, for batch runs) the vehicle
 arms and takes off by itself at t = 0; the CLI boots disarmed and waits for a
-ground station (``manual=True``) unless given ``--auto``. Parameters, lowest precedence first: defaults,
-the scenario's vehicle constants, the parameter file (read here, whatever links
-exist; :mod:`firmware_sim.param_file`), ``param_overrides`` (``--set``).
+ground station (``manual=True``) unless given ``--auto``.
+
+Parameters, lowest precedence first: defaults, the scenario's vehicle constants,
+the parameter file (read here, whatever links exist; :mod:`firmware_sim.param_file`),
+``param_overrides`` (``--set``), ``control_rate_hz``.
 """
 
 from __future__ import annotations
