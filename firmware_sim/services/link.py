@@ -167,12 +167,14 @@ class GroundLink:
     def _receive(self) -> None:
         """Handle what arrived, within the tick's budget (see module docstring)."""
         stats, clock = self.stats, self.clock
-        t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
+        t_end = None
         handled = 0
         while True:
             msgs = self.link.recv(max_packets=RX_BATCH)
             if not msgs:
                 return
+            if t_end is None:  # the clock is read only when something arrived (every frame in lockstep)
+                t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
             room = RX_MSG_BUDGET - handled
             if len(msgs) > room:
                 stats["rx_dropped"] += len(msgs) - room
