@@ -16,9 +16,10 @@ and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH``
 and handles them until ``RX_TIME_BUDGET_S`` of the injected clock or
 ``RX_MSG_BUDGET`` messages are used; messages beyond the count are dropped
-(``rx_dropped``), and datagrams still pending then are read and discarded unparsed,
-up to ``RX_DISCARD_BUDGET`` (``rx_dropped_datagrams``), so the queue stays short
-and a request arriving during a flood waits at most one tick. A flood can lose
+(``rx_dropped``). If that tick saw a flood (``RX_FLOOD_MSGS`` or more messages),
+datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDGET``
+(``rx_dropped_datagrams``), so the queue stays short and a request arriving during a
+flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
 requests but never stall the control loop that calls ``service``.
 
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
@@ -58,6 +59,7 @@ RX_BATCH = 64
 RX_MSG_BUDGET = 2048
 RX_TIME_BUDGET_S = 0.004
 RX_DISCARD_BUDGET = 4096
+RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 REACHED_POLL_US = 100_000
@@ -190,8 +192,10 @@ class GroundLink:
                     self._tel = None  # the handler may have changed the vehicle
             handled += len(msgs)
             if handled >= RX_MSG_BUDGET or clock.monotonic_s() >= t_end:
+                # Out of budget. A flood (hundreds of messages this tick) has its backlog discarded so the queue
+                # stays fresh; otherwise (a slow tick, a descheduled process) the rest waits for the next tick.
                 discard = getattr(self.link, "discard", None)
-                if discard is not None:
+                if handled >= RX_FLOOD_MSGS and discard is not None:
                     stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
                 return
 
