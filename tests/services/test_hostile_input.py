@@ -249,3 +249,27 @@ def test_nothing_changes_on_the_vehicle_while_hostile_requests_are_refused(harne
         h.step(2)
     assert (h.vehicle.params.values(), h.vehicle.profile, h.vehicle.phase) == before
     assert h.vehicle.phase == IDLE
+
+
+class _SlowClock:
+    """A ManualClock whose every read costs 10 ms: each service call runs out of its time budget."""
+
+    def __init__(self, clock):
+        self.clock = clock
+
+    def monotonic_s(self):
+        self.clock.advance(0.01)
+        return self.clock.monotonic_s()
+
+    def unix_us(self):
+        return self.clock.unix_us()
+
+
+def test_a_slow_tick_defers_requests_instead_of_dropping_them(harness):
+    h = harness
+    h.link.clock = _SlowClock(h.clock)
+    for i in range(link_mod.RX_BATCH + 6):  # more than one batch, far below a flood
+        h.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, confirmation=i % 256)
+    acks = [m for m in _replies(h, ("COMMAND_ACK",), ticks=10) if m.command == M.MAV_CMD_REQUEST_MESSAGE]
+    assert len(acks) == link_mod.RX_BATCH + 6
+    assert h.link.stats["rx_dropped"] == h.link.stats["rx_dropped_datagrams"] == 0
