@@ -1,4 +1,4 @@
-"""GroundLink: one vehicle-side MAVLink ground link (issue #4).
+"""GroundLink: one vehicle-side MAVLink ground link.
 
 ``GroundLink(url, vehicle, ...)`` opens ``url`` with
 :func:`mavlink_dialect.transport.open_link` (default in the CLI:
@@ -13,7 +13,18 @@ in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
 and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 
-``link_up``: a HEARTBEAT from a peer arrived within the last ``LINK_SIM_S`` of sim
+Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH``
+and handles them until ``RX_TIME_BUDGET_S`` of the injected clock or
+``RX_MSG_BUDGET`` messages are used; messages beyond the count are dropped
+(``rx_dropped``). If that tick saw a flood (``RX_FLOOD_MSGS`` or more messages),
+datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDGET``
+(``rx_dropped_datagrams``), so the queue stays short and a request arriving during a
+flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
+requests but never stall the control loop that calls ``service``.
+
+Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
+
+``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
 time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
 second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
 wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
@@ -44,6 +55,11 @@ from firmware_sim.services.streams import Streams
 M = mavlink
 log = logging.getLogger(__name__)
 
+RX_BATCH = 64
+RX_MSG_BUDGET = 2048
+RX_TIME_BUDGET_S = 0.004
+RX_DISCARD_BUDGET = 4096
+RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 REACHED_POLL_US = 100_000
@@ -61,30 +77,41 @@ _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
 _STAT_KEYS = (
-    "rx_msgs", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "rx_msgs", "rx_dropped", "rx_dropped_datagrams", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
 ) + STAT_KEYS
 
 
+class _SimTime:
+    """The impairment clock of a ground link: sim seconds of its last service call."""
+
+    def __init__(self, gl):
+        self.gl = gl
+
+    def monotonic_s(self) -> float:
+        return self.gl.time_us * 1e-6
+
+
 class GroundLink:
     def __init__(self, url, vehicle, *, sysid: int = 1, compid: int = 1, signing_key: bytes | None = None,
                  allow_unsigned_heartbeat: bool = False, param_file: Path | None = None,
-                 clock=None, link=None, hub=None):
+                 load_param_file: bool = True, clock=None, link=None, hub=None):
         self.vehicle = vehicle
         self.sysid, self.compid = sysid, compid
         self.clock = clock if clock is not None else WallClock()
         self.stats: collections.Counter = collections.Counter({k: 0 for k in _STAT_KEYS})
         if signing_key is not None:
             signing_key = check_key(signing_key)  # fail before opening a socket
-        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub)
+        self.time_us = 0
+        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub,
+                                                            clock=_SimTime(self))
         self.mav = self.link.mav
         self.signing = None
         if signing_key is not None:
             self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
                                         allow_unsigned_heartbeat=allow_unsigned_heartbeat)
-        self.time_us = 0
         self._gcs_seen_sim_us: int | None = None
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
@@ -92,7 +119,7 @@ class GroundLink:
         self._tel = None
         self._closed = False
         self.streams = Streams(self)
-        self.params = ParamService(self, param_file)
+        self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
         self.missions = MissionService(self)
         self._dispatch = {
@@ -127,16 +154,9 @@ class GroundLink:
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        for msg in self.link.recv():
-            self.stats["rx_msgs"] += 1
-            handler = self._dispatch.get(msg.get_type())
-            if handler is not None:
-                try:
-                    handler(msg)
-                except Exception:  # one malformed request must not take the link down
-                    log.exception("handling %s", msg.get_type())
-                self._tel = None  # the handler may have changed the vehicle
+        self._receive()
         self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+        self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
         self.params.service()
         self.streams.service(self.time_us)
         tel = None
@@ -145,6 +165,39 @@ class GroundLink:
             tel = self.telemetry()
         self.missions.service(tel)
         self._tel = None
+
+    def _receive(self) -> None:
+        """Handle what arrived, within the tick's budget (see module docstring)."""
+        stats, clock = self.stats, self.clock
+        t_end = None
+        handled = 0
+        while True:
+            msgs = self.link.recv(max_packets=RX_BATCH)
+            if not msgs:
+                return
+            if t_end is None:  # the clock is read only when something arrived (every frame in lockstep)
+                t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
+            room = RX_MSG_BUDGET - handled
+            if len(msgs) > room:
+                stats["rx_dropped"] += len(msgs) - room
+                del msgs[room:]
+            for msg in msgs:
+                stats["rx_msgs"] += 1
+                handler = self._dispatch.get(msg.get_type())
+                if handler is not None:
+                    try:
+                        handler(msg)
+                    except Exception:  # one malformed request must not take the link down
+                        log.exception("handling %s", msg.get_type())
+                    self._tel = None  # the handler may have changed the vehicle
+            handled += len(msgs)
+            if handled >= RX_MSG_BUDGET or clock.monotonic_s() >= t_end:
+                # Out of budget. A flood (hundreds of messages this tick) has its backlog discarded so the queue
+                # stays fresh; otherwise (a slow tick, a descheduled process) the rest waits for the next tick.
+                discard = getattr(self.link, "discard", None)
+                if handled >= RX_FLOOD_MSGS and discard is not None:
+                    stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
+                return
 
     def telemetry(self):
         """vehicle.telemetry(), built at most once per service call."""
@@ -196,12 +249,16 @@ class GroundLink:
     def _on_vehicle_event(self, severity: int, text: str) -> None:
         self.statustext(severity, text)
 
+    def note_peer(self) -> None:
+        """A ground station spoke (HEARTBEAT or a command): the link is up."""
+        self._gcs_seen_sim_us = self.time_us
+        self._gcs_seen_wall_s = self.clock.monotonic_s()
+
     def _on_heartbeat(self, msg) -> None:
         if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid):
             return  # our own echo on a shared bus
         self.stats["gcs_heartbeats"] += 1
-        self._gcs_seen_sim_us = self.time_us
-        self._gcs_seen_wall_s = self.clock.monotonic_s()
+        self.note_peer()
 
     def _on_timesync(self, msg) -> None:
         if msg.tc1 == 0:  # a request; tc1 != 0 is an answer to someone else
