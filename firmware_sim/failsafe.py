@@ -10,7 +10,8 @@ GCS link        FS_GCS_ENABLE = 1 and no GCS heartbeat for FS_GCS_TIMEOUT       
                 not starve a 1 Hz GCS); counts only after a first heartbeat
 sensor loss     SENSOR_TIMEOUT (no plant frames for SENS_TIMEOUT_S) or          FS_SENS_ACTION
                 SENSOR_REJECTED (a measured channel failing validation for
-                FS_SENS_REJ_S; a rejected time or frame_seq alone does not count)
+                FS_SENS_REJ_S; time, frame_seq and ΔP / P_in do not count:
+                TIME_JUMP and DP_SENSOR_FAULT cover them)
 bad sensor      DP_SENSOR_FAULT or TEMP_IMPLAUSIBLE                             FS_PLS_ACTION
 ΔP band         DP_OUT_OF_BAND for FS_DP_TIMEOUT                                FS_DP_ACTION
 valve           VALVE_INEFFECTIVE                                               FS_VLV_ACTION
@@ -47,7 +48,9 @@ from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_
                                  TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, VALVE_INEFFECTIVE)
 
 log = logging.getLogger(__name__)
-_TIME_CHANNELS = SensorChannel.TIME | SensorChannel.FRAME_SEQ
+#: Failed channels that are no sensor loss: time and frame_seq (the data are good, TIME_JUMP reports
+#: it) and ΔP / P_in (the ECS flies on the gas-state ΔP, DP_SENSOR_FAULT reports it).
+_NOT_LOSS = SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP | SensorChannel.P_IN
 
 CONTINUE, HOLD, ABORT = 0, 1, 2
 ACTION_NAMES = ("continue", "hold altitude", "abort the ascent")
@@ -92,8 +95,8 @@ class FailsafeManager:
         flags = v.alarms.flags
         if not flags & self._bits and not self.active and not self.gcs_enabled:
             return  # the nominal case, every frame
-        if flags & SENSOR_REJECTED and not v.status.sensors_failed & ~_TIME_CHANNELS:
-            flags &= ~SENSOR_REJECTED  # only the time / frame_seq failed: data still good (TIME_JUMP reports it)
+        if flags & SENSOR_REJECTED and not v.status.sensors_failed & ~_NOT_LOSS:
+            flags &= ~SENSOR_REJECTED  # time / frame_seq (TIME_JUMP) or ΔP (DP_SENSOR_FAULT): not a loss
         g = self.params.get
         silence = gcs_silence_s() if self.gcs_enabled and gcs_silence_s is not None else None
         now: dict[str, int] = {}

@@ -245,6 +245,8 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("PLS_T_MIN_K", "K", 0, 300, 150, "TEMP_IMPLAUSIBLE: lowest plausible gas, air or film temperature."),
     P("PLS_T_MAX_K", "K", 250, 1000, 400, "TEMP_IMPLAUSIBLE: highest plausible gas, air or film temperature."),
     P("PLS_TJUMP_S", "s", 0.01, 60, 1.0, "TIME_JUMP: a frame time step larger than this (or any backward step, or frame_seq disagreeing with time)."),
+    P("PLS_LOSS_PCT", "%", 0.1, 100, 5, "FRAME_LOSS: more than this share of the plant's frames lost over PLS_LOSS_S."),
+    P("PLS_LOSS_S", "s", 1, 600, 10, "FRAME_LOSS: window of the lost-frame share."),
     P("PLS_VLV_RES_PA", "Pa", 1, 5000, 10, "VALVE_INEFFECTIVE: largest difference between the P_in change and the change predicted from the commanded exhaust and the gas temperatures, summed over PLS_VLV_S (nominal: below 0.02 Pa)."),
     P("PLS_VLV_MIN_M3", "m^3", 0, 1e5, 20, "VALVE_INEFFECTIVE is not judged with less ballonet air than this (a nearly empty ballonet passes little air)."),
     P("PLS_VLV_S", "s", 0.5, 600, 10, "VALVE_INEFFECTIVE: window (leaky sum) of the P_in residual."),

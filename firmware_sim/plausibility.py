@@ -8,7 +8,8 @@ the plant's thermal model):
   side) and ΔP_gas = P_in - P_atm, independent of the ΔP sensor. |ΔP_meas - ΔP_gas|
   above PLS_DP_RES_PA for PLS_DP_RES_S raises it (a stuck or drifting ΔP sensor, a
   faulty T_He / ballonet sensor, or a helium leak). It is latched for the flight (a
-  stuck sensor may read right again by chance while the truth moves on). While it is raised the ECS flies
+  stuck sensor may read right again by chance while the truth moves on). It is raised at once
+  when frame validation has given up on the ΔP (or P_in) channel. While it is raised the ECS flies
   on ΔP_gas (the vehicle's ΔP becomes ΔP_gas); if ΔP_gas is not finite, the valve's
   safe state applies (closed).
 * ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
@@ -16,6 +17,7 @@ the plant's thermal model):
   that differs from the standard one.
 * TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K]
   or not finite, immediately.
+* FRAME_LOSS: more than PLS_LOSS_PCT % of the frames lost (frame_seq gaps) over PLS_LOSS_S.
 * TIME_JUMP: the frame time went backwards, jumped forward by more than PLS_TJUMP_S,
   or frame_seq and time disagree (Δseq frame periods != Δt). Held for ALM_DELAY_S.
   A backward jump re-anchors the control schedule so that control does not freeze.
@@ -42,16 +44,18 @@ from collections import deque
 
 from firmware_sim import phases
 from firmware_sim.records import SensorChannel
-from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, TIME_JUMP,
-                                 VALVE_INEFFECTIVE)
+from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
+                                 TIME_JUMP, VALVE_INEFFECTIVE)
 
 R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
 _TIME_CHANNELS = SensorChannel.TIME | SensorChannel.FRAME_SEQ
+_DP_CHANNELS = SensorChannel.DP | SensorChannel.P_IN
 _TEMP_CHANNELS = SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN \
     | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX
-MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE
+MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
+    | FRAME_LOSS
 
 
 def pressure_altitude_m(p_pa: float) -> float:
@@ -103,7 +107,8 @@ class PlausibilityMonitor:
         self.frame_us: int | None = None  # learned frame period
         self.reanchor = False  # set on a backward time jump: the app re-anchors its scheduler
         self._deb = {bit: _Debounce() for bit in (DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP,
-                                                  VALVE_INEFFECTIVE, THRUST_INEFFECTIVE)}
+                                                  VALVE_INEFFECTIVE, THRUST_INEFFECTIVE, FRAME_LOSS)}
+        self.loss_share = 0.0  # lost / expected frames, exponentially weighted over PLS_LOSS_S
         self._last_t_us: int | None = None
         self._last_seq: int | None = None
         self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
@@ -120,6 +125,7 @@ class PlausibilityMonitor:
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
         self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
         self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
+        self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
         self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
 
     def reset(self) -> None:
@@ -131,6 +137,7 @@ class PlausibilityMonitor:
         self._bd_slow = None
         self._win.clear()
         self._res_env = 0.0
+        self.loss_share = 0.0
         self.frame_us = None
         self.valve_residual_pa = 0.0
 
@@ -154,6 +161,8 @@ class PlausibilityMonitor:
         dp = self.dp_raw_pa = smp.dp_pa
         res = self.dp_residual_pa = dp - dp_gas
         deb = d[DP_SENSOR_FAULT]
+        if smp.failed & _DP_CHANNELS:
+            deb.on = True  # the frame validation gave up on the ΔP sensor: the gas state takes over at once
         if deb.on:
             flags |= DP_SENSOR_FAULT  # latched: a sensor found wrong stays distrusted for the flight
         elif not -self.dp_res <= res <= self.dp_res or deb.since is not None:
@@ -174,6 +183,10 @@ class PlausibilityMonitor:
         deb = d[TIME_JUMP]
         if (jump or deb.on) and deb.update(jump, t, 0.0, delay):
             flags |= TIME_JUMP
+        bad = self.loss_share * 100.0 > self.loss_pct
+        deb = d[FRAME_LOSS]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= FRAME_LOSS
         # A valve fault leaves the gas state consistent with the ΔP sensor; a sensor fault does not.
         env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.99 + 0.01 * abs(res)
         self._res_env = env if env == env else math.inf
@@ -195,6 +208,10 @@ class PlausibilityMonitor:
         if last_t is None:
             return False
         dt_us, dseq = t_us - last_t, seq - last_seq
+        if dseq >= 1 and self.frame_us is not None and dt_us > 0:
+            # share of frames lost, weighted over PLS_LOSS_S: each arrival stands for dseq frame slots
+            w = min(1.0, dseq * self.frame_us * 1e-6 / self.loss_s)
+            self.loss_share += w * ((dseq - 1) / dseq - self.loss_share)
         if dt_us < 0:
             self.reanchor = True
             return True

@@ -84,6 +84,9 @@
       <entry value="16384" name="AIRSHIP_ALARM_FAILSAFE">
         <description>A failsafe is active (see STATUSTEXT for its action).</description>
       </entry>
+      <entry value="32768" name="AIRSHIP_ALARM_FRAME_LOSS">
+        <description>More than PLS_LOSS_PCT percent of the plant's frames were lost over the last PLS_LOSS_S.</description>
+      </entry>
     </enum>
     <enum name="ENVELOPE_SENSOR_FLAGS" bitmask="true">
       <description>Flags of ENVELOPE_SENSORS.flags, set by the plant or the sensor hardware.</description>
@@ -163,7 +166,7 @@
         <description>Gaussian noise of standard deviation magnitude added.</description>
       </entry>
       <entry value="4" name="AIRSHIP_FAULT_KIND_DROPOUT">
-        <description>Sensor delivers no reading (NaN; HIL_SENSOR/HIL_GPS omitted for their channels).</description>
+        <description>Sensor delivers no reading (NaN; HIL_SENSOR/HIL_GPS omitted once all their channels are out).</description>
       </entry>
       <entry value="5" name="AIRSHIP_FAULT_KIND_NAN">
         <description>Sensor reads NaN (magnitude 0), +inf (magnitude &gt; 0) or -inf (&lt; 0).</description>

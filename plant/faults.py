@@ -63,7 +63,7 @@ MAGNITUDE_RANGE: Dict[str, tuple] = {
     "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (1e-6, 1.0),
     "delay": (0.0, 60.0), "time_offset": (-1e7, 1e7), "seq_jump": (-1e9, 1e9),
 }
-#: HIL message -> the SensorFrame channels it carries (a dropout there omits the message).
+#: HIL message -> the SensorFrame channels it carries (a dropout of all of them omits the message).
 HIL_SENSOR_CHANNELS = ("p_atm_pa", "dp_pa", "accel_up_mps2")
 HIL_GPS_CHANNELS = ("gps_altitude_m", "gps_climb_mps")
 

@@ -47,6 +47,7 @@ from collections import deque
 import numpy as np
 
 from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
+from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS
 
 log = logging.getLogger(__name__)
 
@@ -124,10 +125,10 @@ class HilBridge:
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
         msgs = []
-        if not drop or not drop.intersection(("p_atm_pa", "dp_pa", "accel_up_mps2")):
+        if not drop or not drop.issuperset(HIL_SENSOR_CHANNELS):
             msgs.append(self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                  p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0))
-        if not drop or not drop.intersection(("gps_altitude_m", "gps_climb_mps")):
+        if not drop or not drop.issuperset(HIL_GPS_CHANNELS):
             msgs.append(self._gps(t, 3, self.lat_e7, self.lon_e7, _int_field(s.gps_altitude_m * 1000.0, 2**31 - 1),
                                   100, 100, 0, 0, 0, _int_field(-s.gps_climb_mps * 100.0, 32767), 65535, 10, 0, 0))
         flags = self.flags
