@@ -3,7 +3,7 @@
 ``python bench/faults_bench.py [--full]`` prints, per fault: the detection time (first
 alarm bit of the case's expected set after onset), the action taken (phase), the peak
 true ΔP after onset and the altitude lost (true altitude at onset minus the lowest
-after it). ``--full`` flies each case over a full ascent instead of the short flight.
+after it). ``--full`` flies each case over a full ascent instead (the fault at 10 km).
 ``tests/firmware/test_fault_matrix.py`` asserts the same cases.
 """
 
@@ -26,6 +26,8 @@ from firmware_sim.phases import ABORT, ASCENT, HOLD, NAMES  # noqa: E402
 
 ONSET_S = 300.0  # 300 s into the ascent: ~80 m, ΔP settled near 355 Pa
 SHORT_S = 600.0
+FULL_S = 28_000.0  # a full ascent (7.6 h) and a little hold, before sunset
+FULL_ONSET_M = 10_000.0  # full-ascent variant: the fault strikes mid-climb
 SENSOR = A.DP_SENSOR_FAULT | A.TEMP_IMPLAUSIBLE | A.ALT_MISMATCH | A.SENSOR_REJECTED | A.SENSOR_TIMEOUT
 
 
@@ -102,16 +104,20 @@ class CaseResult:
     dp_max_pa: float
     altitude_lost_m: float
     events: list = field(default_factory=list)
+    onset_s: float = ONSET_S
 
     @property
     def dp_in_band(self) -> bool:
         return 300.0 <= self.dp_min_pa and self.dp_max_pa <= 600.0
 
 
-def run_case(case: Case, *, sim_s: float = SHORT_S, onset_s: float = ONSET_S, until_done: bool = False) -> CaseResult:
+def run_case(case: Case, *, sim_s: float = SHORT_S, onset_s: float = ONSET_S, until_done: bool = False,
+             onset_altitude_m: float | None = None) -> CaseResult:
+    """One flight with the case's fault at ``onset_s`` (or on reaching ``onset_altitude_m``)."""
     from plant.scenario import DEFAULT_SCENARIO_PATH
 
-    entry = dict(case.fault, at_s=onset_s)
+    entry = dict(case.fault, **({"at_altitude_m": onset_altitude_m} if onset_altitude_m is not None
+                                else {"at_s": onset_s}))
     lines = [f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {float(v)!r}" for k, v in entry.items()]
     text = DEFAULT_SCENARIO_PATH.read_text() + "\n[[faults]]\n" + "\n".join(lines).replace("'", '"') + "\n"
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,12 +130,14 @@ def run_case(case: Case, *, sim_s: float = SHORT_S, onset_s: float = ONSET_S, un
     seen: dict[int, float] = {}
     sitl.vehicle.add_event_listener(lambda sev, text: _note(seen, sitl))
     r = sitl.run()
+    if onset_altitude_m is not None:
+        onset_s = next((t for t, s in truth if s.altitude_m >= onset_altitude_m), math.inf)
     after = [s for t, s in truth if t >= onset_s]
     h0 = after[0].altitude_m if after else math.nan
     det = [t for bit, t in seen.items() if bit & case.detect and t >= onset_s - 0.5]
     return CaseResult(case, (min(det) - onset_s) if det else None, r.phase,
                       min((s.dp_pa for s in after), default=math.nan), max((s.dp_pa for s in after), default=math.nan),
-                      max(0.0, h0 - min((s.altitude_m for s in after), default=h0)), list(r.events))
+                      max(0.0, h0 - min((s.altitude_m for s in after), default=h0)), list(r.events), onset_s)
 
 
 def _note(seen: dict, sitl) -> None:
@@ -151,7 +159,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     print(f"{'fault':<22} {'detected':>9} {'phase':<7} {'peak dP':>8} {'min dP':>8} {'alt lost':>9}")
     for case in CASES:
-        r = run_case(case, sim_s=12 * 3600.0 if args.full else SHORT_S, until_done=args.full)
+        r = run_case(case, sim_s=FULL_S, until_done=True, onset_altitude_m=FULL_ONSET_M) if args.full \
+            else run_case(case)
         det = "n/a" if not case.detect else ("never" if r.detected_s is None else f"{r.detected_s:.1f} s")
         print(f"{case.name:<22} {det:>9} {NAMES[r.phase]:<7} {r.dp_max_pa:8.1f} {r.dp_min_pa:8.1f} "
               f"{r.altitude_lost_m:8.1f} m")

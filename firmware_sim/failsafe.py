@@ -50,7 +50,7 @@ from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_
 log = logging.getLogger(__name__)
 #: Failed channels that are no sensor loss: time and frame_seq (the data are good, TIME_JUMP reports
 #: it) and ΔP / P_in (the ECS flies on the gas-state ΔP, DP_SENSOR_FAULT reports it).
-_NOT_LOSS = SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP | SensorChannel.P_IN
+_NOT_LOSS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP | SensorChannel.P_IN)
 
 CONTINUE, HOLD, ABORT = 0, 1, 2
 ACTION_NAMES = ("continue", "hold altitude", "abort the ascent")

@@ -50,10 +50,12 @@ from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP
 R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
-_TIME_CHANNELS = SensorChannel.TIME | SensorChannel.FRAME_SEQ
-_DP_CHANNELS = SensorChannel.DP | SensorChannel.P_IN
-_TEMP_CHANNELS = SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN \
-    | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX
+EVAL_US = 500_000  # full evaluation period (sim time)
+# plain ints: IntFlag arithmetic costs ~10 µs per frame here
+_TIME_CHANNELS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ)
+_DP_CHANNELS = int(SensorChannel.DP | SensorChannel.P_IN)
+_TEMP_CHANNELS = int(SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN
+                     | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX)
 MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
     | FRAME_LOSS
 
@@ -109,6 +111,9 @@ class PlausibilityMonitor:
         self._deb = {bit: _Debounce() for bit in (DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP,
                                                   VALVE_INEFFECTIVE, THRUST_INEFFECTIVE, FRAME_LOSS)}
         self.loss_share = 0.0  # lost / expected frames, exponentially weighted over PLS_LOSS_S
+        self._next_eval_us = -1
+        self._flow_kg = 0.0  # commanded exhaust integrated since the last evaluation (kg, <= 0)
+        self._flow_t_us: int | None = None
         self._last_t_us: int | None = None
         self._last_seq: int | None = None
         self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
@@ -138,19 +143,36 @@ class PlausibilityMonitor:
         self._win.clear()
         self._res_env = 0.0
         self.loss_share = 0.0
+        self._next_eval_us = -1
+        self._flow_kg = 0.0
+        self._flow_t_us = None
         self.frame_us = None
         self.valve_residual_pa = 0.0
 
     # ------------------------------------------------------------------ per frame
     def on_frame(self, smp, v) -> int:
-        """Evaluate every check on the vehicle's freshly written sensor values; returns the alarm bits.
+        """Called on every frame; returns the alarm bits.
 
-        Runs every frame of every flight, so each check is a plain comparison first and its
-        debounce is called only while the condition holds or the alarm is on.
+        Per frame only the time/sequence check runs and the commanded exhaust is integrated;
+        the other checks run every EVAL_S of sim time, at once on a time jump or a rejected
+        value (a full evaluation per frame cost a third of the flight loop).
         """
         t_us = smp.time_us
-        t = t_us * 1e-6
         jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
+        fu = self._flow_t_us
+        if fu is not None and 0 < t_us - fu <= 1_000_000:
+            self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
+        self._flow_t_us = t_us
+        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP):
+            if self.flags & DP_SENSOR_FAULT:
+                v_he = self.volume - smp.ballonet_volume_m3
+                self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
+            return self.flags
+        self._next_eval_us = t_us + EVAL_US
+        return self._evaluate(smp, v, t_us, jump)
+
+    def _evaluate(self, smp, v, t_us: int, jump: bool) -> int:
+        t = t_us * 1e-6
         d = self._deb
         delay = self.delay_s
         flags = 0
@@ -188,7 +210,7 @@ class PlausibilityMonitor:
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= FRAME_LOSS
         # A valve fault leaves the gas state consistent with the ΔP sensor; a sensor fault does not.
-        env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.99 + 0.01 * abs(res)
+        env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.95 + 0.05 * abs(res)
         self._res_env = env if env == env else math.inf
         doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected or not env <= 0.25 * self.dp_res
         bad = self._valve_check(smp, v, doubt)
@@ -233,6 +255,7 @@ class PlausibilityMonitor:
         win = self._win
         if dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0) or smp.ballonet_volume_m3 < self.vlv_min_m3:
             self._prev = None  # start afresh once the data are trusted again
+            self._flow_kg = 0.0
             win.clear()
             self.valve_residual_pa = 0.0
             return False
@@ -240,13 +263,14 @@ class PlausibilityMonitor:
         if prev is None:
             win.clear()
             win.append((t_us, p_in, 0.0))
+            self._flow_kg = 0.0
             return False
         dt = (t_us - prev[3]) * 1e-6
-        if not 0.0 < dt <= 1.0:
+        dm_air, self._flow_kg = self._flow_kg, 0.0
+        if not 0.0 < dt <= 2.0:
             win.clear()
             win.append((t_us, p_in, 0.0))
             return False
-        dm_air = v.ecs.mdot * dt  # the flow the ECS commanded over this frame (<= 0: out)
         pred = (R_AIR * t_air * dm_air + v.est.m_air_kg * R_AIR * (t_air - prev[1])
                 + self.m_he * R_HE * (t_he - prev[2])) / self.volume
         cum = win[-1][2] + pred

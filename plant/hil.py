@@ -124,21 +124,28 @@ class HilBridge:
     def _build_frame(self, s, t: int, seq: int, drop: frozenset = frozenset()) -> tuple:
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
-        msgs = []
-        if not drop or not drop.issuperset(HIL_SENSOR_CHANNELS):
-            msgs.append(self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                 p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0))
-        if not drop or not drop.issuperset(HIL_GPS_CHANNELS):
-            msgs.append(self._gps(t, 3, self.lat_e7, self.lon_e7, _int_field(s.gps_altitude_m * 1000.0, 2**31 - 1),
-                                  100, 100, 0, 0, 0, _int_field(-s.gps_climb_mps * 100.0, 32767), 65535, 10, 0, 0))
+        hs = self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                      p_atm * 0.01, s.dp_pa * 0.01, p_alt, s.t_atm_k - 273.15, _FIELDS, 0)
+        alt_mm, vd = s.gps_altitude_m * 1000.0, -s.gps_climb_mps * 100.0
+        if -2e9 < alt_mm < 2e9 and -32767.0 < vd < 32767.0:  # the nominal case (NaN fails too)
+            gps = self._gps(t, 3, self.lat_e7, self.lon_e7, int(round(alt_mm)), 100, 100, 0, 0, 0, int(round(vd)),
+                            65535, 10, 0, 0)
+        else:  # faulty readings: integer fields saturate, NaN reads as the limit
+            gps = self._gps(t, 3, self.lat_e7, self.lon_e7, _int_field(alt_mm, 2**31 - 1), 100, 100, 0, 0, 0,
+                            _int_field(vd, 32767), 65535, 10, 0, 0)
         flags = self.flags
         if s.ballonet_volume_m3 <= 0.0:
             flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
+        env = self._env(t, seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
+                        s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags)
         if self.film_every and self.frame_seq % self.film_every == 0:
-            msgs.append(self._film_map(t))
-        msgs.append(self._env(t, seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
-                              s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags))
-        return tuple(msgs)
+            frame = (hs, gps, self._film_map(t), env)
+        else:
+            frame = (hs, gps, env)
+        if drop:  # sensor dropout: a message whose channels are all out is not sent
+            frame = tuple(m for m in frame if not ((m is hs and drop.issuperset(HIL_SENSOR_CHANNELS))
+                                                   or (m is gps and drop.issuperset(HIL_GPS_CHANNELS))))
+        return frame
 
     # -- faults ------------------------------------------------------------------
     def _update_faults(self) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from firmware_sim.phases import NAMES
+from firmware_sim.phases import ASCENT, HOLD, NAMES
 
 _spec = importlib.util.spec_from_file_location("faults_bench", Path(__file__).resolve().parents[2] / "bench"
                                                / "faults_bench.py")
@@ -16,18 +16,18 @@ sys.modules["faults_bench"] = fb  # its dataclasses look their module up
 _spec.loader.exec_module(fb)
 
 
-def _check(case, r):
+def _check(case, r, phases=None):
     if case.detect:
         assert r.detected_s is not None, f"{case.name}: not detected"
         assert r.detected_s <= case.within_s, f"{case.name}: detected after {r.detected_s:.1f} s"
-    assert r.phase in case.phases, f"{case.name}: ended in {NAMES[r.phase]}"
+    assert r.phase in (phases or case.phases), f"{case.name}: ended in {NAMES[r.phase]}"
     assert math.isfinite(r.dp_max_pa) and math.isfinite(r.dp_min_pa)
     if case.dp_in_band:
         assert r.dp_in_band, f"{case.name}: true dP {r.dp_min_pa:.0f}..{r.dp_max_pa:.0f} Pa"
     else:
         assert case.why_not
         # the vehicle said why: an alarm was raised on the ground link (STATUSTEXT) after onset
-        assert any(text.startswith(("ALARM", "FAILSAFE")) for t, _, text in r.events if t >= fb.ONSET_S - 0.5)
+        assert any(text.startswith(("ALARM", "FAILSAFE")) for t, _, text in r.events if t >= r.onset_s - 0.5)
 
 
 @pytest.mark.parametrize("case", fb.CASES, ids=[c.name for c in fb.CASES])
@@ -50,7 +50,8 @@ def test_no_fault_flight_raises_no_plausibility_alarm():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["dp stuck", "valve stuck closed", "thrust lost", "HIL loss 20 %"])
-def test_fault_matrix_full_ascent(name):
-    case = next(c for c in fb.CASES if c.name == name)
-    _check(case, fb.run_case(case, sim_s=12 * 3600.0, until_done=True))
+@pytest.mark.parametrize("case", fb.CASES, ids=[c.name for c in fb.CASES])
+def test_fault_matrix_full_ascent(case):
+    """The fault strikes at 10 km of a full ascent; a tolerated fault still ends holding at the ceiling."""
+    r = fb.run_case(case, sim_s=fb.FULL_S, until_done=True, onset_altitude_m=fb.FULL_ONSET_M)
+    _check(case, r, tuple(case.phases) + ((HOLD,) if ASCENT in case.phases else ()))
