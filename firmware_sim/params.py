@@ -242,6 +242,30 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("R_AIR_JKGK", "J/(kg K)", 200, 400, 287.0, "Specific gas constant of air R_air (eq 5, 33): ballonet air mass and valve flow.", bind=("vehicle.ecs.r_air", "vehicle.est.r_air")),
     P("FS_SENS_REJ_S", "s", 0, 600, 2.0, "A sensor channel whose values keep failing validation (not finite, out of physical range, time or frame sequence broken) for this long raises SENSOR_REJECTED; meanwhile its last good value is used.", bind=[("hil.reject_alarm_us", _us)]),
     P("SENS_TJUMP_S", "s", 0.1, 3600, 60.0, "A frame whose time_usec jumps ahead of the last good frame by more than this (per frame sequence step) is taken as a time fault: its time is rejected and extrapolated.", bind=[("hil.time_jump_us", _us)]),
+    # --- plausibility checks (firmware_sim.plausibility)
+    P("PLS_DP_RES_PA", "Pa", 1, 5000, 20, "DP_SENSOR_FAULT: largest difference between the measured dP and the dP from the gas state (M_HE_KG, T_He, ballonet volume, P_atm); nominal flights stay below 1e-6 Pa with ideal sensors, so this covers sensor noise."),
+    P("PLS_DP_RES_S", "s", 0, 600, 2, "DP_SENSOR_FAULT: the residual must persist this long."),
+    P("PLS_ALT_ERR_M", "m", 10, 50000, 1500, "ALT_MISMATCH: largest difference between the GPS altitude and the pressure altitude of P_atm (US 1976); covers a non-standard atmosphere (the paper's model differs by up to ~1 km)."),
+    P("PLS_T_MIN_K", "K", 0, 300, 150, "TEMP_IMPLAUSIBLE: lowest plausible gas, air or film temperature."),
+    P("PLS_T_MAX_K", "K", 250, 1000, 400, "TEMP_IMPLAUSIBLE: highest plausible gas, air or film temperature."),
+    P("PLS_TJUMP_S", "s", 0.01, 60, 1.0, "TIME_JUMP: a frame time step larger than this (or any backward step, or frame_seq disagreeing with time)."),
+    P("PLS_LOSS_PCT", "%", 0.1, 100, 5, "FRAME_LOSS: more than this share of the plant's frames lost over PLS_LOSS_S."),
+    P("PLS_LOSS_S", "s", 1, 600, 10, "FRAME_LOSS: window of the lost-frame share."),
+    P("PLS_VLV_RES_PA", "Pa", 1, 5000, 10, "VALVE_INEFFECTIVE: largest difference between the P_in change and the change predicted from the commanded exhaust and the gas temperatures, summed over PLS_VLV_S (nominal: below 0.02 Pa)."),
+    P("PLS_VLV_MIN_M3", "m^3", 0, 1e5, 20, "VALVE_INEFFECTIVE is not judged with less ballonet air than this (a nearly empty ballonet passes little air)."),
+    P("PLS_VLV_S", "s", 0.5, 600, 10, "VALVE_INEFFECTIVE: window (leaky sum) of the P_in residual."),
+    P("PLS_THR_RES_N", "N", 1, 1e5, 20, "THRUST_INEFFECTIVE: largest departure of the B-D estimate from its PLS_THR_S low-pass (nominal: below 1.5 N)."),
+    P("PLS_THR_S", "s", 0.5, 600, 5, "THRUST_INEFFECTIVE: time constant of the slow B-D low-pass."),
+    # --- failsafes (firmware_sim.failsafe); actions: 0 continue, 1 hold altitude, 2 abort the ascent
+    P("FS_GCS_ENABLE", "", 0, 1, 0, "1: GCS link loss triggers FS_GCS_ACTION (counted after a first GCS heartbeat).", "int"),
+    P("FS_GCS_TIMEOUT", "s", 1, 3600, 5, "GCS link lost after this long without a GCS heartbeat (sim time, and wall time)."),
+    P("FS_GCS_ACTION", "", 0, 2, 1, "Action on GCS link loss: 0 continue, 1 hold altitude, 2 abort the ascent.", "int"),
+    P("FS_SENS_ACTION", "", 0, 2, 2, "Action on sensor/plant loss (SENSOR_TIMEOUT, SENSOR_REJECTED): 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_PLS_ACTION", "", 0, 2, 1, "Action on implausible sensor data (DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE): 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_DP_ACTION", "", 0, 2, 1, "Action when dP stays outside [DP_BAND_MIN, DP_BAND_MAX] for FS_DP_TIMEOUT: 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_DP_TIMEOUT", "s", 0, 3600, 20, "dP out of the safe band this long triggers FS_DP_ACTION."),
+    P("FS_VLV_ACTION", "", 0, 2, 2, "Action on VALVE_INEFFECTIVE: 0 continue, 1 hold, 2 abort (default: a valve that cannot vent lets dP rise even in hold as the sun heats the gas; the descent lowers dP, and an overpressure bursts the hull while a slack one does not).", "int"),
+    P("FS_THR_ACTION", "", 0, 2, 2, "Action on THRUST_INEFFECTIVE: 0 continue, 1 hold, 2 abort.", "int"),
 )
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from datetime import datetime, timezone
 from pathlib import Path
@@ -274,6 +274,7 @@ class Scenario:
     initial: Initial
     dynamics: Dynamics
     sensors: Dict[str, SensorSpec] = field(default_factory=dict)
+    faults: tuple = ()  # plant.faults.FaultSpec entries of [[faults]]
     model: ModelConfig = ModelConfig()
 
     # Derived values: computed from the records above on first use (cached per instance;
@@ -420,7 +421,7 @@ def load_scenario(path: Union[str, Path, None] = None) -> Scenario:
 
 
 def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
-    allowed = list(_TOP_KEYS) + list(_SCHEMA) + ["sensors"]
+    allowed = list(_TOP_KEYS) + list(_SCHEMA) + ["sensors", "faults"]
     for key, value in raw.items():
         if key not in allowed:
             raise _fail(path, f"unknown key {key} = {value!r}; allowed keys {', '.join(allowed)}")
@@ -434,7 +435,14 @@ def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
         if name not in SENSOR_NAMES:
             raise _fail(path, f"unknown key sensors.{name} = {spec!r}; allowed keys {', '.join(SENSOR_NAMES)}")
         sensors[name] = SensorSpec(**_section(path, f"sensors.{name}", spec, _SENSOR_KEYS))
-    return _build(path, top, s, sensors)
+    from plant.faults import FaultError, parse_faults
+
+    try:
+        faults = parse_faults(raw.get("faults", []))
+    except FaultError as exc:
+        raise _fail(path, str(exc)) from None
+    sc = _build(path, top, s, sensors)
+    return replace(sc, faults=faults) if faults else sc
 
 
 def _build(path: str, top: dict, s: dict, sensors: dict) -> Scenario:
