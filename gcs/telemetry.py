@@ -13,16 +13,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from mavlink_dialect import mavlink
+from mavlink_dialect import mavlink, modes
 
-PHASE_NAMES = MappingProxyType({
-    mavlink.AIRSHIP_PHASE_IDLE: "IDLE",
-    mavlink.AIRSHIP_PHASE_ARMED: "ARMED",
-    mavlink.AIRSHIP_PHASE_ASCENT: "ASCENT",
-    mavlink.AIRSHIP_PHASE_DECELERATION: "DECELERATION",
-    mavlink.AIRSHIP_PHASE_HOLD: "HOLD",
-    mavlink.AIRSHIP_PHASE_ABORT: "ABORT",
-})
+PHASE_NAMES = MappingProxyType(dict(enumerate(modes.PHASE_NAMES)))
 PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
 
 ALARM_NAMES = MappingProxyType({
@@ -101,6 +94,9 @@ class TelemetryState:
         for fd in FIELDS[name]:
             msg = self.latest.get(fd.msg_type)
             if msg is not None:
+                if fd.attr == "custom_mode":  # the phase, in the layout of mavlink_dialect.modes
+                    phase = modes.phase_of_custom_mode(msg.custom_mode)
+                    return math.nan if phase is None else float(phase)
                 return float(getattr(msg, fd.attr)) * fd.scale
         return math.nan
 

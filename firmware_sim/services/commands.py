@@ -26,14 +26,17 @@ import math
 from typing import Callable
 
 from firmware_sim.services.params import float32_decimal
-from mavlink_dialect import mavlink
+from mavlink_dialect import mavlink, modes
 
 M = mavlink
 log = logging.getLogger(__name__)
 
 DUP_WINDOW_S = 1.0
 RETRY_WINDOW_S = 10.0
-SPEED_TYPE_CLIMB = 2  # MAV_CMD_DO_CHANGE_SPEED param1
+#: MAV_CMD_DO_CHANGE_SPEED param1 (SPEED_TYPE). The airship flies a vertical path, so its path
+#: speed (what MAVSDK's set_current_speed sets, as ground speed) is its climb rate.
+SPEED_TYPE_AIRSPEED, SPEED_TYPE_GROUNDSPEED, SPEED_TYPE_CLIMB, SPEED_TYPE_DESCENT = 0, 1, 2, 3
+SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0
 ARM_MAGIC_FORCE = 21196
 
 
@@ -59,6 +62,9 @@ def _nan_or_zero(x: float) -> bool:
     return not math.isfinite(x) or x == 0.0
 
 
+_ARM_REQUEST = Request(M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + (0.0,) * 6, 0, 0, 0, False)
+
+
 class CommandService:
     def __init__(self, gl):
         self.gl = gl
@@ -77,6 +83,8 @@ class CommandService:
             M.MAV_CMD_GET_MESSAGE_INTERVAL: (self._get_interval, False),
             M.MAV_CMD_REQUEST_MESSAGE: (self._request_message, False),
             M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: (self._capabilities, False),
+            M.MAV_CMD_DO_SET_MODE: (self._set_mode_cmd, True),
+            M.MAV_CMD_GET_HOME_POSITION: (self._home_position, False),
         }
 
     # --- entry ------------------------------------------------------------------------
@@ -184,10 +192,12 @@ class CommandService:
 
     def _change_speed(self, req: Request):
         speed_type, v_mps = req.params[0], req.params[1]
-        if speed_type != SPEED_TYPE_CLIMB:
-            return M.MAV_RESULT_DENIED, f"Change speed: speed type {speed_type:g} unsupported, use 2 (climb)", None
-        if v_mps == -1.0:
-            return M.MAV_RESULT_ACCEPTED, "", None  # -1 = no change
+        if speed_type not in (SPEED_TYPE_AIRSPEED, SPEED_TYPE_GROUNDSPEED, SPEED_TYPE_CLIMB):
+            return M.MAV_RESULT_DENIED, f"Change speed: speed type {speed_type:g} unsupported (the airship only climbs)", None
+        if v_mps == SPEED_NO_CHANGE:
+            return M.MAV_RESULT_ACCEPTED, "", None
+        if v_mps == SPEED_DEFAULT:
+            return M.MAV_RESULT_DENIED, "Change speed: no default speed, the mission sets each segment's", None
         lo, hi = self._param("ASC_VMIN_MPS", 0.0), self._param("ASC_VMAX_MPS", math.inf)
         if not math.isfinite(v_mps) or not lo <= v_mps <= hi:
             return M.MAV_RESULT_DENIED, f"Change speed denied: {v_mps:g} m/s outside {lo:g}..{hi:g}", None
@@ -223,6 +233,55 @@ class CommandService:
 
     def _has_film_map(self) -> bool:
         return bool(getattr(self.gl.vehicle.telemetry(), "film_map_ck", None))
+
+    # --- modes: the airship phases (mavlink_dialect.modes) ---------------------------------
+    def _set_mode_cmd(self, req: Request):
+        base, mode, sub = req.params[0], req.params[1], req.params[2]
+        if not all(math.isfinite(x) for x in (base, mode, sub)):
+            return M.MAV_RESULT_DENIED, "Set mode: parameters are not numbers", None
+        if not int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return M.MAV_RESULT_DENIED, "Set mode: only custom modes (the airship phases)", None
+        return self.set_mode(int(mode), int(sub))
+
+    def set_mode(self, mode: int, sub_mode: int = 0):
+        """Go to the phase a mode request names: (result, reason, after)."""
+        target = modes.requested_phase(mode, sub_mode)
+        if target is None:
+            return M.MAV_RESULT_DENIED, f"Set mode: {mode} is not an airship mode", None
+        v = self.gl.vehicle
+        name = modes.PHASE_NAMES[target]
+        if target == v.phase:
+            return M.MAV_RESULT_ACCEPTED, "", None
+        if target == modes.ARMED:
+            return self._arm_disarm(dataclasses.replace(_ARM_REQUEST))
+        calls = {modes.IDLE: v.disarm, modes.HOLD: v.hold, modes.ABORT: v.abort,
+                 modes.ASCENT: lambda: v.takeoff(None)}
+        fn = calls.get(target)
+        if fn is None:
+            return M.MAV_RESULT_DENIED, f"Mode {name} denied: entered by the vehicle itself", None
+        return self._vehicle_call(f"Mode {name}", fn)
+
+    def handle_set_mode(self, msg) -> None:
+        """SET_MODE (deprecated by DO_SET_MODE, still sent by some clients): answered as ArduPilot does,
+        with a COMMAND_ACK whose command is the SET_MODE message id."""
+        if msg.target_system != self.gl.sysid:
+            return
+        req = Request(M.MAVLINK_MSG_ID_SET_MODE, (float(msg.base_mode), float(msg.custom_mode)) + (0.0,) * 5, 0,
+                      msg.get_srcSystem(), msg.get_srcComponent(), False)
+        self.gl.stats["commands"] += 1
+        if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            result, reason = M.MAV_RESULT_DENIED, "Set mode: only custom modes (the airship phases)"
+        else:
+            result, reason, _ = self.set_mode(int(msg.custom_mode))
+        if result != M.MAV_RESULT_ACCEPTED:
+            self.gl.stats["commands_rejected"] += 1
+            self.gl.statustext(M.MAV_SEVERITY_WARNING, reason)
+        self._ack(req, result)
+
+    def _home_position(self, req: Request):
+        if self.gl.streams.home(self.gl.telemetry()) is None:
+            return M.MAV_RESULT_TEMPORARILY_REJECTED, "Home position: no position fix yet", None
+        return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.streams.send_once(M.MAVLINK_MSG_ID_HOME_POSITION)
 
     def _capabilities(self, req: Request):
         return M.MAV_RESULT_ACCEPTED, "", lambda: self.gl.send(self.gl.autopilot_version())

@@ -105,6 +105,7 @@ class GroundLink:
             "TIMESYNC": self._on_timesync,
             "FILE_TRANSFER_PROTOCOL": self._on_ftp,
             "SETUP_SIGNING": self._on_setup_signing,
+            "SET_MODE": self.commands.handle_set_mode,
         }
         for t in ("MISSION_COUNT", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST",
                   "MISSION_REQUEST_INT", "MISSION_CLEAR_ALL", "MISSION_ACK", "MISSION_SET_CURRENT"):

@@ -11,7 +11,14 @@ Message contents (issue #4 section 2):
 SYS_STATUS (sensor health), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
 vz = -climb), VFR_HUD (climb, throttle = thrust / THR_MAX), SCALED_PRESSURE
 (press_abs = P_atm, press_diff = dP, hPa), ALTITUDE, ENVELOPE_STATUS,
-FILM_TEMPERATURE_MAP, MISSION_CURRENT; SYSTEM_TIME on request or by interval.
+FILM_TEMPERATURE_MAP, MISSION_CURRENT, EXTENDED_SYS_STATE (landed state), HOME_POSITION
+(the launch site, fixed at arming); SYSTEM_TIME on request or by interval.
+
+Conventions clients build on: HEARTBEAT.custom_mode is the phase in the layout of
+``mavlink_dialect.modes`` (so MAVSDK and QGC name it); SYS_STATUS reports only the
+sensors the vehicle has, plus PREARM_CHECK (healthy when arming would pass) and, as
+ArduPilot does, a healthy-but-absent GEOFENCE bit (no fence means no breach); the
+battery fields say "not measured" (voltage UINT16_MAX, current -1, remaining -1).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import math
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.modes import custom_mode
 
 M = mavlink
 HZ = 1_000_000
@@ -34,11 +42,14 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_ENVELOPE_STATUS: HZ // 2,
     M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: 10 * HZ,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: HZ,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: HZ,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 5 * HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
+ON_GROUND_M = 2.0  # above the launch altitude, as the vehicle counts it
 
 _SYS_SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
@@ -46,6 +57,10 @@ _SYS_SENSORS = (
     | M.MAV_SYS_STATUS_SENSOR_GPS
     | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
 )
+_SYS_PRESENT = _SYS_SENSORS | M.MAV_SYS_STATUS_PREARM_CHECK
+#: Not present, never breached: without the health bit MAVProxy reports "fence breach".
+_SYS_HEALTH_ALWAYS = M.MAV_SYS_STATUS_GEOFENCE
+UINT16_UNKNOWN = 0xFFFF
 _FLYING = (M.AIRSHIP_PHASE_ASCENT, M.AIRSHIP_PHASE_DECELERATION, M.AIRSHIP_PHASE_HOLD)
 
 
@@ -55,6 +70,15 @@ def system_status(phase: int) -> int:
     if phase in _FLYING:
         return M.MAV_STATE_ACTIVE
     return M.MAV_STATE_STANDBY
+
+
+def landed_state(phase: int, altitude_agl_m: float) -> int:
+    """MAV_LANDED_STATE: in the air whenever a flying phase runs or the hull is off the ground."""
+    if phase in _FLYING:
+        return M.MAV_LANDED_STATE_IN_AIR
+    if phase == M.AIRSHIP_PHASE_ABORT and not altitude_agl_m <= ON_GROUND_M:
+        return M.MAV_LANDED_STATE_IN_AIR  # NaN altitude: assume the worst
+    return M.MAV_LANDED_STATE_ON_GROUND
 
 
 def _f(x) -> float:
@@ -70,6 +94,8 @@ class Streams:
         self._next_due_us: dict[int, int] = {}
         self._earliest_due_us = 0  # skip the scan until the first stream is due
         self._last_heartbeat_wall_s: float | None = None
+        self._home: tuple[float, float, float] | None = None  # lat, lon (deg), altitude (m), set at arming
+        self._was_armed = False
         self._builders: dict[int, Callable] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
@@ -80,12 +106,19 @@ class Streams:
             M.MAVLINK_MSG_ID_ENVELOPE_STATUS: self._envelope_status,
             M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: self._film_map,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
+            M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda tel: self.gl.autopilot_version(),
         }
 
     # --- scheduling -------------------------------------------------------------------
     def service(self, time_us: int) -> None:
+        armed = bool(self.gl.vehicle.armed)
+        if armed != self._was_armed:  # home is where the vehicle armed (ArduPilot, PX4)
+            self._was_armed, self._home = armed, None
+            if armed:
+                self.home(self.gl.telemetry())
         if time_us >= self._earliest_due_us:
             tel = None
             earliest = None
@@ -152,15 +185,40 @@ class Streams:
     def _heartbeat(self, tel):
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if tel.armed else 0)
         return self.gl.mav.heartbeat_encode(
-            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, int(tel.phase), system_status(tel.phase)
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, custom_mode(int(tel.phase)), system_status(tel.phase)
         )
 
     def _sys_status(self, tel):
-        health = _SYS_SENSORS if tel.sensors_healthy else 0
+        healthy = _SYS_PRESENT if tel.sensors_healthy else 0
         load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
         return self.gl.mav.sys_status_encode(
-            _SYS_SENSORS, _SYS_SENSORS, health, load, 0xFFFF, -1, -1, 0,
+            _SYS_PRESENT, _SYS_PRESENT, healthy | _SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
             self.gl.stats.get("rx_bad_frames", 0) & 0xFFFF, 0, 0, 0, 0,
+        )
+
+    def home(self, tel) -> tuple[float, float, float] | None:
+        """Launch site: fixed when the vehicle arms, the current position before that."""
+        if self._home is not None and tel.armed:
+            return self._home
+        pos = (_f(tel.lat_deg), _f(tel.lon_deg), _f(tel.altitude_m))
+        if not all(math.isfinite(v) for v in pos):
+            return self._home
+        self._home = pos if tel.armed else None
+        return pos
+
+    def _extended_sys_state(self, tel):
+        home = self.home(tel)
+        agl = _f(tel.altitude_m) - home[2] if home is not None else float("nan")
+        return self.gl.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
+
+    def _home_position(self, tel):
+        home = self.home(tel)
+        if home is None:
+            return None
+        lat, lon, alt = home
+        return self.gl.mav.home_position_encode(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)), 0.0, 0.0, 0.0,
+            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.gl.time_us,
         )
 
     def _global_position_int(self, tel):

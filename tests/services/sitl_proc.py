@@ -24,11 +24,34 @@ MAVPROXY_LAUNCHER = (
 )
 
 
-def env() -> dict:
+def env(*front: Path) -> dict:
     e = dict(os.environ)
-    e["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), e.get("PYTHONPATH")]))
+    e["PYTHONPATH"] = os.pathsep.join(filter(None, [*map(str, front), str(REPO), e.get("PYTHONPATH")]))
     e.setdefault("MAVLINK20", "1")
     return e
+
+
+def shadow_pymavlink(root: Path) -> Path:
+    """A pymavlink under ``root`` made of symlinks to the installed one, with the airship dialect
+    installed (``python -m mavlink_dialect install``) in its own dialects/v20: the real set-up, without
+    writing into the shared site-packages. Put ``root`` first on PYTHONPATH."""
+    import pymavlink
+
+    from mavlink_dialect.install import install
+
+    src = Path(pymavlink.__file__).parent
+
+    def mirror(s: Path, d: Path, real: tuple[str, ...]) -> None:
+        d.mkdir(parents=True)
+        for entry in s.iterdir():
+            if entry.name not in real and entry.name != "__pycache__":
+                (d / entry.name).symlink_to(entry)
+
+    mirror(src, root / "pymavlink", ("dialects",))
+    mirror(src / "dialects", root / "pymavlink" / "dialects", ("v20",))
+    mirror(src / "dialects" / "v20", root / "pymavlink" / "dialects" / "v20", ())
+    install(root / "pymavlink" / "dialects" / "v20")
+    return root
 
 
 def free_udp_port() -> int:
@@ -66,8 +89,8 @@ def sitl(tmp_path: Path, gcs_port: int, *extra: str):
 class Console:
     """A line-oriented subprocess (MAVProxy) fed through stdin, read by a thread."""
 
-    def __init__(self, argv: list[str], cwd: Path):
-        self.proc = subprocess.Popen(argv, cwd=cwd, env=env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+    def __init__(self, argv: list[str], cwd: Path, environ: dict | None = None):
+        self.proc = subprocess.Popen(argv, cwd=cwd, env=environ or env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.lines: queue.Queue = queue.Queue()
         self.transcript: list[str] = []

@@ -70,9 +70,11 @@ def test_flight_commands(harness):
     assert h.vehicle.phase == ASCENT and h.vehicle.ceiling_m == 12000.0
     h.command(M.MAV_CMD_DO_CHANGE_SPEED, 2, 0.8, -1)
     assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_ACCEPTED and h.vehicle.climb_ref == 0.8
-    for bad in ((2, 9.0), (1, 0.8)):  # above ASC_VMAX_MPS; ground speed
+    for bad in ((2, 9.0), (3, 0.8), (1, -2)):  # above ASC_VMAX_MPS; descent speed; "default" (none)
         h.command(M.MAV_CMD_DO_CHANGE_SPEED, *bad)
         assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_DENIED
+    h.command(M.MAV_CMD_DO_CHANGE_SPEED, 1, 0.9, -1)  # MAVSDK set_current_speed: the path speed is the climb
+    assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_ACCEPTED and h.vehicle.climb_ref == 0.9
     h.command(M.MAV_CMD_AIRSHIP_SET_DP_TARGET, 450, 30)
     assert h.ack(M.MAV_CMD_AIRSHIP_SET_DP_TARGET).result == M.MAV_RESULT_ACCEPTED
     assert h.vehicle.dp_target == (450.0, 30.0)
@@ -96,8 +98,8 @@ def test_lost_first_transmission_then_retry_executes(harness):
 
 def test_unknown_and_foreign_commands(harness):
     h = harness
-    h.command(M.MAV_CMD_DO_SET_MODE, 1, 4)
-    assert h.ack(M.MAV_CMD_DO_SET_MODE).result == M.MAV_RESULT_UNSUPPORTED
+    h.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1)
+    assert h.ack(M.MAV_CMD_DO_FLIGHTTERMINATION).result == M.MAV_RESULT_UNSUPPORTED
     h.gcs.send(h.gcs.mav.command_long_encode(9, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     h.gcs.send(h.gcs.mav.command_long_encode(1, 77, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     assert _acks(h, M.MAV_CMD_COMPONENT_ARM_DISARM) == []

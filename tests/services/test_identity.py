@@ -2,7 +2,8 @@
 
 import struct
 
-from svc_kit import ARMED, M, make_harness
+from mavlink_dialect.modes import custom_mode
+from svc_kit import ARMED, IDLE, M, make_harness
 
 
 def test_heartbeat_identity_and_sim_time_rate(harness):
@@ -15,10 +16,10 @@ def test_heartbeat_identity_and_sim_time_rate(harness):
     assert (hb.type, hb.autopilot) == (M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC)
     assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
-    assert hb.custom_mode == 0 and hb.system_status == M.MAV_STATE_STANDBY
+    assert hb.custom_mode == custom_mode(IDLE) and hb.system_status == M.MAV_STATE_STANDBY
     h.vehicle.arm()
     hb = h.wait_for("HEARTBEAT")
-    assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == ARMED
+    assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == custom_mode(ARMED)
 
 
 def test_heartbeat_wall_floor_when_sim_stalls(harness):

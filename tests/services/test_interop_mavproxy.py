@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from firmware_sim.params import PARAM_DEFS
-from sitl_proc import MAVPROXY_LAUNCHER, Console, free_udp_port, sitl
+from mavlink_dialect.modes import PHASE_NAMES
+from sitl_proc import MAVPROXY_LAUNCHER, Console, env, free_udp_port, shadow_pymavlink, sitl
 
 pytest.importorskip("MAVProxy")
 
@@ -64,5 +65,30 @@ def test_mavproxy_signing_setup(tmp_path):
             mp.expect(r"Sent secret_key", 5)
             # until MAVProxy's first signed heartbeat the vehicle counts the link as down: DENIED, retry
             _until(mp, "arm throttle", r"COMPONENT_ARM_DISARM: ACCEPTED", tries=6)
+    finally:
+        mp.close()
+
+
+def test_mavproxy_names_and_sets_the_phases(tmp_path):
+    """After ``python -m mavlink_dialect install``, plain ``mavproxy.py --dialect airship`` (no wrapper)
+    decodes the dialect, lists the phases as its modes, and ``mode ASCENT`` / ``mode HOLD`` fly."""
+    root = shadow_pymavlink(tmp_path / "site")
+    port = free_udp_port()
+    mp = Console([sys.executable, "-u", "-m", "MAVProxy.mavproxy", "--master", f"udpin:127.0.0.1:{port}",
+                  "--dialect", "airship", "--no-state", "--source-system", "255"], cwd=tmp_path, environ=env(root))
+    try:
+        mp.expect(r"Waiting for heartbeat", 20)
+        with sitl(tmp_path, port):
+            mp.expect(r"Detected vehicle 1:1", 20)
+            mp.send("mode")
+            listed = mp.expect(r"Available modes:\s+(.*)", 10).group(1)
+            assert {n.strip() for n in listed.split(",")} == set(PHASE_NAMES)
+            _until(mp, "arm throttle", r"COMPONENT_ARM_DISARM: ACCEPTED", tries=5, wait_s=2.0)
+            mp.send("mode ASCENT")
+            mp.expect(r"^(ASCENT> )?Mode ASCENT", 10)  # MAVProxy's own mode-change line, named
+            mp.send("mode HOLD")
+            mp.expect(r"Mode HOLD", 10)
+            _until(mp, "status ENVELOPE_STATUS", r"ENVELOPE_STATUS \{.*phase : 4\}")
+            assert not any("fence breach" in line for line in mp.transcript)
     finally:
         mp.close()

@@ -1,0 +1,93 @@
+"""Airship phases as MAVLink flight modes (HEARTBEAT.custom_mode, DO_SET_MODE, SET_MODE).
+
+``custom_mode`` uses PX4's layout, which every client that does not know the
+vehicle (MAVSDK, QGC's generic firmware plugin) decodes: main mode in bits 16-23,
+sub mode in bits 24-31; bits 8-15, which PX4 leaves zero, carry the
+AIRSHIP_PHASE value. So MAVSDK reads HOLD as ``HOLD``, ASCENT as ``MISSION``,
+IDLE/ARMED as ``READY``, ABORT as ``LAND``, and a client that knows the airship
+(MAVProxy with ``--dialect airship``, this project's GCS) reads the phase itself.
+
+A mode request names its target either way: a phase number (< 256, sub mode 0),
+a PX4 ``(main, sub)`` pair (MAVSDK sends them as DO_SET_MODE param2/param3), or a
+whole custom_mode (MAVProxy's ``mode HOLD``). COMMAND_LONG carries a whole custom_mode
+as a float32, exact only to about 2^-24 of its value: hence bits 8-15, not 0-7.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from mavlink_dialect import mavlink as _m
+
+#: AIRSHIP_PHASE names by value, from airship.xml.
+PHASE_NAMES = tuple(
+    e.name.removeprefix("AIRSHIP_PHASE_") for v, e in sorted(_m.enums["AIRSHIP_PHASE"].items())
+    if not e.name.endswith("_ENUM_END")
+)
+IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = (
+    _m.AIRSHIP_PHASE_IDLE, _m.AIRSHIP_PHASE_ARMED, _m.AIRSHIP_PHASE_ASCENT,
+    _m.AIRSHIP_PHASE_DECELERATION, _m.AIRSHIP_PHASE_HOLD, _m.AIRSHIP_PHASE_ABORT,
+)
+
+PX4_MAIN_AUTO = 4
+PX4_SUB_READY, PX4_SUB_LOITER, PX4_SUB_MISSION, PX4_SUB_LAND = 1, 3, 4, 6
+
+
+class Px4Mode(NamedTuple):
+    main: int
+    sub: int
+
+
+#: The PX4 mode a generic client shows for each phase.
+PX4_OF_PHASE = {
+    IDLE: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_READY),
+    ARMED: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_READY),
+    ASCENT: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_MISSION),
+    DECELERATION: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_MISSION),
+    HOLD: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_LOITER),
+    ABORT: Px4Mode(PX4_MAIN_AUTO, PX4_SUB_LAND),
+}
+#: The phase a PX4 mode request asks for (READY is ambiguous: the arm state decides it).
+PHASE_OF_PX4 = {
+    Px4Mode(PX4_MAIN_AUTO, PX4_SUB_MISSION): ASCENT,
+    Px4Mode(PX4_MAIN_AUTO, PX4_SUB_LOITER): HOLD,
+    Px4Mode(PX4_MAIN_AUTO, PX4_SUB_LAND): ABORT,
+}
+
+
+def custom_mode(phase: int) -> int:
+    """HEARTBEAT.custom_mode of a phase."""
+    px4 = PX4_OF_PHASE.get(phase, Px4Mode(0, 0))
+    return (px4.sub << 24) | (px4.main << 16) | ((phase & 0xFF) << 8)
+
+
+def phase_of_custom_mode(mode: int) -> int | None:
+    """Phase from a HEARTBEAT.custom_mode (None if it is not one of ours)."""
+    phase = (mode >> 8) & 0xFF
+    if 0 <= phase < len(PHASE_NAMES) and mode == custom_mode(phase):
+        return phase
+    return None
+
+
+def requested_phase(mode: int, sub_mode: int = 0) -> int | None:
+    """Target phase of a mode request (see the module docstring); None if it names none."""
+    if mode < 0:
+        return None
+    if mode < 256:
+        if sub_mode == 0 and mode < len(PHASE_NAMES):
+            return mode
+        return PHASE_OF_PX4.get(Px4Mode(mode, sub_mode))
+    whole = phase_of_custom_mode(mode)
+    if whole is not None:
+        return whole
+    return PHASE_OF_PX4.get(Px4Mode((mode >> 16) & 0xFF, (mode >> 24) & 0xFF))
+
+
+def mode_names() -> dict[int, str]:
+    """custom_mode -> phase name, the table pymavlink/MAVProxy look modes up in."""
+    return {custom_mode(p): name for p, name in enumerate(PHASE_NAMES)}
+
+
+def phase_by_name(name: str) -> int | None:
+    name = name.strip().upper()
+    return PHASE_NAMES.index(name) if name in PHASE_NAMES else None
