@@ -74,7 +74,7 @@ class CommandService:
         self._handlers: dict[int, tuple[Callable, bool]] = {
             M.MAV_CMD_COMPONENT_ARM_DISARM: (self._arm_disarm, True),
             M.MAV_CMD_NAV_TAKEOFF: (self._takeoff, True),
-            M.MAV_CMD_MISSION_START: (lambda r: self._vehicle_call("Start", v.takeoff, None), True),
+            M.MAV_CMD_MISSION_START: (lambda r: self._vehicle_call("Start", self._fly_mission), True),
             M.MAV_CMD_DO_CHANGE_SPEED: (self._change_speed, True),
             M.MAV_CMD_NAV_LOITER_UNLIM: (lambda r: self._vehicle_call("Hold", v.hold), True),
             M.MAV_CMD_AIRSHIP_SET_DP_TARGET: (self._dp_target, True),
@@ -254,12 +254,15 @@ class CommandService:
             return M.MAV_RESULT_ACCEPTED, "", None
         if target == modes.ARMED:
             return self._arm_disarm(dataclasses.replace(_ARM_REQUEST))
-        calls = {modes.IDLE: v.disarm, modes.HOLD: v.hold, modes.ABORT: v.abort,
-                 modes.ASCENT: lambda: v.takeoff(None)}
+        calls = {modes.IDLE: v.disarm, modes.HOLD: v.hold, modes.ABORT: v.abort, modes.ASCENT: self._fly_mission}
         fn = calls.get(target)
         if fn is None:
             return M.MAV_RESULT_DENIED, f"Mode {name} denied: entered by the vehicle itself", None
         return self._vehicle_call(f"Mode {name}", fn)
+
+    def _fly_mission(self):
+        """MISSION_START / mission mode: climb (or resume) to the mission's last waypoint."""
+        return self.gl.vehicle.takeoff(self.gl.vehicle.profile.ceiling_m)
 
     def handle_set_mode(self, msg) -> None:
         """SET_MODE (deprecated by DO_SET_MODE, still sent by some clients): answered as ArduPilot does,

@@ -44,6 +44,7 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_MISSION_CURRENT: HZ,
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: HZ,
     M.MAVLINK_MSG_ID_HOME_POSITION: 5 * HZ,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
@@ -108,6 +109,7 @@ class Streams:
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
             M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda tel: self.gl.autopilot_version(),
         }
@@ -210,6 +212,10 @@ class Streams:
         home = self.home(tel)
         agl = _f(tel.altitude_m) - home[2] if home is not None else float("nan")
         return self.gl.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
+
+    def _battery_status(self, tel):
+        return self.gl.mav.battery_status_encode(
+            0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 0x7FFF, [UINT16_UNKNOWN] * 10, -1, -1, -1, -1)
 
     def _home_position(self, tel):
         home = self.home(tel)

@@ -33,3 +33,32 @@ def test_mavsdk_session(tmp_path):
     assert res["dp_ref_after_set"] == pytest.approx(360.0)
     assert res.get("armed"), res.get("arm_denials")
     assert "DP_REF_PA 360" in (tmp_path / "airship-sitl.parm").read_text()
+
+
+def test_mavsdk_flight_conventions(tmp_path):
+    """Flight mode, in_air, health, home and battery as MAVSDK reads them; mission_raw upload,
+    download and start; set_current_speed and hold() during the climb."""
+    port = free_udp_port()
+    client = subprocess.Popen([sys.executable, str(CLIENT.with_name("mavsdk_flight_client.py")), str(port)],
+                              cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with sitl(tmp_path, port):
+            out, err = client.communicate(timeout=120)
+    finally:
+        stop(client)
+    assert client.returncode == 0, err[-3000:]
+    res = json.loads(out.strip().splitlines()[-1])
+    assert res["mode_on_ground"] == "READY" and res["in_air_on_ground"] is False
+    h = res["health"]
+    assert h["is_armable"] and h["is_global_position_ok"] and h["is_home_position_ok"]
+    assert h["is_accelerometer_calibration_ok"]
+    # no gyro, no magnetometer on this vehicle: MAVSDK's all-ok stays False, truthfully
+    assert not h["is_gyrometer_calibration_ok"] and res["health_all_ok"] is False
+    assert res["battery"] == [0.0, -1.0]  # no cell voltage, remaining unknown: not 65.535 V
+    assert res["home"] == pytest.approx([24.446111, 118.067778], abs=1e-6)
+    assert [(c, round(v, 3), z) for c, v, z in res["downloaded"]] == [
+        (178, 1.0, 0.0), (16, 0.0, 300.0), (178, 0.8, 0.0), (16, 0.0, 600.0)]
+    assert res["armed"] and res["mode_climbing"] == "MISSION" and res["in_air_climbing"] is True
+    assert res["landed_state_climbing"] == "IN_AIR" and res["speed_set"]
+    assert res["mode_after_hold"] == "HOLD"
+    assert "cannot be streamed" not in err and "denied" not in err  # MAVSDK logs the vehicle's STATUSTEXTs
