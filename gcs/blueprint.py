@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
+import rerun as rr
 import rerun.blueprint as rrb
 
 TIMELINE = "sim_time"
@@ -43,7 +44,7 @@ DERIVED_PATHS = MappingProxyType({
     "/thermal/diff/he_minus_atm": "T_He - T_atm (K)",
     "/thermal/diff/air_minus_he": "T_air - T_He (K)",
 })
-# Constant band lines for figure 9 (issue #3 §6): safe band before 10 min, target band after.
+# Constant band lines for figure 9: safe band before 10 min, target band after.
 BAND_PATHS = MappingProxyType({
     "/envelope/band/safe_min": 300.0,
     "/envelope/band/safe_max": 600.0,
@@ -75,8 +76,17 @@ FIGURES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
 )
 
 
+#: Every plot shows the whole flight (not a window around the time cursor).
+WHOLE_FLIGHT = rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+
+
 def _ts(title: str, paths) -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(name=title, origin="/", contents=list(paths))
+    return rrb.TimeSeriesView(
+        name=title, origin="/", contents=list(paths),
+        time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                         end=rrb.TimeRangeBoundary.infinite()),
+        axis_x=rrb.archetypes.TimeAxis(view_range=WHOLE_FLIGHT),
+    )
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -88,7 +98,7 @@ def default_blueprint() -> rrb.Blueprint:
     thermal = rrb.Vertical(views["fig15"], views["fig16"], name="Temperatures")
     side = rrb.Vertical(
         rrb.Spatial3DView(name="Hull film temperature", origin="/hull", contents=[HULL_PATH]),
-        rrb.TensorView(name="Film temperature map (K)", origin=FILM_MAP_PATH),
+        rrb.Spatial2DView(name="Film temperature map (K; rows nose to tail)", origin=FILM_MAP_PATH),
         rrb.TextLogView(name="Events", origin=EVENTS_PATH),
         _ts("Link quality", LINK_PATHS),
         row_shares=[3, 1, 1, 1],

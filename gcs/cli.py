@@ -73,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="send a recorded .tlog to Rerun")
     _common(rp, link=False, rerun_default="spawn")
     rp.add_argument("tlog", type=Path)
+    vw = sub.add_parser("view", help="open a finished flight (DIR/flight.rrd or FILE.rrd) in the Rerun viewer")
+    vw.add_argument("target", type=Path, help="a fly --out DIR, or an .rrd file")
+    vw.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of the native one")
+    vw.add_argument("--web-port", type=int, default=9090, help="web viewer HTTP port (default 9090)")
     rep = sub.add_parser("report", help="paper figures 6-16 and headline numbers from a .tlog")
     rep.add_argument("tlog", type=Path)
     rep.add_argument("--out", type=Path, default=Path("report"))
@@ -93,10 +97,13 @@ def _propeller(a) -> PropellerModel:
 
 def make_logger(a, default_save: Path | None, *, always_save: bool = False):
     mode, target = parse_rerun_option(a.rerun, default_save)
-    rec = open_recording(mode, target, also_save=default_save if always_save else None)
+    also = default_save if always_save else None
+    rec = open_recording(mode, target, also_save=also)
     if rec is None:
         return None
-    return TelemetryLogger(rec, hull_geometry=_geometry(a), propeller=_propeller(a), film_range_k=tuple(a.film_range))
+    saved = Path(target) if mode == "save" else also if mode in ("spawn", "connect", "serve") else None
+    return TelemetryLogger(rec, hull_geometry=_geometry(a), propeller=_propeller(a), film_range_k=tuple(a.film_range),
+                           save_path=saved)
 
 
 def _open_session(a) -> Session:
@@ -157,6 +164,10 @@ def main(argv: list[str] | None = None) -> int:
             n = replay(a.tlog, logger)
             print(f"replayed {n} messages from {a.tlog}")
             return 0
+        if a.cmd == "view":
+            from gcs.rrd_file import view
+
+            return view(a.target, web=a.web, port=a.web_port)
         if a.cmd == "report":
             from gcs.report import write_report
 

@@ -104,7 +104,7 @@ class VehicleClient:
         seq_update, tel_update, listeners = self.seq.update, self.telemetry.update, self.listeners
         for m in msgs:
             hdr = m._header
-            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq)
+            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq, m.__dict__.get("time_boot_ms"))
             tel_update(m)
             t = m.get_type()
             if t == "ENVELOPE_STATUS":

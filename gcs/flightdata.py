@@ -101,17 +101,20 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
             mlen, s_seq, sysid, compid, msgid, off = f[1], f[2], f[3], f[4], f[5], 6
         if sysid == gcs_sysid:
             continue
-        update(sysid, compid, s_seq)
-        if msgid == es_id:
-            payload = f[off : off + mlen]
-            if mlen < size:
-                payload += bytes(size - mlen)
-            add_row(reorder(unpacker.unpack_from(payload)))
-        elif msgid in rare:
-            try:
-                m = mav.decode(bytearray(f))
-            except mavlink.MAVError:
-                continue
-            rec.on_message(m)  # the live recorder's handling of STATUSTEXT and film maps
+        if msgid != es_id:
+            update(sysid, compid, s_seq)
+            if msgid in rare:
+                try:
+                    m = mav.decode(bytearray(f))
+                except mavlink.MAVError:
+                    continue
+                rec.on_message(m)  # the live recorder's handling of STATUSTEXT and film maps
+            continue
+        payload = f[off : off + mlen]
+        if mlen < size:
+            payload += bytes(size - mlen)
+        row = reorder(unpacker.unpack_from(payload))
+        update(sysid, compid, s_seq, row[0])  # time_boot_ms tells a vehicle restart from loss
+        add_row(row)
     rec.frames = n
     return rec.flight()

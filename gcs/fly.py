@@ -32,6 +32,9 @@ from gcs.session import Session
 from mavlink_dialect.transport import open_link
 
 log = logging.getLogger(__name__)
+#: Exit status: 1 = the flight failed; 3 = it flew, but its telemetry has gaps longer than
+#: linkstats.GAP_DEGRADED_S (DEGRADED); 2 = bad input.
+EXIT_CODES = {"OK": 0, "FAILED": 1, "DEGRADED": 3}
 
 
 def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
@@ -199,14 +202,21 @@ def fly(a) -> int:
                    fast_decoded=link.codec.fast, slow_decoded=link.codec.slow)
     if failure:
         summary["ok"] = False
+        summary["status"] = "FAILED"
         summary["failures"] = [failure] + summary.get("failures", [])
     (out / "fly.json").write_text(json.dumps(summary, indent=2, default=float))
     lost = client.seq.lost + client.envelope_gaps.missing
-    print(f"flight {'OK' if summary['ok'] else 'FAILED'}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
+    status = summary.get("status", "OK" if summary["ok"] else "FAILED")
+    print(f"flight {status}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
           f"(RTF {summary['real_time_factor'] or 0:.0f}); telemetry received {client.seq.received}, lost {client.seq.lost} "
           f"(sequence gaps), {client.envelope_gaps.missing} ENVELOPE_STATUS missing (time gaps)")
     for f in summary.get("failures", []):
         print(f"  - {f}")
+    for g in summary.get("telemetry_gaps", []):
+        print(f"  - telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s sim time ({g['duration_s']:.1f} s, "
+              f"{g['missing']} ENVELOPE_STATUS missing)")
+    if client.seq.restarts:
+        print(f"  warning: the vehicle restarted {client.seq.restarts} time(s) (boot time went backwards)")
     if lost:
         print(f"  warning: {lost} telemetry frames lost")
     for sender in client.seq.frozen_senders:
@@ -214,7 +224,7 @@ def fly(a) -> int:
               "cannot be counted for it; ENVELOPE_STATUS time gaps are counted instead")
     if rc_sitl == 2 and client.seq.received == 0:
         return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
-    return 0 if summary["ok"] else 1
+    return EXIT_CODES[status]
 
 
 def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -> str | None:

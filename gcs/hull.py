@@ -9,7 +9,8 @@ FILM_TEMPERATURE_MAP layout (airship.xml): rows along the axis from nose to
 tail (equal axial length), columns around the circumference starting at the
 top, clockwise seen from the nose (viewer at +x looking aft: top -> +y -> bottom).
 Each map cell is a patch of ``subdiv`` x ``subdiv`` quads with its own vertices,
-so a cell is one flat colour and only the vertex colours change over time.
+so a cell is one flat colour and only the vertex colours change over time
+(``subdiv`` 2: 864 vertices, 3.4 kB of colour per map for an 8 x 12 grid).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ class HullMesh:
     cols: int
 
 
-def build_mesh(geom: HullGeometry, rows: int = 8, cols: int = 12, subdiv: int = 4) -> HullMesh:
+def build_mesh(geom: HullGeometry, rows: int = 8, cols: int = 12, subdiv: int = 2) -> HullMesh:
     n = subdiv
     length = geom.a1_m + geom.a2_m
     pos, tri, nrm, cell = [], [], [], []

@@ -1,13 +1,38 @@
-"""Per-sender MAVLink sequence-gap counting and link quality.
+"""Per-sender MAVLink sequence-gap counting, telemetry time gaps and link quality.
 
 Every MAVLink frame carries an 8-bit sequence number per (system, component).
-A jump of k > 1 means k-1 frames were lost; a jump of 0 (or a large backwards
-jump) is a duplicate or a sender restart and is counted separately, never as loss.
+A jump of k > 1 means k-1 frames were lost (at least: a burst of 256 or more
+shows as its remainder modulo 256, which is why ENVELOPE_STATUS time gaps are
+counted too); a jump of 0 is a duplicate; a step back by at most
+``REORDER_WINDOW`` is a late (reordered) frame. A sender *restart* is told by its
+boot time: a message whose ``time_boot_ms`` lies more than
+``RESTART_TOLERANCE_MS`` before the sender's latest one. Then the loss counted
+since that sender's previous time-stamped frame (its first frames after the
+reboot carry new sequence numbers but no time) is taken back, and counting
+starts afresh. The size of a sequence jump alone never decides.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+REORDER_WINDOW = 8
+RESTART_TOLERANCE_MS = 1000
+#: A flight whose telemetry has a time gap longer than this is DEGRADED (simulated seconds).
+GAP_DEGRADED_S = 5.0
+
+
+@dataclass(frozen=True)
+class TelemetryGap:
+    """Missing stretch of a periodic stream, in the sender's simulated time."""
+
+    start_s: float  # last sample before the gap
+    end_s: float  # first sample after it
+    missing: int  # samples that should have arrived in between
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
 
 
 @dataclass
@@ -15,7 +40,11 @@ class SenderStats:
     received: int = 0
     lost: int = 0
     duplicates: int = 0
+    reordered: int = 0
+    restarts: int = 0
     last_seq: int = -1
+    last_boot_ms: int = -1
+    lost_since_stamp: int = field(default=0, repr=False)
 
     @property
     def quality(self) -> float:
@@ -35,24 +64,33 @@ class SequenceTracker:
     def __init__(self):
         self.senders: dict[tuple[int, int], SenderStats] = {}
 
-    def update(self, sysid: int, compid: int, seq: int) -> int:
-        """Record one frame; return how many frames were lost just before it."""
+    def update(self, sysid: int, compid: int, seq: int, boot_ms: int | None = None) -> int:
+        """Record one frame (``boot_ms``: its time_boot_ms, if it has one); return the frames lost before it."""
         key = (sysid, compid)
         st = self.senders.get(key)
         if st is None:
             st = self.senders[key] = SenderStats()
         st.received += 1
+        if boot_ms is not None:
+            if st.last_boot_ms >= 0 and boot_ms + RESTART_TOLERANCE_MS < st.last_boot_ms:
+                st.restarts += 1
+                st.lost -= st.lost_since_stamp  # those "gaps" were the new boot's first frames
+                st.last_seq = -1
+            st.last_boot_ms = boot_ms
+            st.lost_since_stamp = 0
         gap = 0
         if st.last_seq >= 0:
             delta = (seq - st.last_seq) & 0xFF
             if delta == 0:
                 st.duplicates += 1
-            elif delta < 128:
+            elif delta > 256 - REORDER_WINDOW:
+                st.reordered += 1
+                return 0  # a late frame: keep the newest sequence number
+            else:
                 gap = delta - 1
                 st.lost += gap
-            else:
-                # Far backwards: out-of-order or a restarted sender; not loss.
-                st.duplicates += 1
+                if boot_ms is None:
+                    st.lost_since_stamp += gap
         st.last_seq = seq
         return gap
 
@@ -70,6 +108,10 @@ class SequenceTracker:
         return self.received / total if total else 1.0
 
     @property
+    def restarts(self) -> int:
+        return sum(s.restarts for s in self.senders.values())
+
+    @property
     def frozen_senders(self) -> list[str]:
         return [f"{k[0]}/{k[1]}" for k, s in sorted(self.senders.items()) if s.seq_frozen]
 
@@ -79,11 +121,14 @@ class SequenceTracker:
             "received": self.received,
             "lost": self.lost,
             "quality": self.quality,
+            "restarts": self.restarts,
             "senders": {
                 f"{k[0]}/{k[1]}": {
                     "received": s.received,
                     "lost": s.lost,
                     "duplicates": s.duplicates,
+                    "reordered": s.reordered,
+                    "restarts": s.restarts,
                     "quality": s.quality,
                     "seq_frozen": s.seq_frozen,
                 }
@@ -97,22 +142,61 @@ class TimeGapTracker:
 
     8-bit sequence numbers undercount a burst of lost frames by multiples of 256; a
     stream with a timestamp (ENVELOPE_STATUS.time_boot_ms) shows the size of any gap.
-    The period is learnt as the smallest step seen.
+    The period is learnt as the smallest step seen; a step of more than 1.5 periods is
+    a gap (kept in ``gap_list``), a step back of more than ``RESTART_TOLERANCE_MS`` a
+    sender restart (counting starts afresh).
     """
 
     def __init__(self):
         self.last_ms = -1
         self.period_ms = 0
         self.missing = 0
-        self.gaps = 0
+        self.restarts = 0
+        self.gap_list: list[TelemetryGap] = []
 
-    def update(self, t_ms: int) -> None:
+    @property
+    def gaps(self) -> int:
+        return len(self.gap_list)
+
+    def update(self, t_ms: int) -> TelemetryGap | None:
+        """Record one timestamp; return the gap that ends here, if any."""
+        gap = None
         if self.last_ms >= 0:
             dt = t_ms - self.last_ms
-            if dt > 0:
+            if dt < -RESTART_TOLERANCE_MS:
+                self.restarts += 1
+            elif dt > 0:
                 if self.period_ms == 0 or dt < self.period_ms:
                     self.period_ms = dt
                 elif dt * 2 > 3 * self.period_ms:
-                    self.missing += round(dt / self.period_ms) - 1
-                    self.gaps += 1
+                    gap = TelemetryGap(self.last_ms * 1e-3, t_ms * 1e-3, round(dt / self.period_ms) - 1)
+                    self.missing += gap.missing
+                    self.gap_list.append(gap)
+            elif dt < 0:
+                return None  # a late sample: keep the newest time
         self.last_ms = t_ms
+        return gap
+
+    def degraded(self, threshold_s: float = GAP_DEGRADED_S) -> list[TelemetryGap]:
+        """The gaps longer than ``threshold_s``: a flight with any is not OK."""
+        return [g for g in self.gap_list if g.duration_s > threshold_s]
+
+
+def gaps_from_times(t_s, threshold_s: float = 0.0) -> list[TelemetryGap]:
+    """TimeGapTracker's rule over a recorded, time-sorted array of sample times (s), vectorised."""
+    import numpy as np
+
+    t_ms = np.round(np.asarray(t_s, dtype=float) * 1000)
+    if len(t_ms) < 3:
+        return []
+    ends = np.flatnonzero(np.diff(t_ms) > 0) + 1  # sample index at the end of each positive step
+    dt = t_ms[ends] - t_ms[ends - 1]
+    period = np.minimum.accumulate(dt)
+    prior = np.concatenate(([np.inf], period[:-1]))  # the period learnt before each step
+    is_gap = dt * 2 > 3 * prior
+    out = []
+    for k in np.flatnonzero(is_gap):
+        start, end = t_ms[ends[k] - 1] * 1e-3, t_ms[ends[k]] * 1e-3
+        if end - start > threshold_s:
+            out.append(TelemetryGap(float(start), float(end), int(round(dt[k] / prior[k])) - 1))
+    return out

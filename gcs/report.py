@@ -19,6 +19,7 @@ import numpy as np
 
 from gcs.blueprint import BAND_PATHS, FIGURES
 from gcs.flightdata import FlightData, load_flight
+from gcs.linkstats import GAP_DEGRADED_S, gaps_from_times
 from gcs.power import PropellerModel
 from gcs.telemetry import PHASE_NAMES, alarm_text
 from mavlink_dialect import mavlink
@@ -89,20 +90,16 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         failures.append(f"dP outside {TARGET_BAND[0]:g}-{TARGET_BAND[1]:g} Pa for {float(dt[out_set].sum()):.1f} s after the first 10 min")
     if out_early.any():
         failures.append(f"dP outside {SAFE_BAND[0]:g}-{SAFE_BAND[1]:g} Pa for {float(dt[out_early].sum()):.1f} s in the first 10 min")
-    # ENVELOPE_STATUS missing by timestamp, from the first sample at the final rate on.
-    steps = np.diff(es["time_boot_ms"])
-    pos = steps[steps > 0]
-    env_missing = 0
-    if pos.size:
-        period = pos.min()
-        start = int(np.flatnonzero(steps == period)[0])
-        late = steps[start:]
-        big = late[late * 2 > 3 * period]
-        env_missing = int(np.sum(np.round(big / period) - 1))
+    # ENVELOPE_STATUS missing by timestamp; a long gap makes the flight DEGRADED, not OK.
+    gaps = gaps_from_times(t)
+    env_missing = sum(g.missing for g in gaps)
+    long_gaps = [g for g in gaps if g.duration_s > GAP_DEGRADED_S]
     ballonet = _first(flying & ((es["alarms"].astype(int) & mavlink.AIRSHIP_ALARM_BALLONET_EMPTY) != 0))
     return {
-        "ok": not failures,
+        "ok": not failures and not long_gaps,
+        "status": "FAILED" if failures else "DEGRADED" if long_gaps else "OK",
         "failures": failures,
+        "telemetry_gaps": [{**asdict(g), "duration_s": g.duration_s} for g in long_gaps],
         "samples": len(t),
         "ceiling_m": ceiling,
         "max_altitude_m": float(alt.max()),
@@ -128,7 +125,8 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         "ballonet_empty_at_m": None if ballonet is None else float(alt[ballonet]),
         "final_phase": PHASE_NAMES.get(int(phase[-1]), str(phase[-1])),
         "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality,
-                 "envelope_missing": env_missing, "seq_frozen_senders": fd.seq.frozen_senders},
+                 "envelope_missing": env_missing, "envelope_gaps": len(gaps), "restarts": fd.seq.restarts,
+                 "seq_frozen_senders": fd.seq.frozen_senders, "gap_degraded_s": GAP_DEGRADED_S},
         "power_model": {"model": "actuator disk, axial climb: P = T (v + v_i) / FM", **asdict(propeller)},
         "paper_claims": PAPER_CLAIMS,
     }
@@ -196,8 +194,10 @@ def _markdown(s: dict) -> str:
         ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
                  f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
     ]
-    out = ["# Flight report", "", f"Result: **{'OK' if s['ok'] else 'FAILED'}**", ""]
+    out = ["# Flight report", "", f"Result: **{s['status']}**", ""]
     out += [f"- {x}" for x in s["failures"]]
+    out += [f"- telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s ({g['duration_s']:.1f} s, {g['missing']} "
+            f"ENVELOPE_STATUS missing)" for g in s["telemetry_gaps"]]
     out += ["", "| quantity | this flight | paper |", "|---|---|---|"]
     out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     pm = s["power_model"]

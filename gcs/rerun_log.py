@@ -1,4 +1,4 @@
-"""Live (and replayed) telemetry into Rerun, batched with ``send_columns`` (issue #5 §4).
+"""Live (and replayed) telemetry into Rerun, batched with ``send_columns``.
 
 Messages are buffered as rows and sent as columns every ``flush_period_s`` of
 wall time (tens of millions of scalars/s, vs ~50k/s for one ``rr.log`` each), so
@@ -10,12 +10,14 @@ messages without a timestamp take the latest simulated time seen.
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
 from gcs import hull as hullmod
+from gcs import rrd_file
 from gcs.blueprint import (
     BAND_PATHS,
     ENVELOPE_PATHS,
@@ -25,6 +27,7 @@ from gcs.blueprint import (
     TIMELINE,
     default_blueprint,
 )
+from gcs.linkstats import TimeGapTracker
 from gcs.power import PropellerModel
 from mavlink_dialect import mavlink
 
@@ -33,6 +36,9 @@ log = logging.getLogger(__name__)
 APP_ID = "airship-gcs"
 # Wire field order, so that a fast-decoded message's ``_values`` tuple is already a row.
 _ES_FIELDS = tuple(mavlink.MAVLink_envelope_status_message.fieldnames)
+_PHASE_IDX, _ALARMS_IDX = _ES_FIELDS.index("phase"), _ES_FIELDS.index("alarms")
+#: Events, not streams: every one is logged.
+_EVERY_GENERIC = {"COMMAND_ACK", "MISSION_ITEM_REACHED", "MISSION_ACK", "PARAM_VALUE"}
 _SKIP_GENERIC = {"ENVELOPE_STATUS", "FILM_TEMPERATURE_MAP", "STATUSTEXT", "BAD_DATA"}
 _COLORS = {
     "/flight/climb_ref": (230, 60, 60), "/envelope/dp_ref": (230, 60, 60),
@@ -98,7 +104,18 @@ def parse_rerun_option(values: list[str] | None, default_save: Path | None) -> t
 
 
 class TelemetryLogger:
-    """Listener for VehicleClient: buffers messages, flushes columns to ``rec``."""
+    """Listener for VehicleClient: buffers messages, flushes them to ``rec`` as columns.
+
+    Sizes (full 7.6 h flight at 10 Hz: about 25 MB in a few hundred chunks): ENVELOPE_STATUS
+    goes to Rerun at up to ``envelope_rate_hz`` of simulated time (the tlog keeps every
+    sample; a row where the phase or alarms change is always kept), the standard streams
+    (GLOBAL_POSITION_INT ..., which repeat it) at ``generic_rate_hz``, film maps at their
+    own rate. A message costs
+    a tuple append here; colours and columns are computed per batch at ``flush``. The
+    ``.rrd`` is written as it goes (flushed every ``flush_period_s`` of wall time, so a
+    killed GCS leaves a readable file); ``close`` finishes it and compacts it
+    (:mod:`gcs.rrd_file`).
+    """
 
     def __init__(
         self,
@@ -107,8 +124,11 @@ class TelemetryLogger:
         hull_geometry: hullmod.HullGeometry = hullmod.HullGeometry(),
         propeller: PropellerModel = PropellerModel(),
         film_range_k: tuple[float, float] = (190.0, 330.0),
-        flush_period_s: float = 0.5,
+        flush_period_s: float = 1.0,
         max_rows: int = 20000,
+        envelope_rate_hz: float = 1.0,
+        generic_rate_hz: float = 0.2,
+        save_path: Path | None = None,
     ):
         self.rec = rec
         self.hull_geometry = hull_geometry
@@ -116,14 +136,22 @@ class TelemetryLogger:
         self.film_range_k = film_range_k
         self.flush_period_s = flush_period_s
         self.max_rows = max_rows
+        self.save_path = save_path
+        self._es_step_s = 1.0 / envelope_rate_hz if envelope_rate_hz > 0 else 0.0
+        self._generic_step_s = 1.0 / generic_rate_hz if generic_rate_hz > 0 else 0.0
+        self._generic_next_s: dict[str, float] = {}
+        self._next_es_s = -math.inf
+        self._last_state: tuple = ()
         self.sim_time_s = 0.0
         self._es_rows: list[tuple] = []
         self._generic: dict[str, tuple[tuple[str, ...], list, bool]] = {}
         self._link_rows: list[tuple[float, float, float]] = []
-        self._mesh: hullmod.HullMesh | None = None
+        self._gaps = TimeGapTracker()
+        self._link_prev = (0, 0)
+        self._film = FilmMapBatcher(rec, hull_geometry, film_range_k)
         self._next_flush_s = 0.0
         self.messages = 0
-        #: Optional () -> (quality, lost), sampled at each flush (set by the Session).
+        #: Optional () -> (received, lost) cumulative frame counts, sampled at each flush (set by the Session).
         self.link_source = None
         self._log_styles()
 
@@ -140,14 +168,11 @@ class TelemetryLogger:
         self.messages += 1
         t = m.get_type()
         if t == "ENVELOPE_STATUS":
-            self.sim_time_s = m.time_boot_ms * 1e-3
-            vals = m.__dict__.get("_values")
-            self._es_rows.append(vals if vals is not None else tuple(getattr(m, f) for f in _ES_FIELDS))
-            if len(self._es_rows) >= self.max_rows:
-                self.flush()
+            self._on_envelope(m)
             return
         if t == "FILM_TEMPERATURE_MAP":
-            self._log_film_map(m)
+            self.sim_time_s = max(self.sim_time_s, m.time_boot_ms * 1e-3)
+            self._film.add(m)
             return
         if t == "STATUSTEXT":
             self.rec.set_time(TIMELINE, duration=self.sim_time_s)
@@ -155,21 +180,47 @@ class TelemetryLogger:
             return
         if t in _SKIP_GENERIC:
             return
-        entry = self._generic.get(t)
-        if entry is None:
-            fields = tuple(
-                f for f, ft, alen in zip(m.fieldnames, m.fieldtypes, m.array_lengths)
-                if alen == 0 and ft != "char"
-            )
-            entry = self._generic[t] = (fields, [], len(fields) == len(m.fieldnames))
         tb = m.__dict__.get("time_boot_ms")
         if tb is not None and tb * 1e-3 > self.sim_time_s:
             self.sim_time_s = tb * 1e-3
+        if self.sim_time_s < self._generic_next_s.get(t, -math.inf) and t not in _EVERY_GENERIC:
+            return
+        self._generic_next_s[t] = self.sim_time_s + self._generic_step_s
+        entry = self._generic.get(t)
+        if entry is None:
+            lengths = dict(zip(m.ordered_fieldnames, m.array_lengths))  # array_lengths is in wire order
+            fields = tuple(f for f, ft in zip(m.fieldnames, m.fieldtypes) if lengths[f] == 0 and ft != "char")
+            entry = self._generic[t] = (fields, [], len(fields) == len(m.fieldnames))
         vals = m.__dict__.get("_values") if entry[2] else None
         entry[1].append((self.sim_time_s,) + (vals if vals is not None else tuple(getattr(m, f) for f in entry[0])))
 
-    def link_sample(self, quality: float, lost: int) -> None:
-        self._link_rows.append((self.sim_time_s, quality, float(lost)))
+    def _on_envelope(self, m) -> None:
+        t_ms = m.time_boot_ms
+        t = t_ms * 1e-3
+        gap = self._gaps.update(t_ms)
+        if gap is not None:  # nothing arrived in between: the link quality is 0 across the gap
+            eps = min(1e-3, 0.25 * gap.duration_s)
+            self._link_rows += [(gap.start_s + eps, 0.0, math.nan), (gap.end_s - eps, 0.0, math.nan)]
+        if t < self.sim_time_s - 1.0:
+            self._next_es_s = -math.inf  # the vehicle restarted
+        self.sim_time_s = t
+        vals = m.__dict__.get("_values")
+        row = vals if vals is not None else tuple(getattr(m, f) for f in _ES_FIELDS)
+        state = (row[_PHASE_IDX], row[_ALARMS_IDX])
+        if t < self._next_es_s and state == self._last_state:
+            return
+        self._next_es_s = t + self._es_step_s
+        self._last_state = state
+        self._es_rows.append(row)
+        if len(self._es_rows) >= self.max_rows:
+            self.flush()
+
+    def link_sample(self, received: int, lost: int) -> None:
+        """Link quality since the previous sample (not since the start, so that it falls during loss)."""
+        d_rx, d_lost = received - self._link_prev[0], lost - self._link_prev[1]
+        self._link_prev = (received, lost)
+        quality = d_rx / (d_rx + d_lost) if d_rx + d_lost > 0 else math.nan
+        self._link_rows.append((self.sim_time_s, quality, float(lost + self._gaps.missing)))
 
     def tick(self, now_s: float) -> None:
         if now_s >= self._next_flush_s:
@@ -199,11 +250,17 @@ class TelemetryLogger:
             rows.clear()
             for i, f in enumerate(fields):
                 self._send(f"/mavlink/{mtype}/{f}", a[:, 0], a[:, i + 1])
+        self._film.flush()
         if self._link_rows:
-            a = np.asarray(self._link_rows)
+            a = np.asarray(sorted(self._link_rows))
             self._link_rows = []
-            self._send("/link/quality", a[:, 0], a[:, 1])
-            self._send("/link/lost", a[:, 0], a[:, 2])
+            q = np.isfinite(a[:, 1])
+            if q.any():
+                self._send("/link/quality", a[q, 0], a[q, 1])
+            n = np.isfinite(a[:, 2])
+            if n.any():
+                self._send("/link/lost", a[n, 0], a[n, 2])
+        self.rec.flush()  # to the file now: a killed GCS leaves everything up to here readable
 
     def _flush_envelope(self, col: dict, t: np.ndarray) -> None:
         for f, path in ENVELOPE_PATHS.items():
@@ -220,32 +277,62 @@ class TelemetryLogger:
         for path, value in BAND_PATHS.items():
             self._send(path, ends, np.full(2, value))
 
-    def _log_film_map(self, m) -> None:
-        rows, cols = int(m.rows), int(m.cols)
-        if rows <= 0 or cols <= 0 or rows * cols > 96:
-            return
-        self.sim_time_s = max(self.sim_time_s, m.time_boot_ms * 1e-3)
-        if self._mesh is None or (self._mesh.rows, self._mesh.cols) != (rows, cols):
-            self._mesh = hullmod.build_mesh(self.hull_geometry, rows, cols)
-            self.rec.log(
-                HULL_PATH,
-                rr.Mesh3D(
-                    vertex_positions=self._mesh.positions,
-                    triangle_indices=self._mesh.triangles,
-                    vertex_normals=self._mesh.normals,
-                ),
-                static=True,
-            )
-        map_k = hullmod.map_to_kelvin(m.temperature_ck, rows, cols)
-        self.rec.set_time(TIMELINE, duration=m.time_boot_ms * 1e-3)
-        lo, hi = self.film_range_k
-        self.rec.log(HULL_PATH, rr.Mesh3D.from_fields(vertex_colors=hullmod.vertex_colors(self._mesh, map_k, lo, hi)))
-        self.rec.log(FILM_MAP_PATH, rr.Tensor(map_k.astype(np.float32), dim_names=("row", "col")))
-
     def close(self) -> None:
         self.flush()
         self.rec.flush()
         self.rec.disconnect()  # finishes the .rrd (footer) / ends the stream
+        if self.save_path is not None and Path(self.save_path).exists():
+            rrd_file.optimize(Path(self.save_path))
+
+
+class FilmMapBatcher:
+    """FILM_TEMPERATURE_MAP -> the hull's vertex colours and the map (a depth image in K), one column batch
+    per flush. The hull mesh itself is static; only its vertex colours change over time."""
+
+    def __init__(self, rec: rr.RecordingStream, geometry: hullmod.HullGeometry, range_k: tuple[float, float]):
+        self.rec, self.geometry, self.range_k = rec, geometry, range_k
+        self.mesh: hullmod.HullMesh | None = None
+        self._t: list[float] = []
+        self._maps: list[np.ndarray] = []
+
+    def add(self, m) -> None:
+        rows, cols = int(m.rows), int(m.cols)
+        if rows <= 0 or cols <= 0 or rows * cols > 96:
+            return
+        if self.mesh is not None and (self.mesh.rows, self.mesh.cols) != (rows, cols):
+            self.flush()  # the grid changed: send what has the old shape first
+            self.mesh = None
+        if self.mesh is None:
+            self._start(rows, cols)
+        self._t.append(m.time_boot_ms * 1e-3)
+        self._maps.append(m.temperature_ck[: rows * cols])
+
+    def _start(self, rows: int, cols: int) -> None:
+        self.mesh = hullmod.build_mesh(self.geometry, rows, cols)
+        self.rec.log(HULL_PATH, rr.Mesh3D(vertex_positions=self.mesh.positions, triangle_indices=self.mesh.triangles,
+                                          vertex_normals=self.mesh.normals), static=True)
+        lo, hi = self.range_k  # the map as a depth image: kelvin per cell, coloured like the hull
+        fmt = rr.components.ImageFormat(width=cols, height=rows, channel_datatype="F32")
+        self.rec.log(FILM_MAP_PATH, rr.DepthImage.from_fields(format=fmt, colormap="inferno", depth_range=(lo, hi),
+                                                              meter=1.0), static=True)
+
+    def flush(self) -> None:
+        if not self._t or self.mesh is None:
+            return
+        mesh = self.mesh
+        t = np.asarray(self._t)
+        n = len(t)
+        maps_k = np.asarray(self._maps, dtype=np.float32).reshape(n, mesh.rows * mesh.cols) / 100.0
+        self._t, self._maps = [], []
+        lo, hi = self.range_k
+        rgba = hullmod.colormap((maps_k - lo) / max(hi - lo, 1e-9)).astype(np.uint32)  # (n, cells, 4), per cell
+        packed = (rgba[..., 0] << 24) | (rgba[..., 1] << 16) | (rgba[..., 2] << 8) | rgba[..., 3]  # Rgba32: 0xRRGGBBAA
+        colors = packed[:, mesh.cell_of_vertex].reshape(-1)
+        index = [rr.TimeColumn(TIMELINE, duration=t)]
+        self.rec.send_columns(HULL_PATH, indexes=index, columns=rr.Mesh3D.columns(
+            vertex_colors=colors).partition([len(mesh.cell_of_vertex)] * n))
+        self.rec.send_columns(FILM_MAP_PATH, indexes=index,
+                              columns=rr.DepthImage.columns(buffer=np.ascontiguousarray(maps_k).view(np.uint8)))
 
 
 def _severity_level(sev: int) -> str:

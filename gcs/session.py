@@ -47,7 +47,7 @@ class Session:
         self.rerun_logger = logger
         self.client.listeners.append(logger.on_message)
         self.client.tick_listeners.append(logger.tick)
-        logger.link_source = lambda: (self.client.seq.quality, self.client.seq.lost)
+        logger.link_source = lambda: (self.client.seq.received, self.client.seq.lost)
 
     def close(self) -> None:
         self.stop_tlog()

@@ -77,9 +77,28 @@ def test_rrd_matches_tlog_and_has_blueprint(flight):
         for c in r.stream(store=store):
             names += [x[0] for x in c.to_record_batch().to_pydict().get("ViewBlueprint:display_name", []) if x]
     o = np.argsort(ts, kind="stable")
-    assert len(vs) == len(fd)
-    assert np.allclose(np.asarray(vs)[o], fd.es["dp_pa"], atol=1e-3)
+    ts, vs = np.asarray(ts)[o], np.asarray(vs)[o]
+    # Rerun holds ENVELOPE_STATUS at 1 Hz of sim time (the tlog every sample): each value is the tlog's
+    assert len(fd) / 12 < len(vs) < len(fd) / 8
+    i = np.searchsorted(fd.t_s, ts)
+    assert np.allclose(fd.t_s[i], ts, atol=1e-6) and np.allclose(vs, fd.es["dp_pa"][i], atol=1e-3)
+    assert ts[0] <= fd.t_s[0] + 1 and ts[-1] >= fd.t_s[-1] - 1
     assert all(any(n.startswith(f"Fig {k} ") for n in names) for k in range(6, 17))
+
+
+def test_rrd_is_compact_and_complete(flight):
+    """A full flight opens in a viewer: compacted at close, footer written, hull coloured over time."""
+    from gcs import rrd_file
+
+    out, _, _ = flight
+    path = out / "flight.rrd"
+    assert path.stat().st_size <= 40e6
+    chunks = list(RrdReader(str(path)).stream())
+    assert len(chunks) <= 400
+    assert rrd_file.verify(path)[0]
+    colours = [c for c in chunks if c.entity_path == "/hull/mesh" and not c.is_static]
+    rows = sum(c.to_record_batch().num_rows for c in colours)
+    assert rows > 27000 / 10 * 0.9  # every film map (one per 10 s of the 7.6 h flight)
 
 
 def test_report_written(flight):

@@ -48,7 +48,7 @@ def blueprint_names(path):
 def session(client, tmp_path):
     s = Session(client, out=lambda text: None)
     s.start_tlog(tmp_path / "t.tlog")
-    s.attach_rerun(TelemetryLogger(open_recording("save", str(tmp_path / "t.rrd"))))
+    s.attach_rerun(TelemetryLogger(open_recording("save", str(tmp_path / "t.rrd")), envelope_rate_hz=0))  # every row
     yield s
     s.close()
 
