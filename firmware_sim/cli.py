@@ -87,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
                      hil_timeout_s=args.hil_timeout_s, param_overrides=overrides)
     if args.until_done and args.max_sim_s is None:
         cfg.max_sim_s = 12 * 3600.0  # a mission that never settles still ends
+    print(banner(cfg), file=sys.stderr, flush=True)
     try:
         result = run_sitl(cfg)
     except SitlError as exc:
@@ -97,6 +98,16 @@ def main(argv: list[str] | None = None) -> int:
         args.summary.write_text(json.dumps(result.summary, indent=2) + "\n")
     _print_human(result)
     return 1 if getattr(result, "plant_lost", False) else 0
+
+
+def banner(cfg) -> str:
+    """One start-up line, as ArduPilot's SITL prints: scenario, links, pacing, who starts the mission."""
+    scenario = Path(cfg.scenario).name if cfg.scenario else "default"
+    plant = f"HIL {cfg.hil_url}" if cfg.hil_url else "plant in-process"
+    gcs = ", ".join(cfg.gcs_urls) if cfg.gcs_urls else "none"
+    pace = "lockstep" if cfg.lockstep else f"x{cfg.speedup:g} real time"
+    start = "waiting for a ground station to arm" if cfg.manual else "mission starts at t = 0"
+    return f"airship-sitl: scenario {scenario}; {plant}; GCS {gcs}; {pace}; {start}"
 
 
 def _print_human(r) -> None:

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 from gcs.linkstats import SequenceTracker, TimeGapTracker
+from gcs.statustext import StatusTextAssembler
 from gcs.telemetry import TelemetryState
 from mavlink_dialect import mavlink, signing_key
 
@@ -90,6 +91,9 @@ class VehicleClient:
         self.envelope_gaps = TimeGapTracker()
         self.telemetry = TelemetryState()
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
+        self._texts = StatusTextAssembler()
+        #: fn(StatusText) for every whole STATUSTEXT (chunks joined).
+        self.statustext_listeners: list[Callable] = []
         #: fn(msg) for every received message (tlog/Rerun/console printing).
         self.listeners: list[Callable] = []
         #: fn(now_s) once per pump (periodic flushes).
@@ -112,7 +116,10 @@ class VehicleClient:
             elif t == "HEARTBEAT":
                 self._on_heartbeat(m)
             elif t == "STATUSTEXT":
-                self.statustexts.append((m.severity, m.text))
+                for st in self._texts.feed(m):  # chunked texts joined
+                    self.statustexts.append((st.severity, st.text))
+                    for fn in self.statustext_listeners:
+                        fn(st)
             elif t == "PARAM_VALUE":
                 self._on_param_value(m)
             for fn in listeners:

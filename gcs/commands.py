@@ -21,7 +21,7 @@ from typing import Callable
 from gcs import mission, trajectory
 from gcs.client import ClientError
 from gcs.session import Session
-from gcs.telemetry import FIELD_NAMES, PHASE_VALUES, alarm_text
+from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, PHASE_VALUES, alarm_text
 from mavlink_dialect import mavlink
 
 
@@ -227,6 +227,15 @@ def field_value(s: Session, name: str) -> float:
     return c.telemetry.get(name)
 
 
+def _shown(name: str, value: float) -> str:
+    """A field value as people read it: phases and alarms by name."""
+    if name == "phase" and not math.isnan(value):
+        return PHASE_NAMES.get(int(value), f"{value:g}")
+    if name == "alarms" and not math.isnan(value):
+        return alarm_text(int(value))
+    return f"{value:g}"
+
+
 def _wait(s, a):
     opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a if x.startswith(("timeout=", "sim_timeout=")))}
     expr = " ".join(x for x in a if not x.startswith(("timeout=", "sim_timeout=")))
@@ -239,7 +248,7 @@ def _wait(s, a):
     while True:
         value = field_value(s, name)
         if not math.isnan(value) and op(value, target):
-            return Outcome(True, f"{expr}: {name} = {value:g}")
+            return Outcome(True, f"{expr}: {name} = {_shown(name, value)}")
         now = clock.monotonic_s()
         if now >= next_check:  # the slower checks, a few times a second
             next_check = now + 0.2
@@ -247,10 +256,10 @@ def _wait(s, a):
             if err:
                 return Outcome(False, f"{expr}: {err}")
             if now > deadline:
-                return Outcome(False, f"{expr}: timed out ({name} = {value:g})")
+                return Outcome(False, f"{expr}: timed out ({name} = {_shown(name, value)})")
             t = s.client.telemetry.get("time")
             if not math.isnan(t) and not math.isnan(t0) and t - t0 > sim_limit:
-                return Outcome(False, f"{expr}: simulated timeout ({name} = {value:g})")
+                return Outcome(False, f"{expr}: simulated timeout ({name} = {_shown(name, value)})")
             if math.isnan(t0):
                 t0 = t
         if len(s.client.pump(0.02)) < BATCH_MIN:

@@ -63,9 +63,7 @@ async def _run(s: Session, history_path: Path | None) -> int:
     pump = asyncio.create_task(_pump_forever(s))
     try:
         with patch_stdout():
-            s.client.listeners.append(
-                lambda m: s.out(f"[{m.severity}] {m.text}") if m.get_type() == "STATUSTEXT" else None
-            )
+            s.client.statustext_listeners.append(lambda st: s.out(str(st)))  # "[WARNING] text", chunks joined
             while not s.quit_requested:
                 try:
                     line = await ps.prompt_async("airship> ")

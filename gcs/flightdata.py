@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs.linkstats import SequenceTracker
+from gcs.statustext import StatusTextAssembler
 from gcs.tlog import iter_frames
 from mavlink_dialect import mavlink
 
@@ -53,6 +54,7 @@ class FlightRecorder:
         self.maps: list[tuple[float, np.ndarray]] = []
         self.frames = 0
         self._last_t = 0.0
+        self._assembler = StatusTextAssembler()
 
     def on_message(self, m) -> None:
         self.frames += 1
@@ -61,7 +63,7 @@ class FlightRecorder:
             vals = m.__dict__.get("_values")  # set by mavlink_dialect.fastcodec, in _ES order
             self.add_envelope_row(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
         elif t == "STATUSTEXT":
-            self.texts.append((self._last_t, m.severity, m.text))
+            self.texts += [(self._last_t, st.severity, st.text) for st in self._assembler.feed(m)]
         elif t == "FILM_TEMPERATURE_MAP" and 0 < m.rows * m.cols <= 96:
             a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
             self.maps.append((m.time_boot_ms * 1e-3, a))

@@ -35,6 +35,10 @@ log = logging.getLogger(__name__)
 #: Exit status: 1 = the flight failed; 3 = it flew, but its telemetry has gaps longer than
 #: linkstats.GAP_DEGRADED_S (DEGRADED); 2 = bad input.
 EXIT_CODES = {"OK": 0, "FAILED": 1, "DEGRADED": 3}
+#: Take-off at a set simulated time, so that every `fly` gives the same flight: the vehicle waits
+#: ARMED (paced in real time) until then. The command is sent one 10 Hz control tick early.
+TAKEOFF_SIM_S = 10.0
+TAKEOFF_LEAD_S = 0.1
 
 
 def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
@@ -105,14 +109,20 @@ class _Progress:
         self._next = now_s + 0.2
         tel = self.client.telemetry
         t = tel.get("time")
+        if math.isnan(t):
+            return  # nothing from the vehicle yet: no numbers to show
         if tel.phase_name in ("ASCENT", "DECELERATION", "HOLD") and math.isnan(self._t0):
             self._t0 = t
         if not math.isnan(self._t0):
-            self.bar.n = int(t - self._t0)
-            if self.bar.n > self.bar.total:  # the estimate was short (deceleration, settling)
-                self.bar.total = self.bar.n
-        self.bar.set_postfix_str(f"{tel.phase_name} {tel.get('altitude'):.0f} m dP {tel.get('dp'):.0f} Pa "
-                                 f"lost {self.client.seq.lost}", refresh=False)
+            self.bar.n = max(0, int(t - self._t0))
+            if self.bar.n > self.bar.total or tel.phase_name == "HOLD":  # the estimate was off: HOLD is 100 %
+                self.bar.total = max(self.bar.n, 1)
+                self.bar.n = self.bar.total if tel.phase_name == "HOLD" else self.bar.n
+        alt, dp = tel.get("altitude"), tel.get("dp")
+        shown = [tel.phase_name]
+        shown += [f"{alt:.0f} m"] if math.isfinite(alt) else []
+        shown += [f"dP {dp:.0f} Pa"] if math.isfinite(dp) else []
+        self.bar.set_postfix_str(" ".join(shown) + f" lost {self.client.seq.lost}", refresh=False)
         self.bar.refresh()
 
     def write(self, text: str) -> None:
@@ -227,6 +237,22 @@ def fly(a) -> int:
     return EXIT_CODES[status]
 
 
+def _wait_sim_time(c: VehicleClient, t_s: float, sitl: SitlProcess) -> str | None:
+    """Pump until the vehicle's clock reads ``t_s`` (ENVELOPE_STATUS time), polling finely so that the
+    command that follows reaches the vehicle within the same control tick whatever the wall clock."""
+    t = c.telemetry.get("time")
+    if t >= t_s:
+        log.warning("take-off at %.1f s sim time instead of %.1f s: set-up took longer; this flight will "
+                    "not repeat bit for bit", t, TAKEOFF_SIM_S)
+        return None
+    while not c.telemetry.get("time") >= t_s:
+        err = sitl.died()
+        if err:
+            return err
+        c.pump(0.002)
+    return None
+
+
 def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -> str | None:
     c = s.client
     marks = s.extra.setdefault("wall_marks", {})
@@ -263,8 +289,12 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
     else:
         return f"arm refused: {res.text}"
     s.out("> arm\nACCEPTED")
+    late = _wait_sim_time(c, TAKEOFF_SIM_S - TAKEOFF_LEAD_S, sitl)
+    if late is not None:
+        return late
     if run_lines(s, [f"ascend {profile.ceiling_m:g}"]):
         return "takeoff refused"
+    marks["takeoff_sim_s"] = c.telemetry.get("time")
     marks["takeoff"] = c.clock.monotonic_s() - t0
     if run_lines(s, [f"wait phase==HOLD timeout={a.timeout:g}"]):
         return "ascent did not reach HOLD"

@@ -29,6 +29,7 @@ from gcs.blueprint import (
 )
 from gcs.linkstats import TimeGapTracker
 from gcs.power import PropellerModel
+from gcs.statustext import StatusTextAssembler
 from mavlink_dialect import mavlink
 
 log = logging.getLogger(__name__)
@@ -149,6 +150,7 @@ class TelemetryLogger:
         self._gaps = TimeGapTracker()
         self._link_prev = (0, 0)
         self._film = FilmMapBatcher(rec, hull_geometry, film_range_k)
+        self._texts = StatusTextAssembler()
         self._next_flush_s = 0.0
         self.messages = 0
         #: Optional () -> (received, lost) cumulative frame counts, sampled at each flush (set by the Session).
@@ -175,8 +177,9 @@ class TelemetryLogger:
             self._film.add(m)
             return
         if t == "STATUSTEXT":
-            self.rec.set_time(TIMELINE, duration=self.sim_time_s)
-            self.rec.log(EVENTS_PATH, rr.TextLog(m.text, level=_severity_level(m.severity)))
+            for st in self._texts.feed(m):
+                self.rec.set_time(TIMELINE, duration=self.sim_time_s)
+                self.rec.log(EVENTS_PATH, rr.TextLog(st.text, level=_severity_level(st.severity)))
             return
         if t in _SKIP_GENERIC:
             return

@@ -15,6 +15,7 @@ import threading
 import time
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.modes import custom_mode
 from mavlink_dialect.transport import open_link
 
 IDLE, ARMED, ASCENT, DECEL, HOLD = 0, 1, 2, 3, 4
@@ -140,7 +141,7 @@ class FakeVehicle:
                 armed = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.phase != IDLE else 0
                 self._send(mavlink.MAVLink_heartbeat_message(
                     mavlink.MAV_TYPE_AIRSHIP, mavlink.MAV_AUTOPILOT_GENERIC,
-                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, self.phase, mavlink.MAV_STATE_ACTIVE, 3))
+                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, custom_mode(self.phase), mavlink.MAV_STATE_ACTIVE, 3))
             elif name == "ENVELOPE_STATUS":
                 self._send(self._envelope())
             elif name == "GLOBAL_POSITION_INT":

@@ -144,3 +144,20 @@ def test_view_finds_the_recording(tmp_path):
     assert rrd_file.find_recording(tmp_path) == tmp_path / "flight.rrd"
     cmd = rrd_file.view_command(tmp_path / "flight.rrd", web=True, port=0)
     assert "--web-viewer" in cmd and Path(cmd[0]).name.startswith("rerun")
+
+
+def test_chunked_statustext_is_joined_and_named():
+    from gcs.statustext import StatusTextAssembler, severity_name
+
+    mav = M.MAVLink(None, 1, 1)
+    a = StatusTextAssembler()
+    text = "dP out of band at 13243 m: valve saturated open, thrust at its limit, ballonet nearly empty"
+    parts = [text[i:i + 50] for i in range(0, len(text), 50)]
+    got = []
+    for k, p in enumerate(parts):
+        m = M.MAVLink_statustext_message(M.MAV_SEVERITY_WARNING, p.encode(), 7, k)
+        got += a.feed(mav.decode(bytearray(m.pack(mav))))
+    assert [(x.text, str(x).split("]")[0]) for x in got] == [(text, "[WARNING")]
+    single = M.MAVLink_statustext_message(M.MAV_SEVERITY_INFO, b"phase ARMED -> ASCENT", 0, 0)
+    assert str(a.feed(mav.decode(bytearray(single.pack(mav))))[0]) == "[INFO] phase ARMED -> ASCENT"
+    assert severity_name(2) == "CRITICAL" and severity_name(99) == "SEVERITY_99"
