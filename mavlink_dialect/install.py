@@ -59,18 +59,22 @@ def _write_if_changed(path: Path, text: str) -> bool:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     with os.fdopen(fd, "w") as f:
         f.write(text)
+    os.chmod(tmp, 0o644)  # mkstemp makes it private; site-packages files are world-readable
     os.replace(tmp, path)
     return True
 
 
 def install(target: Path | None = None) -> list[Path]:
-    """Write airship.py and airship.xml into ``target`` (default: pymavlink/dialects/v20); return what changed."""
+    """Write airship.py and airship.xml into ``target`` (default: pymavlink/dialects/v20) and the module into
+    its sibling v10 folder too (tools that do not set MAVLINK20, such as mavgraph.py, import
+    ``pymavlink.dialects.v10.airship``; the module speaks MAVLink 2 and reads 1 either way). Returns what changed."""
     target = Path(target) if target is not None else _pymavlink_v20_dir()
-    changed = []
-    for path, text in ((target / f"{DIALECT_NAME}.py", installed_text()), (target / XML_PATH.name, XML_PATH.read_text())):
-        if _write_if_changed(path, text):
-            changed.append(path)
-    return changed
+    text = installed_text()
+    files = [(target / f"{DIALECT_NAME}.py", text), (target / XML_PATH.name, XML_PATH.read_text())]
+    v10 = target.parent / "v10"
+    if target.name == "v20" and v10.is_dir():
+        files.append((v10 / f"{DIALECT_NAME}.py", text))
+    return [path for path, body in files if _write_if_changed(path, body)]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,8 +48,9 @@ def shadow_pymavlink(root: Path) -> Path:
                 (d / entry.name).symlink_to(entry)
 
     mirror(src, root / "pymavlink", ("dialects",))
-    mirror(src / "dialects", root / "pymavlink" / "dialects", ("v20",))
-    mirror(src / "dialects" / "v20", root / "pymavlink" / "dialects" / "v20", ())
+    mirror(src / "dialects", root / "pymavlink" / "dialects", ("v10", "v20"))
+    for v in ("v10", "v20"):
+        mirror(src / "dialects" / v, root / "pymavlink" / "dialects" / v, ())
     install(root / "pymavlink" / "dialects" / "v20")
     return root
 
