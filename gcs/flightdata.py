@@ -23,6 +23,7 @@ class FlightData:
     film_maps: list[tuple[float, np.ndarray]] = field(default_factory=list)
     seq: SequenceTracker = field(default_factory=SequenceTracker)
     frames: int = 0
+    params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen (last value wins)
 
     @property
     def t_s(self) -> np.ndarray:
@@ -55,6 +56,7 @@ class FlightRecorder:
         self.frames = 0
         self._last_t = 0.0
         self._assembler = StatusTextAssembler()
+        self.params: dict[str, float] = {}
 
     def on_message(self, m) -> None:
         self.frames += 1
@@ -64,6 +66,8 @@ class FlightRecorder:
             self.add_envelope_row(vals if vals is not None else tuple(getattr(m, f) for f in _ES))
         elif t == "STATUSTEXT":
             self.texts += [(self._last_t, st.severity, st.text) for st in self._assembler.feed(m)]
+        elif t == "PARAM_VALUE":
+            self.params[m.param_id.rstrip("\0") if isinstance(m.param_id, str) else str(m.param_id)] = float(m.param_value)
         elif t == "FILM_TEMPERATURE_MAP" and 0 < m.rows * m.cols <= 96:
             a = np.asarray(m.temperature_ck[: m.rows * m.cols], dtype=float).reshape(m.rows, m.cols) / 100
             self.maps.append((m.time_boot_ms * 1e-3, a))
@@ -77,7 +81,8 @@ class FlightRecorder:
         self._last_t = row[0] * 1e-3
 
     def flight(self) -> FlightData:
-        return FlightData(_columns(self.rows, tuple(self._chunks)), self.texts, self.maps, self.seq, self.frames)
+        return FlightData(_columns(self.rows, tuple(self._chunks)), self.texts, self.maps, self.seq, self.frames,
+                          dict(self.params))
 
 
 def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
@@ -89,7 +94,8 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
     es_cls = mavlink.MAVLink_envelope_status_message
     es_id, unpacker, size = es_cls.id, es_cls.unpacker, es_cls.unpacker.size
     reorder = operator.itemgetter(*es_cls.orders)
-    rare = {mavlink.MAVLINK_MSG_ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP}
+    rare = {mavlink.MAVLINK_MSG_ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP,
+            mavlink.MAVLINK_MSG_ID_PARAM_VALUE}
     mav = mavlink.MAVLink(None)
     rec = FlightRecorder(SequenceTracker())
     update, add_row = rec.seq.update, rec.add_envelope_row

@@ -276,6 +276,7 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
         f"interval ENVELOPE_STATUS {a.envelope_rate:g}",
         *streams,
         "wait dp>0 timeout=30",  # sensors are flowing
+        "param get M_S_KG", "param get M_HE_KG", "param get HULL_VOL_M3",  # in the tlog: the report's buoyancy
         f"mission upload {shlex.quote(str(a.profile))}",
     ]
     if run_lines(s, lines):

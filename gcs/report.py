@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.blueprint import BAND_PATHS, FIGURES
 from gcs.flightdata import FlightData, load_flight
 from gcs.linkstats import GAP_DEGRADED_S, gaps_from_times
 from gcs.power import PropellerModel
@@ -132,49 +131,6 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
     }
 
 
-def _plot_figures(fd: FlightData, out: Path, propeller: PropellerModel) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # Plot at most ~20k points per line: a 10 Hz, 8 h flight has ~300k samples per series.
-    step = max(1, len(fd) // 20000)
-    es = {k: v[::step] for k, v in fd.es.items()}
-    th = es["t_s"] / 3600
-    series = {
-        "/flight/altitude": es["altitude_m"], "/flight/climb": es["climb_mps"], "/flight/climb_ref": es["climb_ref_mps"],
-        "/envelope/p_in": es["p_in_pa"], "/envelope/p_atm": es["p_atm_pa"], "/envelope/dp": es["dp_pa"],
-        "/envelope/dp_ref": es["dp_ref_pa"], "/envelope/air_mass": es["m_air_kg"],
-        "/envelope/air_mass_rate": es["m_air_rate_kgps"], "/actuators/valve": es["valve_opening"],
-        "/actuators/thrust": es["thrust_n"],
-        "/actuators/power": propeller.power_w(es["thrust_n"], es["climb_mps"], es["p_atm_pa"], es["t_atm_k"]),
-        "/thermal/t_air": es["t_air_k"], "/thermal/t_he": es["t_he_k"], "/thermal/t_atm": es["t_atm_k"],
-        "/thermal/diff/air_minus_atm": es["t_air_k"] - es["t_atm_k"],
-        "/thermal/diff/he_minus_atm": es["t_he_k"] - es["t_atm_k"],
-        "/thermal/diff/air_minus_he": es["t_air_k"] - es["t_he_k"],
-    }
-    paths = []
-    for key, title, ents in FIGURES:
-        fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-        for e in ents:
-            if e in BAND_PATHS:
-                ax.axhline(BAND_PATHS[e], ls="--", lw=0.8, color="grey" if "safe" in e else "orange", label=e.rsplit("/", 1)[-1])
-            else:
-                ax.plot(th, series[e], lw=1.0, label=e.rsplit("/", 1)[-1])
-        ax.set_title(title)
-        ax.set_xlabel("simulated time (h)")
-        ax.grid(alpha=0.3)
-        if len(ents) > 1:
-            ax.legend(fontsize=8)
-        p = out / f"{key}.png"
-        fig.tight_layout()
-        fig.savefig(p)
-        plt.close(fig)
-        paths.append(p)
-    return paths
-
-
 def _markdown(s: dict) -> str:
     def f(v, fmt="{:.1f}"):
         return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
@@ -189,7 +145,7 @@ def _markdown(s: dict) -> str:
         ("Thermal regime", f"{s['thermal_regime']} (supercool {100 * s['supercool_fraction']:.0f} % of the flight, "
          f"T_He-T_atm {s['t_he_minus_atm_k'][0]:+.1f}..{s['t_he_minus_atm_k'][1]:+.1f} K)", PAPER_CLAIMS["thermal"]),
         ("Climb error after 10 min", f"rms {f(s['v_error_rms_mps'], '{:.3f}')} m/s, max {f(s['v_error_max_mps'], '{:.3f}')} m/s", ""),
-        ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10"),
+        ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10 plots the air left in the ballonet"),
         ("Alarms", s["alarms_seen"], ""),
         ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
                  f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
@@ -202,7 +158,7 @@ def _markdown(s: dict) -> str:
     out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     pm = s["power_model"]
     out += ["", f"Power model: {pm['model']}, {pm['n_rotors']} rotors of {pm['diameter_m']} m, FM {pm['figure_of_merit']}.", ""]
-    out += [f"![{k}]({k}.png)" for k, _, _ in FIGURES]
+    out += [f"![{k}]({k}.png)" for k in s.get("figures", [])]
     return "\n".join(out) + "\n"
 
 
@@ -213,7 +169,9 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
     fd = flight if flight is not None else load_flight(tlog_path)
     s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)
     if len(fd):
-        _plot_figures(fd, out, propeller)
+        from gcs.figures import plot_figures
+
+        s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"])]
         (out / "summary.md").write_text(_markdown(s))
     (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
     return s

@@ -44,7 +44,7 @@ def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
 
     # report and replay from that tlog
     assert main(["report", str(tlog), "--out", str(tmp_path / "rep"), "--ceiling", "1200"]) == 0
-    assert len(list((tmp_path / "rep").glob("fig*.png"))) == 11
+    assert len(list((tmp_path / "rep").glob("fig*.png"))) == 14
     assert main(["replay", str(tlog), "--rerun", "save", str(tmp_path / "replay.rrd")]) == 0
     ents = {c.entity_path for c in RrdReader(str(tmp_path / "replay.rrd")).stream()}
     assert {"/flight/altitude", "/envelope/dp", "/hull/mesh", "/thermal/diff/air_minus_he"} <= ents

@@ -104,7 +104,7 @@ def test_rrd_is_compact_and_complete(flight):
 def test_report_written(flight):
     out, _, _ = flight
     rep = out / "report"
-    assert sorted(p.name for p in rep.glob("fig*.png")) == [f"fig{n:02d}.png" for n in range(6, 17)]
+    assert sorted(p.name for p in rep.glob("fig*.png")) == sorted([f"fig{n:02d}.png" for n in range(6, 20)] + ["fig09b.png"])
     s = json.loads((rep / "summary.json").read_text())
     assert s["ok"] and s["thermal_regime"] in ("supercool", "superheat", "mixed")
     assert s["link"]["envelope_missing"] == 0

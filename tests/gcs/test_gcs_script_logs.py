@@ -110,7 +110,7 @@ def test_script_flight_logs_tlog_rrd_and_report(session, make_vehicle, tmp_path)
     # report: 11 PNGs + summary with the headline numbers.
     s = write_report(tmp_path / "t.tlog", tmp_path / "rep", ceiling_m=1500)
     pngs = sorted(p.name for p in (tmp_path / "rep").glob("*.png"))
-    assert pngs == [f"fig{n:02d}.png" for n in range(6, 17)]
+    assert pngs == sorted([f"fig{n:02d}.png" for n in range(6, 19)] + ["fig09b.png"])  # no params: no fig19
     j = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert j["time_to_ceiling_s"] > 0 and j["thermal_regime"] in ("supercool", "superheat", "mixed")
     assert "Time to ceiling" in (tmp_path / "rep" / "summary.md").read_text()

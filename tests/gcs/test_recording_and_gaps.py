@@ -161,3 +161,14 @@ def test_chunked_statustext_is_joined_and_named():
     single = M.MAVLink_statustext_message(M.MAV_SEVERITY_INFO, b"phase ARMED -> ASCENT", 0, 0)
     assert str(a.feed(mav.decode(bytearray(single.pack(mav))))[0]) == "[INFO] phase ARMED -> ASCENT"
     assert severity_name(2) == "CRITICAL" and severity_name(99) == "SEVERITY_99"
+
+
+def test_figure_lines_break_across_gaps():
+    from gcs.figures import with_gaps
+
+    t = np.r_[np.arange(0, 10, 0.1), np.arange(311, 312, 0.1)]
+    tg, yg = with_gaps(t, np.ones_like(t))
+    assert np.isnan(tg).sum() == 1 and np.isnan(yg).sum() == 1
+    i = int(np.flatnonzero(np.isnan(tg))[0])
+    assert tg[i - 1] == pytest.approx(9.9) and tg[i + 1] == pytest.approx(311.0)
+    assert len(with_gaps(np.arange(0, 5, 0.1))[0]) == 50  # no gap, nothing inserted
