@@ -1,4 +1,4 @@
-"""airship-gcs: the engineer's side of the MAVLink link (issue #5).
+"""airship-gcs: the engineer's side of the MAVLink link.
 
 Console, scripts, ascent profiles, Rerun telemetry, tlogs, paper-figure reports
 and ``airship-gcs fly`` (SITL child process + scripted full ascent). Imports only

@@ -1,4 +1,4 @@
-"""The one command table shared by the interactive console and scripts (issue #5 §1-2).
+"""The one command table shared by the interactive console and scripts.
 
 Each command takes the Session and its arguments and returns an Outcome; it
 waits for the vehicle's acknowledgement itself. ``wait FIELD OP VALUE`` pumps

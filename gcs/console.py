@@ -1,4 +1,4 @@
-"""Interactive console (prompt_toolkit): history, completion, live status toolbar (issue #5 §1).
+"""Interactive console (prompt_toolkit): history, completion, live status toolbar.
 
 Single-threaded: an asyncio task pumps the link between keystrokes, and a
 command that waits pumps the link itself, so telemetry and the loggers never stall.

@@ -7,7 +7,7 @@ from now. HEARTBEAT additionally goes out after one wall second without one, so
 a GCS keeps the link while the simulation is stalled (for example waiting for a
 plant frame in lockstep).
 
-Message contents (issue #4 section 2):
+Message contents:
 SYS_STATUS (sensor health), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
 vz = -climb), VFR_HUD (climb, throttle = thrust / THR_MAX), SCALED_PRESSURE
 (press_abs = P_atm, press_diff = dP, hPa), ALTITUDE, ENVELOPE_STATUS,

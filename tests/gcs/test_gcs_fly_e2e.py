@@ -44,6 +44,10 @@ def test_fly_succeeds(flight):
     assert summary["ok"], summary["failures"]
     assert summary["sitl_exit_code"] == 0
     assert summary["time_to_ceiling_s"] < 8 * 3600
+    assert summary["status"] == "OK" and summary["telemetry_gaps"] == []
+    # take-off at a set simulated time, whatever the wall clock: the flight repeats
+    assert summary["ascent_start_s"] == pytest.approx(10.0, abs=0.05)
+    assert "flight OK" in text
     assert summary["live_link"]["lost"] == 0, "telemetry lost at full lockstep speed"
     assert summary["live_link"]["envelope_missing"] == 0
 
@@ -108,3 +112,22 @@ def test_report_written(flight):
     s = json.loads((rep / "summary.json").read_text())
     assert s["ok"] and s["thermal_regime"] in ("supercool", "superheat", "mixed")
     assert s["link"]["envelope_missing"] == 0
+
+
+@pytest.mark.slow
+def test_two_flights_are_identical(tmp_path):
+    """Two `fly` runs to 300 m give the same ENVELOPE_STATUS rows, take-off included."""
+    prof = tmp_path / "p.csv"
+    prof.write_text("top_altitude_m,climb_mps\n300,1.0\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    rows = []
+    for k in range(2):
+        out = tmp_path / f"f{k}"
+        r = subprocess.run([sys.executable, "-m", "gcs", "fly", "--out", str(out), "--no-progress", "--profile", str(prof),
+                            "--rerun", "off", "--no-report"], env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        es = load_flight(out / "flight.tlog").es
+        asc = es["phase"] >= mavlink.AIRSHIP_PHASE_ASCENT
+        rows.append(np.column_stack([es["t_s"][asc], es["altitude_m"][asc], es["thrust_n"][asc], es["dp_pa"][asc]]))
+    n = min(len(rows[0]), len(rows[1]))
+    assert n > 100 and np.array_equal(rows[0][:n], rows[1][:n])
