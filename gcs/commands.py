@@ -22,7 +22,7 @@ from gcs import mission, trajectory
 from gcs.client import ClientError
 from gcs.session import Session
 from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, PHASE_VALUES, alarm_text
-from mavlink_dialect import mavlink
+from mavlink_dialect import mavlink, modes
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,15 @@ def _ascend(s, a):
 
 def _hold(s, a):
     return _cmd_result(s.client.hold())
+
+
+def _mode(s, a):
+    if len(a) != 1 or modes.phase_by_name(a[0]) is None:
+        return Outcome(False, f"usage: mode {'|'.join(modes.PHASE_NAMES)}")
+    phase = modes.phase_by_name(a[0])
+    r = s.client.command_long(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                              modes.custom_mode(phase))
+    return _cmd_result(r)
 
 
 def _abort(s, a):
@@ -288,6 +297,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("disarm", "disarm", "disarm (denied in flight)", _disarm),
     Command("ascend", "ascend [CEILING_M]", "start the ascent (NAV_TAKEOFF)", _ascend),
     Command("hold", "hold", "hold altitude (NAV_LOITER_UNLIM)", _hold),
+    Command("mode", "mode PHASE", "go to a phase by its mode name (DO_SET_MODE)", _mode, modes.PHASE_NAMES),
     Command("speed", "speed V", "set the climb speed v_r (m/s)", _speed),
     Command("dp-target", "dp-target PA [TAU_S]", "set the dP target (0 = eq 34 reference)", _dp_target),
     Command("abort", "abort", "abort: thrust off, ECS keeps dP", _abort),

@@ -10,7 +10,8 @@ IDLE/ARMED as ``READY``, ABORT as ``LAND``, and a client that knows the airship
 A mode request names its target either way: a phase number (< 256, sub mode 0),
 a PX4 ``(main, sub)`` pair (MAVSDK sends them as DO_SET_MODE param2/param3), or a
 whole custom_mode (MAVProxy's ``mode HOLD``). COMMAND_LONG carries a whole custom_mode
-as a float32, exact only to about 2^-24 of its value: hence bits 8-15, not 0-7.
+as a float32, exact only to about 2^-24 of its value (and receivers may round it to 7
+significant digits): hence bits 8-15, not 0-7, and a tolerance of ``WHOLE_MODE_TOLERANCE``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = (
     _m.AIRSHIP_PHASE_DECELERATION, _m.AIRSHIP_PHASE_HOLD, _m.AIRSHIP_PHASE_ABORT,
 )
 
+WHOLE_MODE_TOLERANCE = 64
 PX4_MAIN_AUTO = 4
 PX4_SUB_READY, PX4_SUB_LOITER, PX4_SUB_MISSION, PX4_SUB_LAND = 1, 3, 4, 6
 
@@ -77,9 +79,9 @@ def requested_phase(mode: int, sub_mode: int = 0) -> int | None:
         if sub_mode == 0 and mode < len(PHASE_NAMES):
             return mode
         return PHASE_OF_PX4.get(Px4Mode(mode, sub_mode))
-    whole = phase_of_custom_mode(mode)
-    if whole is not None:
-        return whole
+    for phase in range(len(PHASE_NAMES)):  # phases sit 256 apart; a float32 round trip moves a value < 64
+        if abs(custom_mode(phase) - mode) <= WHOLE_MODE_TOLERANCE:
+            return phase
     return PHASE_OF_PX4.get(Px4Mode((mode >> 16) & 0xFF, (mode >> 24) & 0xFF))
 
 

@@ -70,5 +70,14 @@ def test_services_against_real_sitl(sitl_client, tmp_path):
     assert r.ok, r.text
     assert client.command_long(42424).name == "UNSUPPORTED"
     assert client.takeoff(20000).name == "DENIED"  # not armed
+    # phases as modes, by name, through DO_SET_MODE
+    assert execute(s, "mode ARMED").ok and execute(s, "wait phase==ARMED timeout=10").ok
+    assert execute(s, "mode ASCENT").ok and execute(s, "wait phase==ASCENT timeout=10").ok
+    assert execute(s, "mode HOLD").ok
+    r = execute(s, "wait phase==HOLD timeout=10")
+    assert r.ok and r.text.endswith("phase = HOLD"), r.text
+    r = execute(s, "mode DECELERATION")
+    assert not r.ok, (r.text, client.statustexts)
+    assert not execute(s, "mode NOSUCH").ok
     assert proc.poll() is None
     assert client.seq.lost == 0

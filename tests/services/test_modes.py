@@ -17,6 +17,7 @@ def test_custom_mode_round_trips_through_a_float32_param():
         cm = modes.custom_mode(phase)
         assert modes.phase_of_custom_mode(cm) == phase
         assert modes.requested_phase(int(np.float32(cm))) == phase  # MAVProxy: whole custom_mode as param2
+        assert modes.requested_phase(int(float(f"{np.float32(cm):.7g}"))) == phase  # rounded to 7 digits
         assert modes.requested_phase(phase) == phase  # a phase number
     # MAVSDK (PX4 layout, main/sub as param2/param3)
     assert modes.requested_phase(4, 3) == HOLD and modes.requested_phase(4, 4) == ASCENT
