@@ -288,6 +288,14 @@ class TelemetryLogger:
             rrd_file.optimize(Path(self.save_path))
 
 
+def _packed_lut() -> np.ndarray:
+    rgba = hullmod.colormap(np.linspace(0.0, 1.0, 256)).astype(np.uint32)
+    return (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]  # Rgba32: 0xRRGGBBAA
+
+
+_LUT = _packed_lut()  # 256 colours of the film-temperature map
+
+
 class FilmMapBatcher:
     """FILM_TEMPERATURE_MAP -> the hull's vertex colours and the map (a depth image in K), one column batch
     per flush. The hull mesh itself is static; only its vertex colours change over time."""
@@ -328,9 +336,8 @@ class FilmMapBatcher:
         maps_k = np.asarray(self._maps, dtype=np.float32).reshape(n, mesh.rows * mesh.cols) / 100.0
         self._t, self._maps = [], []
         lo, hi = self.range_k
-        rgba = hullmod.colormap((maps_k - lo) / max(hi - lo, 1e-9)).astype(np.uint32)  # (n, cells, 4), per cell
-        packed = (rgba[..., 0] << 24) | (rgba[..., 1] << 16) | (rgba[..., 2] << 8) | rgba[..., 3]  # Rgba32: 0xRRGGBBAA
-        colors = packed[:, mesh.cell_of_vertex].reshape(-1)
+        level = np.clip((maps_k - lo) * (255.0 / max(hi - lo, 1e-9)), 0, 255).astype(np.uint8)  # NaN -> 0
+        colors = _LUT[level][:, mesh.cell_of_vertex].reshape(-1)  # per cell, then per vertex
         index = [rr.TimeColumn(TIMELINE, duration=t)]
         self.rec.send_columns(HULL_PATH, indexes=index, columns=rr.Mesh3D.columns(
             vertex_colors=colors).partition([len(mesh.cell_of_vertex)] * n))

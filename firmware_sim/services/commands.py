@@ -253,7 +253,7 @@ class CommandService:
         if target == v.phase:
             return M.MAV_RESULT_ACCEPTED, "", None
         if target == modes.ARMED:
-            return self._arm_disarm(dataclasses.replace(_ARM_REQUEST))
+            return self._arm_disarm(_ARM_REQUEST)
         calls = {modes.IDLE: v.disarm, modes.HOLD: v.hold, modes.ABORT: v.abort, modes.ASCENT: self._fly_mission}
         fn = calls.get(target)
         if fn is None:
