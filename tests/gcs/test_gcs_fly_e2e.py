@@ -125,7 +125,7 @@ def test_two_flights_are_identical(tmp_path):
         out = tmp_path / f"f{k}"
         r = subprocess.run([sys.executable, "-m", "gcs", "fly", "--out", str(out), "--no-progress", "--profile", str(prof),
                             "--rerun", "off", "--no-report"], env=env, capture_output=True, text=True, timeout=600)
-        assert "phase==HOLD: phase = HOLD" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]  # a short hop's report
+        assert "phase==HOLD: phase = HOLD" in r.stdout + r.stderr, r.stdout[-2000:] + r.stderr[-2000:]  # reached HOLD
         es = load_flight(out / "flight.tlog").es
         asc = es["phase"] >= mavlink.AIRSHIP_PHASE_ASCENT
         rows.append(np.column_stack([es["t_s"][asc], es["altitude_m"][asc], es["thrust_n"][asc], es["dp_pa"][asc]]))
