@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                         format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
-    from firmware_sim.app import SitlConfig, SitlError, run_sitl
+    from firmware_sim.app import Sitl, SitlConfig, SitlError
 
     if not (args.speedup > 0 and math.isfinite(args.speedup)):
         return _fail(f"--speedup must be > 0 (got {args.speedup})")
@@ -87,9 +87,10 @@ def main(argv: list[str] | None = None) -> int:
                      hil_timeout_s=args.hil_timeout_s, param_overrides=overrides)
     if args.until_done and args.max_sim_s is None:
         cfg.max_sim_s = 12 * 3600.0  # a mission that never settles still ends
-    print(banner(cfg), file=sys.stderr, flush=True)
     try:
-        result = run_sitl(cfg)
+        sitl = Sitl(cfg)  # validates the scenario and opens the links: bad input stays a single line
+        print(banner(cfg), file=sys.stderr, flush=True)
+        result = sitl.run()
     except SitlError as exc:
         return _fail(str(exc).splitlines()[0])
     except KeyboardInterrupt:
