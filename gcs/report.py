@@ -80,7 +80,8 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         i = _first(flying & (alt >= km * 1000))
         temps[f"{km}km"] = None if i is None else {
             "t_air_k": float(es["t_air_k"][i]), "t_he_k": float(es["t_he_k"][i]), "t_atm_k": float(es["t_atm_k"][i])}
-    reached = i_hold is not None and alt[i_hold] >= 0.99 * ceiling
+    # Reached: holding within 1 % (at least 5 m, the vehicle's hold tolerance scale) of the ceiling.
+    reached = i_hold is not None and float(alt[i_hold:].max()) >= ceiling - max(0.01 * ceiling, 5.0)
     ttc = float(t[i_hold] - t0) if reached else None
     failures = []
     if not reached:
