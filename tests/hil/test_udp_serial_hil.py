@@ -78,7 +78,8 @@ def test_serial_over_pty_pair(tmp_path, plant_proc):
 
 def test_unreachable_plant_and_bad_url_exit_2(tmp_path):
     r = run_firmware(tmp_path, "--hil", "udpout:127.0.0.1:9", "--lockstep", "--hil-timeout-s", "1", timeout_s=60)
-    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "no plant frames" in r.stderr
+    err = [ln for ln in r.stderr.strip().splitlines() if not ln.startswith("airship-sitl: scenario ")]  # banner
+    assert r.returncode == 2 and len(err) == 1 and "no plant frames" in err[0]
     r = run_firmware(tmp_path, "--hil", "tcp:127.0.0.1:5760", timeout_s=60)
     assert r.returncode == 2 and "unknown link URL" in r.stderr and r.stderr.strip().count("\n") == 0
     r = run_firmware(tmp_path, "--hil", "serial:/dev/does-not-exist", timeout_s=60)
