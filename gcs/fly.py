@@ -38,6 +38,13 @@ from gcs.session import Session
 from mavlink_dialect.transport import LinkError, open_link
 
 log = logging.getLogger(__name__)
+#: Exit status: 1 = the flight failed; 3 = it flew, but its telemetry has gaps longer than
+#: linkstats.GAP_DEGRADED_S (DEGRADED); 2 = bad input.
+EXIT_CODES = {"OK": 0, "FAILED": 1, "DEGRADED": 3}
+#: Take-off at a set simulated time, so that every `fly` gives the same flight: the vehicle waits
+#: ARMED (paced in real time) until then. The command is sent one 10 Hz control tick early.
+TAKEOFF_SIM_S = 10.0
+TAKEOFF_LEAD_S = 0.1
 
 
 def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
@@ -108,14 +115,20 @@ class _Progress:
         self._next = now_s + 0.2
         tel = self.client.telemetry
         t = tel.get("time")
+        if math.isnan(t):
+            return  # nothing from the vehicle yet: no numbers to show
         if tel.phase_name in ("ASCENT", "DECELERATION", "HOLD") and math.isnan(self._t0):
             self._t0 = t
         if not math.isnan(self._t0):
-            self.bar.n = int(t - self._t0)
-            if self.bar.n > self.bar.total:  # the estimate was short (deceleration, settling)
-                self.bar.total = self.bar.n
-        self.bar.set_postfix_str(f"{tel.phase_name} {tel.get('altitude'):.0f} m dP {tel.get('dp'):.0f} Pa "
-                                 f"lost {self.client.seq.lost}", refresh=False)
+            self.bar.n = max(0, int(t - self._t0))
+            if self.bar.n > self.bar.total or tel.phase_name == "HOLD":  # the estimate was off: HOLD is 100 %
+                self.bar.total = max(self.bar.n, 1)
+                self.bar.n = self.bar.total if tel.phase_name == "HOLD" else self.bar.n
+        alt, dp = tel.get("altitude"), tel.get("dp")
+        shown = [tel.phase_name]
+        shown += [f"{alt:.0f} m"] if math.isfinite(alt) else []
+        shown += [f"dP {dp:.0f} Pa"] if math.isfinite(dp) else []
+        self.bar.set_postfix_str(" ".join(shown) + f" lost {self.client.seq.lost}", refresh=False)
         self.bar.refresh()
 
     def write(self, text: str) -> None:
@@ -211,14 +224,21 @@ def fly(a) -> int:
                    link_impairment={"options": impair or "", **link.impair_stats})
     if failure:
         summary["ok"] = False
+        summary["status"] = "FAILED"
         summary["failures"] = [failure] + summary.get("failures", [])
     (out / "fly.json").write_text(json.dumps(summary, indent=2, default=float))
     lost = client.seq.lost + client.envelope_gaps.missing
-    print(f"flight {'OK' if summary['ok'] else 'FAILED'}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
+    status = summary.get("status", "OK" if summary["ok"] else "FAILED")
+    print(f"flight {status}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
           f"(RTF {summary['real_time_factor'] or 0:.0f}); telemetry received {client.seq.received}, lost {client.seq.lost} "
           f"(sequence gaps), {client.envelope_gaps.missing} ENVELOPE_STATUS missing (time gaps)")
     for f in summary.get("failures", []):
         print(f"  - {f}")
+    for g in summary.get("telemetry_gaps", []):
+        print(f"  - telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s sim time ({g['duration_s']:.1f} s, "
+              f"{g['missing']} ENVELOPE_STATUS missing)")
+    if client.seq.restarts:
+        print(f"  warning: the vehicle restarted {client.seq.restarts} time(s) (boot time went backwards)")
     if lost:
         print(f"  warning: {lost} telemetry frames lost")
     if impair:
@@ -230,7 +250,23 @@ def fly(a) -> int:
               "cannot be counted for it; ENVELOPE_STATUS time gaps are counted instead")
     if rc_sitl == 2 and client.seq.received == 0:
         return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
-    return 0 if summary["ok"] else 1
+    return EXIT_CODES[status]
+
+
+def _wait_sim_time(c: VehicleClient, t_s: float, sitl: SitlProcess) -> str | None:
+    """Pump until the vehicle's clock reads ``t_s`` (ENVELOPE_STATUS time), polling finely so that the
+    command that follows reaches the vehicle within the same control tick whatever the wall clock."""
+    t = c.telemetry.get("time")
+    if t >= t_s:
+        log.warning("take-off at %.1f s sim time instead of %.1f s: set-up took longer; this flight will "
+                    "not repeat bit for bit", t, TAKEOFF_SIM_S)
+        return None
+    while not c.telemetry.get("time") >= t_s:
+        err = sitl.died()
+        if err:
+            return err
+        c.pump(0.002)
+    return None
 
 
 #: After the SITL ends by itself, its last frames may still be on the way (a delayed link): wait for this much quiet.
@@ -282,6 +318,7 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
         f"interval ENVELOPE_STATUS {a.envelope_rate:g}",
         *streams,
         "wait dp>0 timeout=30",  # sensors are flowing
+        "param get M_S_KG", "param get M_HE_KG", "param get HULL_VOL_M3",  # in the tlog: the report's buoyancy
         f"mission upload {shlex.quote(str(a.profile))}",
     ]
     if run_lines(s, lines):
@@ -295,8 +332,12 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
     else:
         return f"arm refused: {res.text}"
     s.out("> arm\nACCEPTED")
+    late = _wait_sim_time(c, TAKEOFF_SIM_S - TAKEOFF_LEAD_S, sitl)
+    if late is not None:
+        return late
     if run_lines(s, [f"ascend {profile.ceiling_m:g}"]):
         return "takeoff refused"
+    marks["takeoff_sim_s"] = c.telemetry.get("time")
     marks["takeoff"] = c.clock.monotonic_s() - t0
     if run_lines(s, [f"wait phase==HOLD timeout={a.timeout:g}"]):
         return "ascent did not reach HOLD"
