@@ -48,7 +48,7 @@ class SitlError(Exception):
 
 @dataclass
 class SitlConfig:
-    scenario: Path | None = None
+    scenario: Path | object | None = None  # a path, or a plant.Scenario object (resolved in inproc_plant)
     seed: int = 0
     hil_url: str | None = None  # None = in-process plant
     lockstep: bool = True
