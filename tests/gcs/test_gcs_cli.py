@@ -32,7 +32,7 @@ def vehicle():
 def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
     script = tmp_path / "flight.txt"
     script.write_text("# scripted ascent\nmission upload paper\nmission clear\narm\nascend 1200\n"
-                      "wait phase==HOLD timeout=30\nwait altitude>=1199\nstatus\n")
+                      "wait phase==HOLD sim_timeout=3000 timeout=300\nwait altitude>=1199 sim_timeout=60 timeout=300\nstatus\n")
     tlog, rrd = tmp_path / "f.tlog", tmp_path / "f.rrd"
     rc = main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}",
                "--tlog", str(tlog), "--rerun", "save", str(rrd)])
@@ -52,7 +52,7 @@ def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
 
 def test_run_script_failure_exits_nonzero(vehicle, tmp_path):
     script = tmp_path / "bad.txt"
-    script.write_text("arm\nwait altitude>=100 timeout=0.5\n")  # never takes off
+    script.write_text("arm\nwait altitude>=100 sim_timeout=30 timeout=300\n")  # never takes off
     assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}"]) == 1
 
 

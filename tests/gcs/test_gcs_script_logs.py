@@ -70,12 +70,12 @@ def test_script_flight_logs_tlog_rrd_and_report(session, make_vehicle, tmp_path)
         f"mission upload {prof}",
         "param set DP_BAND_MIN 310",
         "arm", "ascend 1500",
-        "wait altitude>=500 timeout=20",
-        "wait phase==HOLD timeout=30",
+        "wait altitude>=500 sim_timeout=1000 timeout=300",
+        "wait phase==HOLD sim_timeout=1000 timeout=300",
         "status",
     ]
     assert run_lines(session, script) == 0
-    assert execute(session, "wait altitude>=99999 timeout=0.3").ok is False
+    assert execute(session, "wait altitude>=99999 sim_timeout=20 timeout=300").ok is False
     assert execute(session, "bogus").ok is False
     session.close()
 

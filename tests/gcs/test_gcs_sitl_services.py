@@ -66,7 +66,7 @@ def test_services_against_real_sitl(sitl_client, tmp_path):
     mission.upload(client, trajectory.to_mission(prof))
     assert trajectory.from_mission(mission.download(client)).segments == prof.segments
     assert client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10).ok
-    r = execute(s, "wait dp>0 timeout=20")
+    r = execute(s, "wait dp>0 sim_timeout=60 timeout=300")
     assert r.ok, r.text
     assert client.command_long(42424).name == "UNSUPPORTED"
     assert client.takeoff(20000).name == "DENIED"  # not armed
