@@ -1,7 +1,7 @@
 """Command line for engineers: ``python -m plant`` / ``airship-plant``.
 
-Subcommands: atmosphere, sun, budget, open-loop, hil (delegated lazily to
-plant.hil, which is imported only when ``hil`` is used).  ``--json`` gives
+Subcommands: atmosphere, sun, budget, open-loop, hil and hil-check (delegated
+lazily to plant.hil and plant.hilcheck, imported only when used).  ``--json`` gives
 machine-readable output; bad arguments exit 2 with a one-line message.
 """
 from __future__ import annotations
@@ -80,6 +80,7 @@ def build_parser() -> _Parser:
     o.add_argument("--seed", type=int, default=0)
 
     sub.add_parser("hil", help="hardware-in-the-loop bridge (plant.hil)", add_help=False)
+    sub.add_parser("hil-check", help="acceptance tests of a flight computer over HIL (plant.hilcheck)", add_help=False)
     return p
 
 
@@ -137,15 +138,18 @@ def _open_loop(args) -> dict:
     return plant.state.as_dict()
 
 
-def _hil(argv: List[str]) -> int:
-    parser = _Parser(prog=f"{PROG} hil")
-    try:
-        from plant import hil as _hil  # lazy: only this subcommand needs it
+def _hil(command: str, argv: List[str]) -> int:
+    parser = _Parser(prog=f"{PROG} {command}")
+    try:  # lazy: only these subcommands need the link and the dialect
+        if command == "hil":
+            from plant import hil as adapter
+        else:
+            from plant import hilcheck as adapter
     except ImportError as exc:
-        raise _UsageError(f"{PROG} hil: error: plant.hil is not available ({exc})") from None
-    _hil.add_arguments(parser)
+        raise _UsageError(f"{PROG} {command}: error: the HIL adapter is not available ({exc})") from None
+    adapter.add_arguments(parser)
     args = parser.parse_args(argv)
-    rc = _hil.run(args)
+    rc = adapter.run(args)
     return int(rc or 0)
 
 
@@ -153,8 +157,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     from plant.scenario import ScenarioError
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv and argv[0] == "hil":
-            return _hil(argv[1:])
+        if argv and argv[0] in ("hil", "hil-check"):
+            return _hil(argv[0], argv[1:])
         args = build_parser().parse_args(argv)
         handler = {"atmosphere": _atmosphere, "sun": _sun, "budget": _budget, "open-loop": _open_loop}
         _emit(handler[args.command](args), args.json)
