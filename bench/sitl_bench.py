@@ -1,15 +1,16 @@
-"""SITL speed bench (issue #3 section 7): the full default ascent, control 10 Hz, 24x48 grid.
+"""SITL speed bench: where the wall time of a lockstep flight goes, as ratios measured side by side in one run.
 
-Two setups, each to the end of the mission (HOLD settled at 20 km):
-  1. in-process lockstep (target < 20 s wall, real-time factor >= 1,400);
-  2. two processes over UDP in lockstep (``airship-plant hil udpin:...`` + the firmware; target < 60 s, RTF >= 480).
-Then the split of the step cost between plant, controllers and transport, from a
-shorter instrumented in-process run (timers around Plant.step/sensors/film map and
-Vehicle.control_tick; the rest of the frame is transport + glue: message objects,
-link hand-over, HIL parsing, scheduler, summary). For UDP the plant's share is
-taken from the in-process figure (same code) and the rest of the frame is transport.
+Every case flies the default scenario in lockstep (control 10 Hz) for the same simulated time, one after the
+other on this machine, so the ratios are comparable even when the machine is busy:
 
-Prints figures only; nothing here is a test. ``--quick`` flies one simulated hour.
+  1. telemetry: in-process SITL with ``--gcs none``, with the default streams to a UDP port where a reader
+     process drains every datagram, and with ENVELOPE_STATUS at 10 Hz on top
+     (targets: default streams <= 1.25x ``--gcs none``, 10 Hz <= 1.5x);
+  2. in-process vs the plant alone, replaying the same actuator commands (target <= 1.5x), with the frame
+     split into plant, controllers and the rest (transport + glue);
+  3. two processes over UDP (``airship-plant hil`` + the firmware) vs in-process (target <= 2.5x).
+
+Prints figures only; nothing here is a test. ``--full`` flies the whole ascent instead of ``--sim-s``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from firmware_sim.app import Sitl, SitlConfig  # noqa: E402
+
+_ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+#: A reader process that drains every datagram sent to its port (a GCS that keeps up and does nothing).
+_READER = ("import socket,sys\ns=socket.socket(socket.AF_INET,socket.SOCK_DGRAM)\n"
+           "s.setsockopt(socket.SOL_SOCKET,socket.SO_RCVBUF,4<<20)\ns.bind(('127.0.0.1',0))\n"
+           "print(s.getsockname()[1],flush=True)\nn=0\nwhile True:\n    n+=len(s.recv(65535))\n")
 
 
 class Timer:
@@ -47,26 +54,61 @@ class Timer:
         return timed
 
 
-def run_inproc(max_sim_s: float, until_done: bool, instrument: bool):
-    sitl = Sitl(SitlConfig(until_done=until_done, max_sim_s=max_sim_s, control_rate_hz=10.0))
-    timers = {}
+def _config(max_sim_s: float, until_done: bool, **kw) -> SitlConfig:
+    cfg = SitlConfig(until_done=until_done, max_sim_s=max_sim_s, control_rate_hz=10.0, **kw)
+    if hasattr(cfg, "auto"):
+        cfg.auto = True  # a vehicle that boots disarmed flies its mission without a ground station
+    return cfg
+
+
+def run_inproc(max_sim_s: float, until_done: bool, *, gcs_port: int | None = None, envelope_hz: float = 0.0,
+               instrument: bool = False, record_actuators: bool = False):
+    urls = [f"udpout:127.0.0.1:{gcs_port}"] if gcs_port else []
+    sitl = Sitl(_config(max_sim_s, until_done, gcs_urls=urls))
+    if envelope_hz:
+        from mavlink_dialect import mavlink
+
+        for g in sitl.ground:
+            g.streams.set_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 1e6 / envelope_hz)
+    timers, actuators = {}, []
+    plant = sitl.plant.bridge.plant
     if instrument:
-        plant = sitl.plant.bridge.plant
         timers = {"plant": Timer(), "controllers": Timer()}
         for name in ("step", "sensors", "film_temperature_map"):
             setattr(plant, name, timers["plant"].wrap(getattr(plant, name)))
         sitl.vehicle.control_tick = timers["controllers"].wrap(sitl.vehicle.control_tick)
+    if record_actuators:
+        step = plant.step
+
+        def recorded(dt_s, act):
+            actuators.append((dt_s, act))
+            return step(dt_s, act)
+
+        plant.step = recorded
     t0 = time.perf_counter()
     r = sitl.run()
-    return r, time.perf_counter() - t0, timers
+    return r, time.perf_counter() - t0, timers, actuators
+
+
+def plant_alone(actuators: list, film_every: int = 100) -> float:
+    """Wall time of the plant by itself over the same commands: step, sensors, film map as the bridge calls them."""
+    from plant import Plant, load_scenario
+
+    p = Plant(load_scenario(None), seed=0)
+    t0 = time.perf_counter()
+    for k, (dt_s, act) in enumerate(actuators):
+        p.sensors()
+        if k % film_every == 0:
+            p.film_temperature_map(rows=8, cols=12)
+        p.step(dt_s, act)
+    return time.perf_counter() - t0
 
 
 def run_udp(max_sim_s: float, until_done: bool):
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     with tempfile.TemporaryDirectory() as tmp:
         port_file = Path(tmp) / "port"
         plant = subprocess.Popen([sys.executable, "-m", "plant", "hil", "udpin:127.0.0.1:0", "--port-file",
-                                  str(port_file), "--idle-timeout-s", "2"], env=env, cwd=tmp,
+                                  str(port_file), "--idle-timeout-s", "2"], env=_ENV, cwd=tmp,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         try:
             t_end = time.monotonic() + 60
@@ -75,10 +117,7 @@ def run_udp(max_sim_s: float, until_done: bool):
                     raise SystemExit(f"plant did not start: {plant.stderr.read()}")
                 time.sleep(0.05)
             port = int(port_file.read_text())
-            sitl = Sitl(SitlConfig(hil_url=f"udpout:127.0.0.1:{port}", until_done=until_done, max_sim_s=max_sim_s,
-                                   control_rate_hz=10.0))
-            ctl = Timer()
-            sitl.vehicle.control_tick = ctl.wrap(sitl.vehicle.control_tick)
+            sitl = Sitl(_config(max_sim_s, until_done, hil_url=f"udpout:127.0.0.1:{port}"))
             t0 = time.perf_counter()
             r = sitl.run()
             wall = time.perf_counter() - t0
@@ -90,45 +129,64 @@ def run_udp(max_sim_s: float, until_done: bool):
             except subprocess.TimeoutExpired:
                 plant.kill()
                 plant.wait()
-    return r, wall, ctl
+    return r, wall
+
+
+def _reader():
+    p = subprocess.Popen([sys.executable, "-c", _READER], stdout=subprocess.PIPE, text=True)
+    return p, int(p.stdout.readline())
+
+
+def _row(label: str, r, wall: float, base: float | None, target: str = "") -> None:
+    frames = max(r.hil_stats["frames"], 1)
+    ratio = f"{wall / base:5.2f}x" if base else "  1.00x"
+    print(f"  {label:<42} {wall:7.2f} s  {wall / frames * 1e6:7.1f} us/frame  {ratio}  {target}")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="one simulated hour instead of the full ascent")
-    ap.add_argument("--split-sim-s", type=float, default=3600.0, help="simulated time of the instrumented run")
+    ap.add_argument("--sim-s", type=float, default=3600.0, help="simulated time of every case (default 1 h)")
+    ap.add_argument("--full", action="store_true", help="the whole ascent (until HOLD settles) in every case")
     ap.add_argument("--skip-udp", action="store_true")
     a = ap.parse_args(argv)
-    until_done = not a.quick
-    max_sim = 3600.0 if a.quick else 12 * 3600.0
+    until_done = a.full
+    sim = 12 * 3600.0 if a.full else a.sim_s
     load = os.getloadavg()
-    print(f"sitl_bench: default scenario, control 10 Hz, 24x48 grid, {os.cpu_count()} CPUs, "
-          f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(f"sitl_bench: default scenario, lockstep, control 10 Hz, {'full ascent' if a.full else f'{sim:g} s sim'}, "
+          f"{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 
-    r, wall, _ = run_inproc(max_sim, until_done, instrument=False)
-    frames = r.hil_stats["frames"]
-    print(f"in-process lockstep : {r.sim_s:8.0f} s sim in {wall:6.1f} s wall, RTF {r.sim_s / wall:6.0f}, "
-          f"{wall / frames * 1e6:6.1f} us/frame, mission {'done' if r.mission_done else 'not done'} "
-          f"(target < 20 s, RTF >= 1400)")
+    print("telemetry (in-process SITL):")
+    r0, w0, _, acts = run_inproc(sim, until_done, record_actuators=True)
+    _row("--gcs none", r0, w0, None)
+    reader, port = _reader()
+    try:
+        r1, w1, _, _ = run_inproc(sim, until_done, gcs_port=port)
+        _row("default streams, a reader drains them", r1, w1, w0, "target <= 1.25x")
+        r2, w2, _, _ = run_inproc(sim, until_done, gcs_port=port, envelope_hz=10.0)
+        _row("default + ENVELOPE_STATUS 10 Hz, reader", r2, w2, w0, "target <= 1.50x")
+    finally:
+        reader.kill()
+        reader.wait()
 
-    rs, wall_s, t = run_inproc(a.split_sim_s, False, instrument=True)
-    n = rs.hil_stats["frames"]
+    print("in-process vs the plant alone (same actuator commands):")
+    wp = plant_alone(acts)
+    frames = max(r0.hil_stats["frames"], 1)
+    print(f"  {'plant alone':<42} {wp:7.2f} s  {wp / frames * 1e6:7.1f} us/frame  1.00x")
+    print(f"  {'in-process SITL, --gcs none':<42} {w0:7.2f} s  {w0 / frames * 1e6:7.1f} us/frame  {w0 / wp:5.2f}x"
+          "  target <= 1.50x")
+    rs, ws, t, _ = run_inproc(sim, until_done, instrument=True)
+    n = max(rs.hil_stats["frames"], 1)
     per = {k: v.s / n * 1e6 for k, v in t.items()}
-    total = wall_s / n * 1e6
-    glue = total - per["plant"] - per["controllers"]
-    print(f"  split ({rs.sim_s:.0f} s sim, instrumented): plant {per['plant']:.1f} us, controllers "
-          f"{per['controllers']:.1f} us, transport+glue {glue:.1f} us, total {total:.1f} us per 0.1 s step")
+    total = ws / n * 1e6
+    print(f"  split (instrumented run): plant {per['plant']:.1f} us, controllers {per['controllers']:.1f} us, "
+          f"transport+glue {total - per['plant'] - per['controllers']:.1f} us, total {total:.1f} us a frame")
 
     if not a.skip_udp:
-        ru, wall_u, ctl = run_udp(max_sim, until_done)
-        nu = ru.hil_stats["frames"]
-        tot_u = wall_u / nu * 1e6
-        c_u = ctl.s / nu * 1e6
-        print(f"two-process UDP     : {ru.sim_s:8.0f} s sim in {wall_u:6.1f} s wall, RTF {ru.sim_s / wall_u:6.0f}, "
-              f"{tot_u:6.1f} us/frame, mission {'done' if ru.mission_done else 'not done'} (target < 60 s, RTF >= 480)")
-        print(f"  split: plant ~{per['plant']:.1f} us (in-process figure), controllers {c_u:.1f} us, "
-              f"transport (pack, sockets, parse, both processes' loops) {tot_u - per['plant'] - c_u:.1f} us per step; "
-              f"frames lost {ru.hil_stats['lost']} duplicates {ru.hil_stats['duplicates']}")
+        print("two processes over UDP vs in-process:")
+        ru, wu = run_udp(sim, until_done)
+        _row("in-process, --gcs none", r0, w0, None)
+        _row("two processes, UDP lockstep", ru, wu, w0, "target <= 2.50x")
+        print(f"    frames {ru.hil_stats['frames']} lost {ru.hil_stats['lost']} duplicates {ru.hil_stats['duplicates']}")
     return 0
 
 

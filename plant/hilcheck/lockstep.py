@@ -83,6 +83,7 @@ class Lockstep:
         self.bytes_out = self.bytes_in = 0
         self.firmware_heard = False
         self._sent_at: dict[int, float] = {}
+        self._inbox: list[Answer] = []  # received, not yet consumed by a wait
         self._next_send_s: float | None = None
         self.prev_frame: list | None = None
         self.last_frame: list | None = None
@@ -124,25 +125,29 @@ class Lockstep:
 
     # ----------------------------------------------------------------- answers in
     def receive(self, timeout_s: float) -> list[Answer]:
-        msgs = self.link.recv(timeout_s)
+        """Answers arrived so far (first those left over by an earlier wait), in order."""
+        msgs = self.link.recv(timeout_s) if not self._inbox else self.link.recv(0.0)
         now = self.clock()
-        got = []
         for m in msgs:
             if m.__class__ is _ACT:
                 c = m.controls
-                got.append(Answer(m.time_usec, c[0], c[1], m.flags, now - self._sent_at.get(m.time_usec, now), m))
+                a = Answer(m.time_usec, c[0], c[1], m.flags, now - self._sent_at.get(m.time_usec, now), m)
+                self.answers.append(a)
+                self._inbox.append(a)
             elif m.get_type() == "HEARTBEAT":
                 self.firmware_heard = True
-        self.answers += got
+        got, self._inbox = self._inbox, []
         return got
 
     def await_answer(self, time_us: int, timeout_s: float | None = None) -> Answer | None:
         deadline = self.clock() + (self.answer_timeout_s if timeout_s is None else timeout_s)
         while True:
             remaining = deadline - self.clock()
-            for a in self.receive(min(max(remaining, 0.0), 0.05)):
+            got = self.receive(min(max(remaining, 0.0), 0.05))
+            for i, a in enumerate(got):
                 if a.time_usec == time_us:
                     self.last_answer = a
+                    self._inbox = got[i + 1:]  # answers behind it in the same read wait for the next call
                     return a
                 self.unexpected.append(a)
             if remaining <= 0:
@@ -151,7 +156,7 @@ class Lockstep:
     def listen(self, quiet_s: float) -> list[Answer]:
         """Every answer arriving within ``quiet_s`` (for checks that expect none, or one more)."""
         end = self.clock() + quiet_s
-        got: list[Answer] = []
+        got = self.receive(0.0)
         while (remaining := end - self.clock()) > 0:
             got += self.receive(min(remaining, 0.05))
         return got
