@@ -230,10 +230,8 @@ def check_plant_loss_failsafe(g: Ground, r: Report, params: dict, stop_frames: C
     if not fs:
         r.add("failsafe-plant-loss", None, "this firmware has no plant-loss failsafe parameter (FS_* naming PLANT, SENS or HIL)")
         return
+    # An action of 0 is "continue" in the ArduPilot/PX4 manner: the failsafe may then stay silent.
     off = [n for n, v in fs.items() if n.endswith(("_ENABLE", "_EN", "_ACT", "_ACTION")) and v == 0]
-    if off:
-        r.add("failsafe-plant-loss", None, f"failsafe disabled ({off[0]} = 0)")
-        return
     timeout = next((v for n, v in fs.items() if "TIMEOUT" in n or n.endswith(("_TO", "_S"))), 5.0)
     stop_frames()
     t0 = g.clock()
@@ -250,5 +248,8 @@ def check_plant_loss_failsafe(g: Ground, r: Report, params: dict, stop_frames: C
                 r.add("failsafe-plant-loss", True, f"frames stopped: after {t - t0:.1f} s HEARTBEAT "
                       f"{M.enums['MAV_STATE'][state].name}")
                 return
-    r.add("failsafe-plant-loss", False, f"frames stopped; no failsafe seen on the ground link within {limit:g} s "
-          f"({', '.join(f'{n} = {v:g}' for n, v in fs.items())})")
+    settings = ", ".join(f"{n} = {v:g}" for n, v in fs.items())
+    if off:
+        r.add("failsafe-plant-loss", None, f"frames stopped, nothing shown within {limit:g} s, as configured ({settings})")
+        return
+    r.add("failsafe-plant-loss", False, f"frames stopped; no failsafe seen on the ground link within {limit:g} s ({settings})")
