@@ -76,7 +76,7 @@ def run_inproc(max_sim_s: float, until_done: bool, *, gcs_port: int | None = Non
         timers = {"plant": Timer(), "controllers": Timer()}
         for name in ("step", "sensors", "film_temperature_map"):
             setattr(plant, name, timers["plant"].wrap(getattr(plant, name)))
-        sitl.vehicle.control_tick = timers["controllers"].wrap(sitl.vehicle.control_tick)
+        sitl.vehicle.step = timers["controllers"].wrap(sitl.vehicle.step)
     if record_actuators:
         step = plant.step
 
