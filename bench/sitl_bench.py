@@ -55,10 +55,7 @@ class Timer:
 
 
 def _config(max_sim_s: float, until_done: bool, **kw) -> SitlConfig:
-    cfg = SitlConfig(until_done=until_done, max_sim_s=max_sim_s, control_rate_hz=10.0, **kw)
-    if hasattr(cfg, "auto"):
-        cfg.auto = True  # a vehicle that boots disarmed flies its mission without a ground station
-    return cfg
+    return SitlConfig(until_done=until_done, max_sim_s=max_sim_s, control_rate_hz=10.0, manual=False, **kw)
 
 
 def run_inproc(max_sim_s: float, until_done: bool, *, gcs_port: int | None = None, envelope_hz: float = 0.0,

@@ -51,6 +51,9 @@ log = logging.getLogger(__name__)
 mavlink = load()
 
 _MAX_DATAGRAM = 65535
+#: A batch of messages is split into writes of at most this many bytes: one Ethernet MTU of UDP payload,
+#: so a batched datagram is never fragmented on a real network.
+MAX_BATCH_BYTES = 1472
 _SERIAL_READ = 280  # bytes per "packet" of a serial read budget: one MAVLink 2 frame at most
 
 
@@ -155,10 +158,17 @@ class _ByteLink:
             self.on_bytes(buf, "out")
 
     def send_many(self, msgs) -> None:
-        """Several messages in one write (one datagram on UDP); the hook still sees each message."""
+        """Several messages in one write (one datagram on UDP, split at MAX_BATCH_BYTES); the hook sees each."""
         encode = self.codec.encode
         bufs = [encode(m) for m in msgs]
-        self._out(b"".join(bufs))
+        start, size = 0, 0
+        for i, b in enumerate(bufs):
+            if size + len(b) > MAX_BATCH_BYTES and i > start:
+                self._out(b"".join(bufs[start:i]))
+                start, size = i, 0
+            size += len(b)
+        if start < len(bufs):
+            self._out(b"".join(bufs[start:]) if start or len(bufs) > 1 else bufs[0])
         hook = self.on_bytes
         if hook is not None:
             for b in bufs:

@@ -2,7 +2,8 @@
 
 * firmware_sim never imports plant, except firmware_sim/inproc_plant.py (the stand-in for an external plant);
 * gcs imports neither plant nor firmware_sim;
-* plant imports mavlink_dialect only in plant/hil.py, and never firmware_sim or gcs;
+* plant imports mavlink_dialect only in its HIL adapter (plant/hil.py and the acceptance tests in
+  plant/hilcheck/), and never firmware_sim or gcs;
 * mavlink_dialect (the contract) imports none of them.
 Every import counts, including those inside functions.
 """
@@ -33,7 +34,8 @@ def modules(pkg: str) -> list[Path]:
 
 
 ALLOWED = {
-    "plant": lambda rel: {"plant", "mavlink_dialect"} if rel == "plant/hil.py" else {"plant"},
+    "plant": lambda rel: ({"plant", "mavlink_dialect"} if rel == "plant/hil.py" or rel.startswith("plant/hilcheck/")
+                          else {"plant"}),
     "firmware_sim": lambda rel: ({"firmware_sim", "mavlink_dialect", "plant"} if rel == "firmware_sim/inproc_plant.py"
                                  else {"firmware_sim", "mavlink_dialect"}),
     "gcs": lambda rel: {"gcs", "mavlink_dialect"},

@@ -56,7 +56,10 @@ RX_PACKET_BUDGET = 64
 RX_MSG_BUDGET = 128
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
-REACHED_POLL_US = 100_000
+#: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
+#: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
+#: check too, and frames between them build none.
+REACHED_POLL_US = 500_000
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -109,9 +112,11 @@ class GroundLink:
         self._gcs_seen_sim_us: int | None = None
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
+        self._vehicle_event = False  # the vehicle reported something since the last service()
         self._statustext_id = 0
         self._tel = None
         self._closed = False
+        self._batch: list | None = None  # messages of the current service() call, sent at its end
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -144,6 +149,18 @@ class GroundLink:
         return (self.time_us // 1000) & 0xFFFFFFFF
 
     def service(self, time_us: int) -> None:
+        # What this tick sends leaves in one write (one datagram on UDP): one wake-up of the ground station
+        # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
+        # duplication and reordering act on messages.
+        self._batch = [] if getattr(self.link, "impairment", None) is None else None
+        try:
+            self._service(time_us)
+        finally:
+            batch, self._batch = self._batch, None
+            if batch:
+                self._write(batch)
+
+    def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
         self._tel = None
         if self.signing is not None:
@@ -166,8 +183,9 @@ class GroundLink:
         self.params.service()
         self.streams.service(self.time_us)
         tel = None
-        if self.time_us >= self._next_reached_poll_us:
-            self._next_reached_poll_us = self.time_us + REACHED_POLL_US
+        if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
+            self._next_reached_poll_us = (self.time_us // REACHED_POLL_US + 1) * REACHED_POLL_US
+            self._vehicle_event = False
             tel = self.telemetry()
         self.missions.service(tel)
         self._tel = None
@@ -187,8 +205,19 @@ class GroundLink:
         if self._closed:
             return
         self.stats["tx_msgs"] += 1
+        if self._batch is not None:
+            self._batch.append(msg)
+        else:
+            self._write([msg])
+
+    def _write(self, msgs: list) -> None:
+        if self._closed:
+            return
         try:
-            self.link.send(msg)
+            if len(msgs) == 1:
+                self.link.send(msgs[0])
+            else:
+                self.link.send_many(msgs)
         except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
             self.stats["tx_errors"] += 1
             log.debug("send failed: %s", exc)
@@ -220,6 +249,7 @@ class GroundLink:
 
     # --- handlers ---------------------------------------------------------------------
     def _on_vehicle_event(self, severity: int, text: str) -> None:
+        self._vehicle_event = True
         self.statustext(severity, text)
 
     def note_peer(self) -> None:

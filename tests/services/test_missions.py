@@ -158,7 +158,7 @@ def test_clear_current_and_reached(harness):
     cur = h.wait_for("MISSION_CURRENT")
     assert (cur.seq, cur.total, cur.mission_state) == (1, 4, M.MISSION_STATE_ACTIVE)
     h.vehicle.seq_reached, h.vehicle.seq_current = 1, 3
-    assert h.wait_for("MISSION_ITEM_REACHED", 20).seq == 1
+    assert h.wait_for("MISSION_ITEM_REACHED", 60).seq == 1  # checked at 2 Hz sim time (or on a vehicle event)
     assert h.wait_for("MISSION_CURRENT", pred=lambda m: m.seq == 3)
     h.step(50)
     assert not h.gcs.take("MISSION_ITEM_REACHED")  # once only
@@ -168,9 +168,9 @@ def test_new_mission_in_flight_does_not_reannounce_reached(harness):
     h = harness
     h.vehicle._phase = ASCENT
     h.vehicle.seq_reached, h.vehicle.seq_current = 1, 3
-    assert h.wait_for("MISSION_ITEM_REACHED", 20).seq == 1
+    assert h.wait_for("MISSION_ITEM_REACHED", 60).seq == 1  # checked at 2 Hz sim time (or on a vehicle event)
     assert _serve(h, _items(h, PROFILE))[0].type == M.MAV_MISSION_ACCEPTED
     h.step(30)
     assert not h.gcs.take("MISSION_ITEM_REACHED")
     h.vehicle.seq_reached = 3
-    assert h.wait_for("MISSION_ITEM_REACHED", 20).seq == 3
+    assert h.wait_for("MISSION_ITEM_REACHED", 60).seq == 3
