@@ -73,7 +73,8 @@ def run_inproc(max_sim_s: float, until_done: bool, *, gcs_port: int | None = Non
         timers = {"plant": Timer(), "controllers": Timer()}
         for name in ("step", "sensors", "film_temperature_map"):
             setattr(plant, name, timers["plant"].wrap(getattr(plant, name)))
-        sitl.vehicle.step = timers["controllers"].wrap(sitl.vehicle.step)
+        name = "step" if hasattr(sitl.vehicle, "step") else "control_tick"  # the control period's entry point
+        setattr(sitl.vehicle, name, timers["controllers"].wrap(getattr(sitl.vehicle, name)))
     if record_actuators:
         step = plant.step
 

@@ -82,6 +82,9 @@ class VehicleTelemetry:
     loop_overruns: int
 
 
+_new_object = object.__new__
+
+
 class Vehicle:
     def __init__(self, params: ParamTable | None = None, profile: AscentProfile | None = None):
         self.params = params if params is not None else default_table()
@@ -394,7 +397,10 @@ class Vehicle:
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
         healthy, _ = self.sensors_healthy()
-        return VehicleTelemetry(
+        # Built once per due stream tick: filling the frozen dataclass's __dict__ in one update costs a
+        # tenth of its __init__ (32 object.__setattr__ calls); the result is the same dataclass.
+        tel = _new_object(VehicleTelemetry)
+        tel.__dict__.update(
             time_us=max(st.time_us, 0), phase=st.phase, armed=st.armed, alarms=st.alarms,
             altitude_m=smp.altitude_m, climb_mps=smp.climb_mps, climb_ref_mps=st.climb_ref_mps, dp_pa=smp.dp_pa,
             dp_ref_pa=st.dp_ref_pa, p_in_pa=smp.p_in_pa, p_atm_pa=smp.p_atm_pa, t_air_k=smp.t_air_k,
@@ -405,3 +411,4 @@ class Vehicle:
             accel_up_mps2=smp.accel_up_mps2, sensors_healthy=healthy,
             mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
             film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=st.loop_overruns)
+        return tel

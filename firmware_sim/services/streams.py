@@ -22,6 +22,7 @@ import struct
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.fastcodec import factory
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +41,8 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_MISSION_CURRENT: HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
+#: ENVELOPE_STATUS, the stream a GCS asks at 10 Hz, built as its class builds it at half the cost.
+_ENVELOPE_STATUS = factory(M.MAVLink_envelope_status_message)
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
@@ -200,7 +203,7 @@ class Streams:
         return self.gl.mav.altitude_encode(self.gl.time_us, h, h, h, h, nan, nan)
 
     def _envelope_status(self, tel):
-        return self.gl.mav.envelope_status_encode(
+        return _ENVELOPE_STATUS(
             self.gl.time_boot_ms, _f(tel.dp_pa), _f(tel.dp_ref_pa), _f(tel.p_in_pa), _f(tel.p_atm_pa),
             _f(tel.t_air_k), _f(tel.t_he_k), _f(tel.t_atm_k), _f(tel.film_t_min_k), _f(tel.film_t_mean_k),
             _f(tel.film_t_max_k), _f(tel.m_air_kg), _f(tel.m_air_rate_kgps), _f(tel.valve_opening),
