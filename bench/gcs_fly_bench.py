@@ -15,6 +15,7 @@ Usage: PYTHONPATH=. python bench/gcs_fly_bench.py [--sim-s 3600] [--no-progress]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import os
@@ -103,7 +104,8 @@ def main(argv=None) -> int:
     argv_fly = ["fly", "--out", str(out), "--no-report"] + (["--no-progress"] if a.no_progress else [])
     if not until_done:
         argv_fly += [f"--sitl-arg=--max-sim-s={sim:g}"]
-    rc = gcs_main(argv_fly)
+    with open(os.devnull, "w") as quiet, contextlib.redirect_stderr(quiet):  # the bar is drawn, not shown
+        rc = gcs_main(argv_fly)
     s = json.loads((out / "fly.json").read_text())
     w1, sim1 = s["wall_s"], s["sim_s"]
     per1 = w1 / max(sim1, 1e-9)

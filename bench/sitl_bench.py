@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -83,23 +84,24 @@ def run_inproc(max_sim_s: float, until_done: bool, *, gcs_port: int | None = Non
             return step(dt_s, act)
 
         plant.step = recorded
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = sitl.run()
+    r.cpu_s = time.process_time() - c0  # CPU of this process: the figure a busy machine does not distort
     return r, time.perf_counter() - t0, timers, actuators
 
 
 def plant_alone(actuators: list, film_every: int = 100) -> float:
     """Wall time of the plant by itself over the same commands: step, sensors, film map as the bridge calls them."""
-    from plant import Plant, load_scenario
-
-    p = Plant(load_scenario(None), seed=0)
-    t0 = time.perf_counter()
+    sitl = Sitl(_config(60.0, False))  # the plant exactly as the in-process SITL builds it, never flown
+    p = sitl.plant.bridge.plant
+    sitl.close()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k, (dt_s, act) in enumerate(actuators):
         p.sensors()
         if k % film_every == 0:
             p.film_temperature_map(rows=8, cols=12)
         p.step(dt_s, act)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def run_udp(max_sim_s: float, until_done: bool):
@@ -116,9 +118,11 @@ def run_udp(max_sim_s: float, until_done: bool):
                 time.sleep(0.05)
             port = int(port_file.read_text())
             sitl = Sitl(_config(max_sim_s, until_done, hil_url=f"udpout:127.0.0.1:{port}"))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
+            children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             r = sitl.run()
             wall = time.perf_counter() - t0
+            r.cpu_s = time.process_time() - c0
         finally:
             if plant.poll() is None:
                 plant.terminate()
@@ -127,6 +131,8 @@ def run_udp(max_sim_s: float, until_done: bool):
             except subprocess.TimeoutExpired:
                 plant.kill()
                 plant.wait()
+    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    r.cpu_s += (children1.ru_utime - children0.ru_utime) + (children1.ru_stime - children0.ru_stime)  # + the plant
     return r, wall
 
 
@@ -135,10 +141,13 @@ def _reader():
     return p, int(p.stdout.readline())
 
 
-def _row(label: str, r, wall: float, base: float | None, target: str = "") -> None:
+def _row(label: str, r, wall: float, base=None, target: str = "") -> None:
+    """One case: wall and CPU (all processes of the case), each per frame and as a ratio to ``base`` (a row)."""
     frames = max(r.hil_stats["frames"], 1)
-    ratio = f"{wall / base:5.2f}x" if base else "  1.00x"
-    print(f"  {label:<42} {wall:7.2f} s  {wall / frames * 1e6:7.1f} us/frame  {ratio}  {target}")
+    ratio = f"{wall / base[0]:5.2f}x" if base else "1.00x"
+    cpu_ratio = f"{r.cpu_s / base[1]:5.2f}x" if base else "1.00x"
+    print(f"  {label:<40} wall {wall:6.2f} s {wall / frames * 1e6:6.1f} us/frame {ratio:>6}   "
+          f"CPU {r.cpu_s:6.2f} s {r.cpu_s / frames * 1e6:6.1f} us/frame {cpu_ratio:>6}  {target}")
 
 
 def main(argv=None) -> int:
@@ -153,25 +162,26 @@ def main(argv=None) -> int:
     print(f"sitl_bench: default scenario, lockstep, control 10 Hz, {'full ascent' if a.full else f'{sim:g} s sim'}, "
           f"{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 
-    print("telemetry (in-process SITL):")
+    print("telemetry (in-process SITL); ratios to --gcs none:")
     r0, w0, _, acts = run_inproc(sim, until_done, record_actuators=True)
-    _row("--gcs none", r0, w0, None)
+    base = (w0, r0.cpu_s)
+    _row("--gcs none", r0, w0)
     reader, port = _reader()
     try:
         r1, w1, _, _ = run_inproc(sim, until_done, gcs_port=port)
-        _row("default streams, a reader drains them", r1, w1, w0, "target <= 1.25x")
+        _row("default streams, a reader drains them", r1, w1, base, "target <= 1.25x")
         r2, w2, _, _ = run_inproc(sim, until_done, gcs_port=port, envelope_hz=10.0)
-        _row("default + ENVELOPE_STATUS 10 Hz, reader", r2, w2, w0, "target <= 1.50x")
+        _row("default + ENVELOPE_STATUS 10 Hz, reader", r2, w2, base, "target <= 1.50x")
     finally:
         reader.kill()
         reader.wait()
 
-    print("in-process vs the plant alone (same actuator commands):")
-    wp = plant_alone(acts)
+    print("in-process vs the plant alone (same actuator commands); ratios to the plant alone:")
+    wp, cp = plant_alone(acts)
     frames = max(r0.hil_stats["frames"], 1)
-    print(f"  {'plant alone':<42} {wp:7.2f} s  {wp / frames * 1e6:7.1f} us/frame  1.00x")
-    print(f"  {'in-process SITL, --gcs none':<42} {w0:7.2f} s  {w0 / frames * 1e6:7.1f} us/frame  {w0 / wp:5.2f}x"
-          "  target <= 1.50x")
+    print(f"  {'plant alone':<40} wall {wp:6.2f} s {wp / frames * 1e6:6.1f} us/frame  1.00x   "
+          f"CPU {cp:6.2f} s {cp / frames * 1e6:6.1f} us/frame  1.00x")
+    _row("in-process SITL, --gcs none", r0, w0, (wp, cp), "target <= 1.50x")
     rs, ws, t, _ = run_inproc(sim, until_done, instrument=True)
     n = max(rs.hil_stats["frames"], 1)
     per = {k: v.s / n * 1e6 for k, v in t.items()}
@@ -180,10 +190,10 @@ def main(argv=None) -> int:
           f"transport+glue {total - per['plant'] - per['controllers']:.1f} us, total {total:.1f} us a frame")
 
     if not a.skip_udp:
-        print("two processes over UDP vs in-process:")
+        print("two processes over UDP vs in-process; ratios to in-process --gcs none:")
         ru, wu = run_udp(sim, until_done)
-        _row("in-process, --gcs none", r0, w0, None)
-        _row("two processes, UDP lockstep", ru, wu, w0, "target <= 2.50x")
+        _row("in-process, --gcs none", r0, w0)
+        _row("two processes, UDP lockstep (CPU: both)", ru, wu, base, "target <= 2.50x")
         print(f"    frames {ru.hil_stats['frames']} lost {ru.hil_stats['lost']} duplicates {ru.hil_stats['duplicates']}")
     return 0
 
