@@ -14,9 +14,11 @@ real time × speedup (a 1 s stall at 10 Hz counts 10, not 1).
 
 Boot: with ``manual=False`` (the library default, for batch runs) the vehicle
 arms and takes off by itself at t = 0; the CLI boots disarmed and waits for a
-ground station (``manual=True``) unless given ``--auto``. Parameters, lowest precedence first: defaults,
-the scenario's vehicle constants, the parameter file (read here, whatever links
-exist; :mod:`firmware_sim.param_file`), ``param_overrides`` (``--set``).
+ground station (``manual=True``) unless given ``--auto``.
+
+Parameters, lowest precedence first: defaults, the scenario's vehicle constants,
+the parameter file (read here, whatever links exist; :mod:`firmware_sim.param_file`),
+``param_overrides`` (``--set``), ``control_rate_hz``.
 """
 
 from __future__ import annotations
@@ -160,8 +162,10 @@ class Sitl:
                     link.close()
                     raise SitlError(str(exc)) from None
             else:
+                # URL options (latency ...) run on the wall clock here: in lockstep sim time advances only when
+                # a frame has been answered, so a delay in sim time would never elapse. Results stay the same.
                 link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid,
-                                 clock=_SimSeconds(self.clock))  # URL options run on sim time
+                                 clock=self.wall)
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
@@ -313,16 +317,6 @@ class Sitl:
                          hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
                          alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
                          mission_done=v.mission_done, plant_lost=self.plant_lost)
-
-
-class _SimSeconds:
-    """``monotonic_s()`` of the lockstep clock, for link options (latency ...) on the HIL link."""
-
-    def __init__(self, clock: LockstepClock):
-        self.clock = clock
-
-    def monotonic_s(self) -> float:
-        return self.clock.now_us * 1e-6
 
 
 def run_sitl(cfg: SitlConfig) -> RunResult:
