@@ -114,8 +114,10 @@ def main(argv=None) -> int:
     print(f"  {'airship-gcs fly (exit ' + str(rc) + ')':<40} {sim1:8.0f} s sim in {w1:6.1f} s wall  "
           f"{1e3 * per1:6.2f} ms/sim s  {per1 / per0:5.2f}x  target <= 1.50x")
     link = s["live_link"]
-    print(f"  telemetry: {link['received']} messages, lost {link['lost']}; CPU gcs {s['cpu_s']['gcs']:.1f} s, "
-          f"sitl {s['cpu_s']['sitl']:.1f} s")
+    cpu = s["cpu_s"]
+    print(f"  CPU: SITL alone {r0.cpu_s:.1f} s; fly: its SITL child {cpu['sitl']:.1f} s "
+          f"({cpu['sitl'] / max(r0.cpu_s, 1e-9):.2f}x), the GCS {cpu['gcs']:.1f} s")
+    print(f"  telemetry: {link['received']} messages, lost {link['lost']}")
     tlog_in = sp.s.get("tlog in", 0.0)
     parts = dict(sp.s)
     if "decode (incl. tlog in)" in parts:
