@@ -125,12 +125,14 @@ def test_a_firmware_that_breaks_the_contract_is_rejected(tmp_path, procs):
     assert out.splitlines()[-1].endswith("REJECTED")
 
 
-def test_silent_firmware_and_bad_input(tmp_path):
-    r = subprocess.run(_hil_check(tmp_path, "udpin:127.0.0.1:0", "--wait-timeout-s", "0.5"), cwd=tmp_path, env=env(),
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 1 and "FAIL  handshake" in r.stdout and "REJECTED" in r.stdout
+def test_silent_firmware_and_bad_input(tmp_path, capsys):
+    from plant.cli import main
+
+    assert main(["hil-check", "udpin:127.0.0.1:0", "--wait-timeout-s", "0.5"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL  handshake" in out and "REJECTED" in out
     for args in (["tcp:1.2.3.4:5"], ["udpin:127.0.0.1:0", "--checks", "bogus"], ["udpin:127.0.0.1:0", "--dt-s", "nan"],
-                 ["udpin:127.0.0.1:0", "--gcs", "nonsense"]):
-        r = subprocess.run([sys.executable, "-m", "plant", "hil-check", *args], cwd=tmp_path, env=env(),
-                           capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, (args, r.stderr)
+                 ["udpin:127.0.0.1:0", "--gcs", "nonsense"], ["udpin:127.0.0.1:0", "--frames", "x"]):
+        assert main(["hil-check", *args]) == 2, args
+        err = capsys.readouterr().err
+        assert err.strip() and err.strip().count("\n") == 0, (args, err)
