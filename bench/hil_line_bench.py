@@ -1,6 +1,6 @@
 """How much of a 115200 baud serial line 10 Hz lockstep HIL uses, measured with `airship-plant hil-check`.
 
-airship-sitl runs as its own process on one end of a pty pair throttled to the line rate (11520 B/s each
+airship-sitl runs as its own process (flying its mission: --auto) on one end of a pty pair throttled to the line rate (11520 B/s each
 way, 8N1); hil-check is the plant on the other end. Printed: bytes a frame each way, and
 bytes/frame x 10 Hz / 11520 B/s, plus whether every frame was answered once (no frame loss).
 
@@ -36,7 +36,7 @@ def main() -> int:
                                   "--rate-hz", str(a.rate_hz), "--frames", str(a.frames), "--checks", "handshake,frames",
                                   "--json", str(report)], cwd=tmp, env=env(), stdout=subprocess.PIPE, text=True)
         fw = subprocess.Popen([sys.executable, "-m", "firmware_sim", "--hil", f"serial:{line.dev_b}:{a.baud}",
-                               "--lockstep", "--gcs", "none", "--param-file", "none", "--hil-timeout-s", "3"],
+                               "--lockstep", "--auto", "--gcs", "none", "--param-file", "none", "--hil-timeout-s", "3"],
                               cwd=tmp, env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             out, _ = check.communicate(timeout=60 + 3 * a.frames / max(a.rate_hz, 1.0))
