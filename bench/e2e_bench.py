@@ -1,4 +1,4 @@
-"""End-to-end benchmark (issue #5 §7): `airship-gcs fly` full default ascent, SITL child in lockstep
+"""End-to-end benchmark: `airship-gcs fly` full default ascent, SITL child in lockstep
 over UDP, 10 Hz ENVELOPE_STATUS, Rerun logging to .rrd, tlog and report.
 
 Target: under 60 s wall for the flight (real-time factor >= 480), no telemetry lost.

@@ -1,4 +1,4 @@
-"""Plant speed bench (issue #2, section 7).
+"""Plant speed bench.
 
 For each grid (12x24 and 24x48): 8 simulated hours at a 0.1 s step with the valve
 and thrust following a scripted schedule; prints steps/s, the real-time factor

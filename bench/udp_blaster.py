@@ -1,4 +1,4 @@
-"""Paced synthetic vehicle telemetry over UDP, to measure how much the GCS can take (issue #5 §7).
+"""Paced synthetic vehicle telemetry over UDP, to measure how much the GCS can take.
 
 Sends the default stream mix of the SITL (per simulated second: ENVELOPE_STATUS x N, HEARTBEAT,
 SYS_STATUS, 2 x GLOBAL_POSITION_INT, VFR_HUD, SCALED_PRESSURE, ALTITUDE) at RATE messages per wall

@@ -1,4 +1,4 @@
-"""``airship-gcs`` / ``python -m gcs``: console (default), run, fly, replay, report (issue #5).
+"""``airship-gcs`` / ``python -m gcs``: console (default), run, fly, replay, report.
 
 Exit codes: 0 ok, 1 the flight/script failed, 2 bad input (URL, file, option).
 """

@@ -1,4 +1,4 @@
-"""Vehicle client over a ``mavlink_dialect.transport`` link (issue #5 §1).
+"""Vehicle client over a ``mavlink_dialect.transport`` link.
 
 One object owns the link: it pumps incoming messages (sequence-gap counting,
 latest-telemetry state, listeners such as the tlog and Rerun loggers), sends the

@@ -1,4 +1,4 @@
-"""The only place in gcs that reads the wall clock (CONTRACTS: clocks are injected)."""
+"""The only place in gcs that reads the wall clock (clocks are injected: docs/contracts.md#clocks)."""
 
 from __future__ import annotations
 

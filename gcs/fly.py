@@ -1,4 +1,4 @@
-"""``airship-gcs fly``: start the SITL as a child process and fly a scripted full ascent (issue #5 §6).
+"""``airship-gcs fly``: start the SITL as a child process and fly a scripted full ascent.
 
 Like sim_vehicle.py beside MAVProxy: the GCS binds ``udpin:127.0.0.1:0`` first,
 starts ``python -m firmware_sim --lockstep --until-done --exit-with-parent --gcs

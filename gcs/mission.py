@@ -1,4 +1,4 @@
-"""Mission micro-service, client side: upload, download, clear (issue #5 §3, issue #4 §5).
+"""Mission micro-service, client side: upload, download, clear.
 
 Upload: MISSION_COUNT -> (MISSION_REQUEST_INT seq -> MISSION_ITEM_INT seq)* -> MISSION_ACK.
 The vehicle drives the transfer; we resend the last message when it goes quiet,

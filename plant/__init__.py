@@ -1,4 +1,4 @@
-"""airship-sitl plant: coupled stratospheric-airship ascent physics (paper + ERRATA)."""
+"""airship-sitl plant: coupled stratospheric-airship ascent physics (paper + corrections, docs/model.md#errata)."""
 from plant.plant import Plant
 from plant.scenario import (DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, Scenario, ScenarioError,
                             load_scenario)

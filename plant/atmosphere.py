@@ -85,7 +85,7 @@ def isa1976(altitude_m: float) -> Tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class PaperAtmosphereParams:
-    """Constants of eq 11 (paper section 3.1), with dT in K/m (ERRATA eq 11)."""
+    """Constants of eq 11 (paper section 3.1), with dT in K/m (corrected, docs/model.md#eq-11)."""
 
     n1: float = 4.256
     n2_per_m: float = -1.578e-4
@@ -117,7 +117,7 @@ def paper(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -
 
 
 def paper_a0_per_m(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -> float:
-    """a0 of eq 13 as corrected by ERRATA eq 14: a0(h) = -n1 dT / T_atm(h) below h_m."""
+    """a0 of eq 13 as corrected in docs/model.md#eq-14: a0(h) = -n1 dT / T_atm(h) below h_m."""
     if altitude_m <= params.hm_m:
         return -params.n1 * params.dt_k_per_m / (params.t0_k + params.dt_k_per_m * altitude_m)
     return -params.n2_per_m
@@ -125,7 +125,7 @@ def paper_a0_per_m(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMO
 
 def paper_pressure_rate_pa_s(altitude_m: float, climb_mps: float,
                              params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -> float:
-    """Eq 15 with the corrected a0(h) of ERRATA eq 14 (exact derivative of eq 11-12)."""
+    """Eq 15 with the corrected a0(h) of eq 14 (docs/model.md#eq-14; exact derivative of eq 11-12)."""
     _, t, rho = paper(altitude_m, params)
     a0 = paper_a0_per_m(altitude_m, params)
     if altitude_m <= params.hm_m:
@@ -134,7 +134,7 @@ def paper_pressure_rate_pa_s(altitude_m: float, climb_mps: float,
 
 
 def hydrostatic_pressure_rate_pa_s(rho_kgm3: float, climb_mps: float, g_mps2: float = G0_MPS2) -> float:
-    """ERRATA eq 14 simplest form: dP_atm/dt = -rho g v."""
+    """Corrected eq 14, simplest form (docs/model.md#eq-14): dP_atm/dt = -rho g v."""
     return -rho_kgm3 * g_mps2 * climb_mps
 
 

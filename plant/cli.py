@@ -50,7 +50,7 @@ def _ranged(lo: float, hi: float):
 
 
 def build_parser() -> _Parser:
-    p = _Parser(prog=PROG, description="Airship plant tools (paper + ERRATA physics).")
+    p = _Parser(prog=PROG, description="Airship plant tools (paper physics, corrected).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     common = _Parser(add_help=False)
     common.add_argument("--json", action="store_true", help="machine-readable output")

@@ -8,7 +8,7 @@ CD_HIGH = 0.1
 
 
 def drag_coefficient(re: float) -> float:
-    """Eq 22 with the ERRATA Re^4 term between 1e5 and 1e6; 0.5 below, 0.1 above (paper 3.3).
+    """Eq 22 with the corrected Re^4 term (docs/model.md#eq-22) between 1e5 and 1e6; 0.5 below, 0.1 above (paper 3.3).
 
     The polynomial gives 0.506 at 1e5 and 0.13 at 1e6, so the piecewise law has
     small steps there (tested); they are the paper's.

@@ -40,7 +40,7 @@ def gas_rates(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: floa
               m_air_kg: float, m_he_kg: float, v_air_m3: float, v_he_m3: float,
               volume_m3: float, r_air: float, r_he: float, cp_air: float, cp_he: float,
               t_he_k: float = 0.0, mdot_he_kgps: float = 0.0) -> Tuple[float, float, float]:
-    """(dT_air/dt, dT_He/dt, dP_in/dt) from the corrected eq 29-31 (ERRATA).
+    """(dT_air/dt, dT_He/dt, dP_in/dt) from the corrected eq 29-31 (docs/model.md#eq-29).
 
     Linear system in (Ta', Th', P'):
       cp_air m_air Ta' - V_air P'                        = Q_air            (eq 29, corrected)
@@ -51,7 +51,7 @@ def gas_rates(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_air_k: floa
     Eliminating Ta' and Th' from the first two rows gives
       P' (cp_He R_air V_air + cp_air R_He V_He - cp_He cp_air V)
          = -(cp_He R_air Q_air + cp_air R_He Q_He + cp_He cp_air (R_air T_air mdot + R_He T_He mdot_He)),
-    which is eq 32; tests compare it with a numeric solve and the ERRATA closed forms.
+    which is eq 32; tests compare it with a numeric solve and the closed forms of docs/model.md#eq-32.
     Plain floats on purpose: this runs twice per 0.1 s step.
     """
     d = cp_he * r_air * v_air_m3 + cp_air * r_he * v_he_m3 - cp_he * cp_air * volume_m3

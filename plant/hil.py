@@ -55,7 +55,7 @@ _FIELDS = 0x7 | (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)  # acc xyz, abs/dif
 
 
 class HilBridge:
-    """Plant <-> link adapter. ``plant`` follows the plant API of CONTRACTS.md."""
+    """Plant <-> link adapter. ``plant`` follows the plant API of docs/contracts.md#plant-api."""
 
     def __init__(self, plant, link, *, dt_s: float = 0.1, film_every: int = 100, film_rows: int = 8,
                  film_cols: int = 12, lat_deg: float = 0.0, lon_deg: float = 0.0, thrust_max_n: float = 1000.0,

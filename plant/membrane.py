@@ -1,6 +1,6 @@
 """Membrane: one energy balance per film panel (corrected eq 24, with eq 25-28 and eq 30).
 
-Per unit area of panel ij (ERRATA eq 24):
+Per unit area of panel ij (corrected eq 24, docs/model.md#eq-24):
   rho_s d_s c dT/dt = k_atm (T_atm - T) + k_in (T_in - T) + eps2 sigma (T_atm^4 - T^4)
                       + q_int / A + (q1 + q2 + q3) / A
 with q1 = alpha_s A I_D cos(beta)+ on sun-facing panels only (eq 25), q2 = alpha_s A I_S

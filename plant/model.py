@@ -40,7 +40,7 @@ from plant.atmosphere import sutherland_viscosity_pas
 from plant.dynamics import drag_coefficient, drag_n, net_buoyancy_n, vertical_acceleration_mps2
 from plant.valve import valve_mass_flow_kgps
 
-VARIANTS = ("corrected", "as_printed")  # [model] variant: ERRATA forms, or the paper's printed eq 24/29/31
+VARIANTS = ("corrected", "as_printed")  # corrected (docs/model.md#errata) or printed eq 24/29/31
 
 
 class FastState(NamedTuple):
@@ -133,7 +133,7 @@ def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     wet = m_air / p.m_air_floor_kg
     if wet > 1.0:
         wet = 1.0
-    # Valve, ERRATA eq 33 (outflow only): valve.valve_mass_flow_kgps.
+    # Valve, corrected eq 33 (docs/model.md#eq-33; outflow only): valve.valve_mass_flow_kgps.
     if dp > 0.0 and valve > 0.0:
         mdot = -p.valve_cd * p.valve_area_m2 * valve * math.sqrt(2.0 * p_in * dp / (r_air * t_air)) * wet
     else:

@@ -166,7 +166,7 @@ class Film:
     solar_absorptivity: float
     emissivity_inner: float
     emissivity_outer: float
-    areal_density_kgm2: float  # rho_s d_s (ERRATA 5.1)
+    areal_density_kgm2: float  # rho_s d_s (docs/model.md#film-density)
     specific_heat_jkgk: float
 
 
@@ -197,7 +197,7 @@ class Valve:
 
     @property
     def area_m2(self) -> float:
-        """ERRATA eq 33: pi d^2 / 4."""
+        """Corrected eq 33 (docs/model.md#eq-33): pi d^2 / 4."""
         from plant.valve import valve_area_m2
 
         return valve_area_m2(self.diameter_m)

@@ -92,7 +92,7 @@ def sun_vector_enu(pos: SolarPosition) -> Tuple[float, float, float]:
 @dataclass(frozen=True)
 class SolarFluxParams:
     solar_constant_wm2: float = 1367.0
-    eccentricity: float = 0.01671  # ERRATA eq 16
+    eccentricity: float = 0.01671  # corrected eq 16, docs/model.md#eq-16
     transmittance: float = 0.65  # p_t, paper: 0.6-0.7
     albedo: float = 0.3  # C_R of eq 18
     sea_level_pressure_pa: float = 101_325.0  # P_0 of eq 17

@@ -12,7 +12,7 @@ Method (documented because eq 24's double integral is not evaluated exactly):
    J = eps E_b + (1 - eps) F J, net absorbed flux q = (F - I) J, i.e.
    q = eps (F - I)(I - (1 - eps) F)^-1 sigma T^4.  W = diag(A) eps (F - I)(...)^-1
    is symmetric with zero row sums; both are re-imposed to rounding, so the
-   interior exchange sums to zero over the closed envelope (ERRATA eq 24).
+   interior exchange sums to zero over the closed envelope (docs/model.md#eq-24).
 4. The hull and mesh are axisymmetric, so F and W are block-circulant in the
    column index; steps 1-3 are carried out per circumferential Fourier mode
    (M x M solves, ``circulant_exchange``) and W is applied with an FFT, O(M^2 N)

@@ -1,4 +1,4 @@
-"""Vehicle side of the ground link (issue #4): identity, telemetry streams, PARAM,
+"""Vehicle side of the ground link: identity, telemetry streams, PARAM,
 COMMAND, mission and signing services behind one :class:`GroundLink` per GCS URL."""
 
 from firmware_sim.services.link import GroundLink

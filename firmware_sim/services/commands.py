@@ -1,4 +1,4 @@
-"""COMMAND_LONG / COMMAND_INT with exactly one COMMAND_ACK per received request (issue #4 section 4).
+"""COMMAND_LONG / COMMAND_INT with exactly one COMMAND_ACK per received request.
 
 Retransmissions: a ground station that lost our ACK sends the command again,
 either as an exact copy (same ``confirmation``) or with ``confirmation`` + 1.

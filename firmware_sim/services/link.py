@@ -7,7 +7,7 @@ scheduler tick with SIM time; it reads whatever the GCS sent, answers it, and
 sends the streams that are due (rates in sim time, see ``streams``).
 
 Identity: HEARTBEAT (MAV_TYPE_AIRSHIP, MAV_AUTOPILOT_GENERIC, custom_mode =
-AIRSHIP_PHASE), AUTOPILOT_VERSION on request (MAVLINK2, PARAM_FLOAT,
+the phase in PX4's layout, mavlink_dialect/modes.py), AUTOPILOT_VERSION on request (MAVLINK2, PARAM_FLOAT,
 PARAM_ENCODE_C_CAST, COMMAND_INT, MISSION_INT), TIMESYNC answers (tc1 = sim time
 in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,

@@ -1,4 +1,4 @@
-"""PARAM protocol over the firmware's ParamTable, with persistence (issue #4 section 3).
+"""PARAM protocol over the firmware's ParamTable, with persistence.
 
 * PARAM_REQUEST_LIST: the whole table, paced at ``LIST_BUDGET`` PARAM_VALUEs per
   service call (a blast at 1000x lockstep would overrun UDP buffers), each with

@@ -36,7 +36,7 @@ log = logging.getLogger(__name__)
 
 M = mavlink
 HZ = 1_000_000
-#: Sim-time default intervals (µs) from CONTRACTS.md; -1 = off until a GCS asks.
+#: Sim-time default intervals (µs) (docs/contracts.md#streams); -1 = off until a GCS asks.
 DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_HEARTBEAT: HZ,
     M.MAVLINK_MSG_ID_SYS_STATUS: HZ,

@@ -1,4 +1,4 @@
-"""Issue #3 section 1: the airship dialect regenerates from its XML and its bindings work.
+"""The airship dialect regenerates from its XML and its bindings work.
 
 Regenerates the bindings into a temporary folder with mavlink_dialect.bindings.generate,
 imports that copy, and checks ids, round-trip pack/parse of every dialect message,

@@ -1,4 +1,4 @@
-"""Issue #3 section 3: the references of paper eq 34-37 and the switching times of §4.1.3."""
+"""The references of paper eq 34-37 and the switching times of §4.1.3."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Issue #3 sections 4-6: the SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
+"""The SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
 
 The default scenario must be feasible: 20 km within 8 h; ΔP in 340-420 Pa after
 the first 10 min and in 300-600 Pa before; |v - r_v| <= 0.1 m/s after 10 min; no alarm.

@@ -1,4 +1,4 @@
-"""Fixtures for the gcs tests (issue #5): a GCS link on an ephemeral port and a fake vehicle."""
+"""Fixtures for the gcs tests: a GCS link on an ephemeral port and a fake vehicle."""
 
 from __future__ import annotations
 

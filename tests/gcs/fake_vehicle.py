@@ -1,4 +1,4 @@
-"""A small scripted vehicle for gcs protocol tests (issue #5), per CONTRACTS.md.
+"""A small scripted vehicle for gcs protocol tests, per docs/contracts.md#ground-services.
 
 Runs in a thread over UDP (``udpout`` to the GCS's ephemeral ``udpin`` port):
 heartbeats, an ENVELOPE_STATUS/standard telemetry stream in fake simulated time

@@ -1,4 +1,4 @@
-"""issue #5 §1, §2, §5: the airship-gcs command line (run, report, replay, exit codes) and the console."""
+"""The airship-gcs command line (run, report, replay, exit codes) and the console."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""issue #5 §1: the GCS Vehicle client against a scripted fake vehicle (protocols, retries, signing, gaps)."""
+"""The GCS Vehicle client against a scripted fake vehicle (protocols, retries, signing, gaps)."""
 
 from __future__ import annotations
 

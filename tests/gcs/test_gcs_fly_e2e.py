@@ -1,4 +1,4 @@
-"""issue #5 §6-7: `airship-gcs fly` flies the real SITL (child process, UDP lockstep) through a full
+"""`airship-gcs fly` flies the real SITL (child process, UDP lockstep) through a full
 ascent; checked through the tlog, the .rrd (values + blueprint) and the report. Takes the SITL's
 full-ascent wall time (~1-3 min on a shared 2-core machine)."""
 

@@ -1,4 +1,4 @@
-"""issue #5 §6: `fly` fails (non-zero) when the SITL dies early or the flight misses its criteria;
+"""`fly` fails (non-zero) when the SITL dies early or the flight misses its criteria;
 the summary's checks (ceiling, dP bands after/before 10 min) on synthetic flights."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""issue #5 §7: the GCS's receive path (transport + fastcodec) decodes exactly what pymavlink decodes,
+"""The GCS's receive path (transport + fastcodec) decodes exactly what pymavlink decodes,
 and the tlog reader does too."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""issue #5 §2, §4, §5: scripts over the shared command table, tlogs, Rerun .rrd (values + blueprint), report."""
+"""Scripts over the shared command table, tlogs, Rerun .rrd (values + blueprint), report."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""issue #5 §1 against the real vehicle services (issue #4): the GCS client's param, mission, interval,
+"""Against the real vehicle services: the GCS client's param, mission, interval,
 signing and command paths work with firmware_sim's GroundLink, not only with the fake vehicle."""
 
 from __future__ import annotations

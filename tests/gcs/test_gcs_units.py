@@ -1,4 +1,4 @@
-"""issue #5 §3-5: ascent profiles -> mission items, hull mesh and map orientation, power model, tlog flushing."""
+"""Ascent profiles -> mission items, hull mesh and map orientation, power model, tlog flushing."""
 
 from __future__ import annotations
 

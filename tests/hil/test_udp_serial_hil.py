@@ -1,4 +1,4 @@
-"""Issue #3 section 2: the plant as its own process over UDP and over a serial line (pty pair).
+"""The plant as its own process over UDP and over a serial line (pty pair).
 
 Short flights run in the default suite; the full two-process UDP ascent is @slow.
 The serial test relays bytes between two pseudo-terminal pairs in a thread, so the

@@ -1,4 +1,4 @@
-"""Shared helpers for the plant tests (issue #2)."""
+"""Shared helpers for the plant tests."""
 from __future__ import annotations
 
 import dataclasses
@@ -47,7 +47,7 @@ H_D_M = 2 * V_R_MPS * (2 / 0.01 - 1 / 0.02)  # deceleration displacement of eq 3
 
 class ReferenceController:
     """Ideal true-state stand-in for the firmware (not the firmware): eq 34-37 references,
-    eq 51 thrust with the ERRATA saturation (the plant clips), a proportional valve law."""
+    eq 51 thrust with the corrected saturation (docs/model.md#eq-51) (the plant clips), a proportional valve law."""
 
     def __init__(self, k1: float = 0.05, k_valve: float = 0.02, period_s: float = 0.5):
         self.k1, self.k_valve, self.period_s = k1, k_valve, period_s

@@ -1,4 +1,4 @@
-"""Atmosphere models vs US Standard Atmosphere 1976 (ambiance) and paper eq 11-15 (issue #2)."""
+"""Atmosphere models vs US Standard Atmosphere 1976 (ambiance) and paper eq 11-15."""
 import math
 
 import numpy as np
@@ -10,7 +10,7 @@ from plant import atmosphere as atm
 
 @pytest.mark.parametrize("h", list(np.linspace(0.0, 32_000.0, 65)) + [40_000.0, 50_000.0, 70_000.0, 80_000.0])
 def test_isa1976_matches_ambiance(h):
-    """issue #2: own US76 implementation within 1e-5 of ambiance up to (and beyond) 32 km."""
+    """Own US76 implementation within 1e-5 of ambiance up to (and beyond) 32 km."""
     p, t, rho = atm.isa1976(h)
     ref = Atmosphere(h)
     assert p == pytest.approx(ref.pressure[0], rel=1e-5)
@@ -19,7 +19,7 @@ def test_isa1976_matches_ambiance(h):
 
 
 def test_isa1976_hydrostatic():
-    """issue #2: dP/dh = -rho g (g scaled to geometric height) inside a layer."""
+    """dP/dh = -rho g (g scaled to geometric height) inside a layer."""
     for h in (1000.0, 15_000.0, 25_000.0):
         dh = 0.5
         dp = (atm.isa1976(h + dh)[0] - atm.isa1976(h - dh)[0]) / (2 * dh)
@@ -28,7 +28,7 @@ def test_isa1976_hydrostatic():
 
 
 def test_paper_model_eq11_constants():
-    """issue #2: eq 11 with dT in K/m (ERRATA) reproduces the printed rho(11000) and T."""
+    """Eq 11 with dT in K/m (docs/model.md#eq-11) reproduces the printed rho(11000) and T."""
     p, t, rho = atm.paper(0.0)
     assert (t, rho) == (288.15, 1.225)
     assert p == pytest.approx(1.225 * 287.0 * 288.15)  # eq 12
@@ -41,7 +41,7 @@ def test_paper_model_eq11_constants():
 
 @pytest.mark.parametrize("h", [500.0, 5000.0, 10_500.0, 12_000.0, 19_000.0])
 def test_paper_pressure_rate_uses_corrected_a0(h):
-    """issue #2: eq 15 with a0(h) = -n1 dT / T(h) (ERRATA eq 14) equals the exact dP/dt."""
+    """Eq 15 with a0(h) = -n1 dT / T(h) (docs/model.md#eq-14) equals the exact dP/dt."""
     v = 1.3
     dh = 0.01
     exact = (atm.paper(h + dh)[0] - atm.paper(h - dh)[0]) / (2 * dh) * v
@@ -49,12 +49,12 @@ def test_paper_pressure_rate_uses_corrected_a0(h):
 
 
 def test_printed_a0_underestimates_near_tropopause():
-    """issue #2: the printed constant a0 = 0.96e-4 is ~20 % low near 11 km (ERRATA eq 14)."""
+    """The printed constant a0 = 0.96e-4 is ~20 % low near 11 km (docs/model.md#eq-14)."""
     assert atm.paper_a0_per_m(10_999.0) / 0.96e-4 > 1.15
 
 
 def test_model_selection():
-    """issue #2: the atmosphere is chosen per scenario by name."""
+    """The atmosphere is chosen per scenario by name."""
     assert atm.model_function("isa1976") is atm.isa1976
     assert atm.model_function("paper") is atm.paper
     with pytest.raises(ValueError):
@@ -68,7 +68,7 @@ def test_model_selection():
     (32_000.0, 228.490, 8.8906e2, 1.3555e-2),
 ])
 def test_isa1976_published_table(h, t_k, p_pa, rho):
-    """issue #2: US Standard Atmosphere 1976 published table values (geometric altitude)."""
+    """US Standard Atmosphere 1976 published table values (geometric altitude)."""
     p, t, r = atm.isa1976(h)
     assert t == pytest.approx(t_k, abs=0.01)
     assert p == pytest.approx(p_pa, rel=2e-4)

@@ -1,4 +1,4 @@
-"""Command line, run as a subprocess (issue #2, section 5)."""
+"""Command line, run as a subprocess."""
 import json
 import os
 import subprocess
@@ -17,7 +17,7 @@ def _run(*args, timeout=120):
 
 
 def test_atmosphere_json():
-    """issue #2: atmosphere --json gives pressure_pa, density_kgm3, temperature_k."""
+    """Atmosphere --json gives pressure_pa, density_kgm3, temperature_k."""
     r = _run("atmosphere", "--altitude-m", "11000", "--model", "isa1976", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
@@ -26,7 +26,7 @@ def test_atmosphere_json():
 
 
 def test_sun_json():
-    """issue #2: sun gives geometric elevation, azimuth from north and eq 16-18 fluxes."""
+    """Sun gives geometric elevation, azimuth from north and eq 16-18 fluxes."""
     r = _run("sun", "--lat-deg", "24.446", "--lon-deg", "118.068", "--time", "2026-09-23T12:00:00+08:00",
              "--altitude-m", "20000", "--json")
     assert r.returncode == 0, r.stderr
@@ -37,7 +37,7 @@ def test_sun_json():
 
 
 def test_budget_paper_and_default():
-    """issue #2: budget reports the eq 1/2/9/10/20 numbers."""
+    """Budget reports the eq 1/2/9/10/20 numbers."""
     r = _run("budget", "--scenario", "plant/scenarios/paper.toml", "--json")
     d = json.loads(r.stdout)
     assert d["volume_m3"] == pytest.approx(736.0, abs=0.05) and d["air_initial_kg"] == pytest.approx(840.9, abs=0.1)
@@ -47,7 +47,7 @@ def test_budget_paper_and_default():
 
 
 def test_open_loop_final_state():
-    """issue #2: open-loop prints the final true state."""
+    """Open-loop prints the final true state."""
     r = _run("open-loop", "--valve-opening", "0.2", "--thrust-n", "100", "--duration-s", "60", "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
@@ -66,7 +66,7 @@ def test_open_loop_final_state():
     (),
 ])
 def test_bad_arguments_exit_2_one_line(args):
-    """issue #2: bad arguments exit with code 2 and a one-line message."""
+    """Bad arguments exit with code 2 and a one-line message."""
     r = _run(*args)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""

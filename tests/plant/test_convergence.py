@@ -1,4 +1,4 @@
-"""Convergence of the multi-rate integration (issue #2, section 4).
+"""Convergence of the multi-rate integration.
 
 Halving the fast step must change the altitude at 8 h by < 1 m and dP by < 0.5 Pa.
 Thermal and sun sub-rates are scheduled on simulated time, so they are the same
@@ -16,7 +16,7 @@ def _pair(duration_s, rows, cols):
 
 
 def test_halving_step_converges_short_horizon():
-    """issue #2: 1 h, 8x12 grid: altitude within 1 m, dP within 0.5 Pa when dt is halved."""
+    """1 h, 8x12 grid: altitude within 1 m, dP within 0.5 Pa when dt is halved."""
     a, b = _pair(3600.0, 8, 12)
     assert a.altitude_m > 2000.0  # really climbing
     assert abs(a.altitude_m - b.altitude_m) < 1.0
@@ -26,7 +26,7 @@ def test_halving_step_converges_short_horizon():
 
 @pytest.mark.slow
 def test_halving_step_converges_8h_full_grid():
-    """issue #2: 8 h, 24x48 grid, 0.1 s vs 0.05 s: altitude within 1 m, dP within 0.5 Pa."""
+    """8 h, 24x48 grid, 0.1 s vs 0.05 s: altitude within 1 m, dP within 0.5 Pa."""
     a, b = _pair(8 * 3600.0, 24, 48)
     assert abs(a.altitude_m - b.altitude_m) < 1.0
     assert abs(a.dp_pa - b.dp_pa) < 0.5
@@ -38,7 +38,7 @@ def _closed_pair(duration_s, rows, cols):
 
 
 def test_halving_step_converges_closed_loop_short():
-    """issue #2: same check along a controlled ascent (controller at 0.5 s, ZOH), 1 h, 8x12 grid."""
+    """Same check along a controlled ascent (controller at 0.5 s, ZOH), 1 h, 8x12 grid."""
     a, b = _closed_pair(3600.0, 8, 12)
     assert abs(a.altitude_m - b.altitude_m) < 1.0
     assert abs(a.dp_pa - b.dp_pa) < 0.5
@@ -46,7 +46,7 @@ def test_halving_step_converges_closed_loop_short():
 
 @pytest.mark.slow
 def test_halving_step_converges_closed_loop_8h():
-    """issue #2: 8 h controlled ascent to 20 km, 12x24 grid: altitude < 1 m, dP < 0.5 Pa when dt is halved."""
+    """8 h controlled ascent to 20 km, 12x24 grid: altitude < 1 m, dP < 0.5 Pa when dt is halved."""
     a, b = _closed_pair(8 * 3600.0, 12, 24)
     assert a.altitude_m > 19_000.0
     assert abs(a.altitude_m - b.altitude_m) < 1.0

@@ -1,4 +1,4 @@
-"""The default scenario is a feasible configuration for the controllers (issue #2).
+"""The default scenario is a feasible configuration for the controllers.
 
 Checks (quasi-static, independent of any controller):
 * net buoyancy B < 0 along the ascent at the reference dP band (340-420 Pa),
@@ -36,19 +36,19 @@ def _superheat(h_m):
 
 @pytest.mark.parametrize("dp", [340.0, 380.0, 420.0])
 def test_net_buoyancy_negative_isothermal(dp):
-    """issue #2: B < -50 N along a quasi-static ascent with the gas at ambient temperature."""
+    """B < -50 N along a quasi-static ascent with the gas at ambient temperature."""
     assert max(_quasi_static(h, dp, 0.0, 0.0)[0] for h in ALTITUDES_M) < -50.0
 
 
 @pytest.mark.parametrize("dp", [340.0, 420.0])
 def test_net_buoyancy_negative_with_solar_superheat(dp):
-    """issue #2: B < -20 N even with the conservative superheat profile (tens of N margin)."""
+    """B < -20 N even with the conservative superheat profile (tens of N margin)."""
     worst = max(_quasi_static(h, dp, *_superheat(h))[0] for h in ALTITUDES_M)
     assert worst < -20.0
 
 
 def test_ballonet_not_empty_at_20km():
-    """issue #2: +10 K helium superheat at 20 km leaves air in the ballonet (also +44 K)."""
+    """+10 K helium superheat at 20 km leaves air in the ballonet (also +44 K)."""
     _, v_air = _quasi_static(20_000.0, 340.0, 0.0, 10.0)
     assert v_air > 0.3 * SC.volume_m3
     _, v_air_hot = _quasi_static(20_000.0, 340.0, *_superheat(20_000.0))
@@ -57,7 +57,7 @@ def test_ballonet_not_empty_at_20km():
 
 @pytest.mark.parametrize("h", [0.0, 11_000.0, 20_000.0])
 def test_valve_capacity_margin(h):
-    """issue #2: full opening exhausts >= 3x the air a 1 m/s isothermal climb requires at 340 Pa.
+    """Full opening exhausts >= 3x the air a 1 m/s isothermal climb requires at 340 Pa.
 
     Requirement: keeping dP constant at constant gas temperature needs
     V dP_in/dt = mdot R T, with dP_in/dt = dP_atm/dt = -rho_atm g v, so

@@ -1,4 +1,4 @@
-"""Gas model: corrected eq 29-32, ideal-gas consistency (issue #2)."""
+"""Gas model: corrected eq 29-32, ideal-gas consistency."""
 import numpy as np
 import pytest
 
@@ -8,7 +8,7 @@ GAS = GasProperties()
 
 
 def _errata_closed_form(q_air, q_he, mdot, t_air, m_air, m_he, v_air, v_he, v, g=GAS):
-    """The ERRATA eq 32 closed forms, typed in independently."""
+    """The eq 32 closed forms of docs/model.md#eq-32, typed in independently."""
     ra, rh, ca, ch = g.r_air_jkgk, g.r_he_jkgk, g.cp_air_jkgk, g.cp_he_jkgk
     d = ch * ra * v_air + ca * rh * v_he - ch * ca * v
     ta = (q_air * rh * v_he - q_he * rh * v_air - ch * q_air * v - ch * ra * t_air * v_air * mdot) / (m_air * d)
@@ -19,7 +19,7 @@ def _errata_closed_form(q_air, q_he, mdot, t_air, m_air, m_he, v_air, v_he, v, g
 
 @pytest.mark.parametrize("seed", range(20))
 def test_eq32_matches_linear_solve_and_errata(seed):
-    """issue #2: eq 32 re-derived from eq 29-31 (numeric solve) equals the code and ERRATA forms."""
+    """Eq 32 re-derived from eq 29-31 (numeric solve) equals the code and the docs/model.md#eq-32 forms."""
     rng = np.random.default_rng(seed)
     v = 736.0
     v_air = rng.uniform(5.0, 730.0)
@@ -32,13 +32,13 @@ def test_eq32_matches_linear_solve_and_errata(seed):
 
 
 def test_exhausting_lowers_pressure():
-    """issue #2: ERRATA eq 31 sign: mdot < 0 with no heat lowers P_in and cools both gases."""
+    """Corrected eq 31 sign (docs/model.md#eq-31): mdot < 0 with no heat lowers P_in and cools both gases."""
     ta, th, p = gas_rates(0.0, 0.0, -0.1, 288.0, 800.0, 9.0, 680.0, 56.0, 736.0, 287.0, 2078.0, 1011.0, 5225.0)
     assert p < 0 and ta < 0 and th < 0
 
 
 def test_adiabatic_expansion_isentropic():
-    """issue #2: with Q = 0 each gas follows dT/T = (R/cp) dP/P (eq 29 corrected, no enthalpy term)."""
+    """With Q = 0 each gas follows dT/T = (R/cp) dP/P (eq 29 corrected, no enthalpy term)."""
     p_in = internal_pressure_pa(700.0, 280.0, 9.0, 280.0, 736.0, GAS)
     v_air = 700.0 * 287.0 * 280.0 / p_in  # consistent with the ideal-gas law
     ta, th, p = gas_rates(0.0, 0.0, -0.05, 280.0, 700.0, 9.0, v_air, 736.0 - v_air, 736.0,
@@ -48,6 +48,6 @@ def test_adiabatic_expansion_isentropic():
 
 
 def test_internal_pressure_ideal_gas():
-    """issue #2: P_in V = m_air R_air T_air + m_He R_He T_He."""
+    """P_in V = m_air R_air T_air + m_He R_He T_He."""
     p = internal_pressure_pa(841.0, 288.15, 9.0, 288.15, 736.0, GAS)
     assert p * 736.0 == pytest.approx(841.0 * 287.0 * 288.15 + 9.0 * 2078.0 * 288.15)

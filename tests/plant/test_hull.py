@@ -1,4 +1,4 @@
-"""Hull geometry and panel mesh (issue #2)."""
+"""Hull geometry and panel mesh."""
 import math
 
 import numpy as np
@@ -10,13 +10,13 @@ PAPER = HullGeometry(3.75, 8.33, 16.66)
 
 
 def test_volume_eq2_is_736():
-    """issue #2: eq 2 V = 2/3 pi (a1 + a2) b^2 = 736 m^3 for the paper hull."""
+    """Eq 2 V = 2/3 pi (a1 + a2) b^2 = 736 m^3 for the paper hull."""
     assert PAPER.volume_m3 == pytest.approx(736.0, abs=0.05)
 
 
 @pytest.mark.parametrize("rows,cols", [(8, 12), (12, 24), (24, 48)])
 def test_mesh_area_and_volume(rows, cols):
-    """issue #2: panel areas sum to the analytic area; the faceted volume converges to eq 2."""
+    """Panel areas sum to the analytic area; the faceted volume converges to eq 2."""
     m = build_mesh(PAPER, rows, cols)
     assert m.area_m2.sum() == pytest.approx(PAPER.area_m2, rel=1e-6)
     assert m.volume_m3() == pytest.approx(PAPER.volume_m3, rel=0.03)
@@ -26,13 +26,13 @@ def test_mesh_area_and_volume(rows, cols):
 
 
 def test_mesh_volume_converges():
-    """issue #2: refining the mesh reduces the faceting error."""
+    """Refining the mesh reduces the faceting error."""
     errs = [abs(build_mesh(PAPER, r, 2 * r).volume_m3() - PAPER.volume_m3) for r in (6, 12, 24)]
     assert errs[0] > errs[1] > errs[2]
 
 
 def test_sphere_area_and_gauss_map():
-    """issue #2: a1 = a2 = b gives a sphere; normals sweep 4 pi sr."""
+    """a1 = a2 = b gives a sphere; normals sweep 4 pi sr."""
     s = HullGeometry(2.0, 2.0, 2.0)
     m = build_mesh(s, 10, 20)
     assert m.area_m2.sum() == pytest.approx(4 * math.pi * 4.0, rel=1e-9)
@@ -40,7 +40,7 @@ def test_sphere_area_and_gauss_map():
 
 
 def test_fill_level_inverts_volume_below():
-    """issue #2: the ballonet interface height encloses the requested air volume."""
+    """The ballonet interface height encloses the requested air volume."""
     for v in (0.0, 10.0, 368.0, 700.0, PAPER.volume_m3):
         z = PAPER.fill_level_m(v)
         assert PAPER.volume_below_m3(z) == pytest.approx(v, abs=1e-6)
@@ -48,7 +48,7 @@ def test_fill_level_inverts_volume_below():
 
 
 def test_rows_order_nose_to_tail():
-    """issue #2: rows run nose (+x) to tail, columns start at the top."""
+    """Rows run nose (+x) to tail, columns start at the top."""
     m = build_mesh(PAPER, 12, 24)
     x = m.centroid_m[:, 0].reshape(12, 24)[:, 0]
     assert np.all(np.diff(x) < 0)

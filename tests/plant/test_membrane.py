@@ -1,4 +1,4 @@
-"""Membrane energy balance terms and heat-transfer correlations (issue #2)."""
+"""Membrane energy balance terms and heat-transfer correlations."""
 import math
 
 import numpy as np
@@ -17,7 +17,7 @@ def sphere():
 
 
 def test_direct_sun_only_on_sun_facing_panels(sphere):
-    """issue #2: eq 25 direct flux reaches only panels with n.s > 0; total = alpha I_D x shadow area."""
+    """Eq 25 direct flux reaches only panels with n.s > 0; total = alpha I_D x shadow area."""
     s = np.array([0.3, -0.2, 0.9])
     s /= np.linalg.norm(s)
     cos = direct_cosines(sphere, s)
@@ -27,7 +27,7 @@ def test_direct_sun_only_on_sun_facing_panels(sphere):
 
 
 def test_diffuse_and_reflected_weights(sphere):
-    """issue #2: eq 26 favours upward panels, eq 27 downward ones; on a sphere each averages 1/2."""
+    """Eq 26 favours upward panels, eq 27 downward ones; on a sphere each averages 1/2."""
     a = sphere.mesh.area_m2
     nz = sphere.mesh.normal[:, 2]
     assert np.all(sphere.diffuse_weight[nz > 0.5] > 0.7) and np.all(sphere.reflected_weight[nz > 0.5] < 0.3)
@@ -36,14 +36,14 @@ def test_diffuse_and_reflected_weights(sphere):
 
 
 def test_sun_body_vector_heading():
-    """issue #2: body x is the nose (heading), y port, z up."""
+    """Body x is the nose (heading), y port, z up."""
     assert np.allclose(sun_body_vector((0.0, 1.0, 0.0), 0.0), [1.0, 0.0, 0.0])
     assert np.allclose(sun_body_vector((1.0, 0.0, 0.0), 90.0), [1.0, 0.0, 0.0], atol=1e-12)
     assert np.allclose(sun_body_vector((-1.0, 0.0, 0.0), 0.0), [0.0, 1.0, 0.0])
 
 
 def test_correlations_limits_and_monotonicity():
-    """issue #2: Whitaker -> Nu = 2 at rest; coefficients grow with speed and with dT."""
+    """Whitaker -> Nu = 2 at rest; coefficients grow with speed and with dT."""
     assert convection.whitaker_nu(0.0, 0.71) == 2.0
     h = [convection.outer_coefficient_wm2k(5.0, 290.0, 288.0, 101325.0, v, 11.2) for v in (0.0, 1.0, 5.0)]
     assert h[0] < h[1] < h[2] and 0.5 < h[1] < 10.0
@@ -58,7 +58,7 @@ def test_correlations_limits_and_monotonicity():
 
 
 def test_inner_coupling_splits_air_and_helium(sphere):
-    """issue #2: eq 30 conductances: a half-full ballonet wets about half the film area."""
+    """Eq 30 conductances: a half-full ballonet wets about half the film area."""
     film = np.full(sphere.mesh.count, 295.0)
     c = inner_coupling(sphere, film, 290.0, 290.0, 101700.0, sphere.geometry.volume_m3 / 2, 287.0, 1011.0,
                        2078.0, 5225.0)
@@ -68,7 +68,7 @@ def test_inner_coupling_splits_air_and_helium(sphere):
 
 
 def test_exponential_euler_relaxes_to_equilibrium():
-    """issue #2: the film step is stable for a stiff outside term and reaches the fixed point."""
+    """The film step is stable for a stiff outside term and reaches the fixed point."""
     t = np.array([300.0])
     for _ in range(50):
         out = 10.0 * (250.0 - t)

@@ -1,4 +1,4 @@
-"""Plant API, invariants and sealed-envelope energy balance (issue #2)."""
+"""Plant API, invariants and sealed-envelope energy balance."""
 import logging
 import math
 
@@ -18,7 +18,7 @@ def plant_after_10min():
 
 
 def test_contract_fields(plant_after_10min):
-    """issue #2: TrueState / SensorFrame / Plant expose the contract names."""
+    """TrueState / SensorFrame / Plant expose the contract names."""
     p = plant_after_10min
     s = p.state
     assert isinstance(s, TrueState) and isinstance(p.sensors(), SensorFrame)
@@ -33,7 +33,7 @@ def test_contract_fields(plant_after_10min):
 
 
 def test_ideal_gas_consistency(plant_after_10min):
-    """issue #2: P_in V = m_air R_air T_air + m_He R_He T_He; each gas fills its own volume."""
+    """P_in V = m_air R_air T_air + m_He R_He T_He; each gas fills its own volume."""
     s = plant_after_10min.state
     v = 736.0162538738336
     assert s.p_in_pa * v == pytest.approx(s.m_air_kg * 287.0 * s.t_air_k + s.m_he_kg * 2078.0 * s.t_he_k, rel=1e-12)
@@ -41,7 +41,7 @@ def test_ideal_gas_consistency(plant_after_10min):
 
 
 def test_ideal_sensors_equal_truth(plant_after_10min):
-    """issue #2: sensors are ideal by default."""
+    """Sensors are ideal by default."""
     p = plant_after_10min
     s, m = p.state, p.sensors()
     assert (m.p_atm_pa, m.dp_pa, m.gps_altitude_m, m.gps_climb_mps) == (s.p_atm_pa, s.dp_pa, s.altitude_m, s.climb_mps)
@@ -50,7 +50,7 @@ def test_ideal_sensors_equal_truth(plant_after_10min):
 
 
 def test_actuators_are_clipped():
-    """issue #2: valve clipped to [0, 1], thrust to the scenario range."""
+    """Valve clipped to [0, 1], thrust to the scenario range."""
     p = Plant(default_coarse())
     p.step(0.1, ActuatorInput(1.7, 5000.0))
     assert (p.state.valve_opening, p.state.thrust_n) == (1.0, 1000.0)
@@ -59,7 +59,7 @@ def test_actuators_are_clipped():
 
 
 def test_film_temperature_map(plant_after_10min):
-    """issue #2: coarse area-weighted map; a 1x1 map is the area-weighted mean."""
+    """Coarse area-weighted map; a 1x1 map is the area-weighted mean."""
     p = plant_after_10min
     m = p.film_temperature_map()
     assert m.shape == (8, 12)
@@ -71,14 +71,14 @@ def test_film_temperature_map(plant_after_10min):
 
 
 def test_sun_heats_the_film_in_daytime(plant_after_10min):
-    """issue #2: corrected eq 24 lets daytime sun warm the film above the atmosphere (ERRATA)."""
+    """Corrected eq 24 lets daytime sun warm the film above the atmosphere (docs/model.md#eq-24)."""
     s = plant_after_10min.state
     assert s.sun_elevation_deg > 20.0
     assert s.film_t_mean_k > s.t_atm_k
 
 
 def test_seeded_noise_is_reproducible(tmp_path):
-    """issue #2: sensor noise/bias/quantisation from a generator seeded per run."""
+    """Sensor noise/bias/quantisation from a generator seeded per run."""
     text = DEFAULT_SCENARIO_PATH.read_text() + (
         "\n[sensors.dp_pa]\nnoise_std = 3.0\nbias = 10.0\nquantum = 0.5\n[sensors.gps_altitude_m]\nnoise_std = 2.0\n")
     path = tmp_path / "noisy.toml"
@@ -110,7 +110,7 @@ def _sealed_scenario(tmp_path):
 
 
 def test_sealed_envelope_energy_is_conserved(tmp_path):
-    """issue #2: sealed (valve shut), insulated, unlit envelope: film + gas internal energy is constant."""
+    """Sealed (valve shut), insulated, unlit envelope: film + gas internal energy is constant."""
     sc = _sealed_scenario(tmp_path)
     p = Plant(sc)
     g = sc.gas
@@ -133,7 +133,7 @@ def test_sealed_envelope_energy_is_conserved(tmp_path):
 
 
 def test_empty_ballonet_detected_and_never_negative(caplog):
-    """issue #2: climbing with the valve open empties the ballonet: reported once, V_air stays >= 0."""
+    """Climbing with the valve open empties the ballonet: reported once, V_air stays >= 0."""
     sc = coarse(load_scenario(), 6, 8, thermal_step_s=10.0)
     p = Plant(sc)
     with caplog.at_level(logging.WARNING, logger="plant.plant"):
@@ -147,13 +147,13 @@ def test_empty_ballonet_detected_and_never_negative(caplog):
 
 
 def test_step_rejects_bad_dt():
-    """issue #2: dt must be positive."""
+    """dt must be positive."""
     with pytest.raises(ValueError):
         Plant(default_coarse()).step(0.0, ActuatorInput())
 
 
 def test_large_steps_are_split():
-    """issue #2: a 1 s request equals ten 0.1 s steps closely (internal sub-stepping)."""
+    """A 1 s request equals ten 0.1 s steps closely (internal sub-stepping)."""
     a, b = Plant(default_coarse()), Plant(default_coarse())
     for _ in range(60):
         a.step(1.0, ActuatorInput(0.2, 300.0))
@@ -163,7 +163,7 @@ def test_large_steps_are_split():
 
 
 def test_paper_scenario_runs_with_paper_atmosphere():
-    """issue #2: paper.toml (eq 11-15 atmosphere, eq 9 helium) runs and climbs with thrust."""
+    """paper.toml (eq 11-15 atmosphere, eq 9 helium) runs and climbs with thrust."""
     from plant import PAPER_SCENARIO_PATH
     p = Plant(coarse(load_scenario(PAPER_SCENARIO_PATH)))
     for _ in range(1200):
@@ -174,7 +174,7 @@ def test_paper_scenario_runs_with_paper_atmosphere():
 
 
 def test_ground_carries_a_heavy_airship_until_thrust_lifts_it():
-    """issue #2 (found by the issue #4 interop run): before takeoff the hull rests on the field, it does not sink."""
+    """Before takeoff the hull rests on the field, it does not sink."""
     from plant import ActuatorInput, Plant, load_scenario
 
     p = Plant(load_scenario())

@@ -1,4 +1,4 @@
-"""The default scenario flown by an ideal reference controller (issue #2).
+"""The default scenario flown by an ideal reference controller.
 
 Not the firmware: a true-state feedback stand-in (plant_helpers.ReferenceController)
 that shows the plant's default configuration is feasible: 20 km within 8 h, dP
@@ -9,7 +9,7 @@ from plant import Plant, load_scenario
 
 
 def test_default_scenario_reference_ascent():
-    """issue #2: ideal reference control reaches 20 km in < 8 h, dP in band, B < 0, ballonet not empty."""
+    """Ideal reference control reaches 20 km in < 8 h, dP in band, B < 0, ballonet not empty."""
     p = Plant(coarse(load_scenario(), 8, 12))
     ctl = ReferenceController()
     worst_b, dp_lo, dp_hi, ev_max = -1e9, 1e9, -1e9, 0.0

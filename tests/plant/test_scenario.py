@@ -1,4 +1,4 @@
-"""Scenario loading, validation and derived quantities (issue #2)."""
+"""Scenario loading, validation and derived quantities."""
 import re
 
 import pytest
@@ -7,7 +7,7 @@ from plant import DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, ScenarioError, loa
 
 
 def test_paper_scenario_derived_values():
-    """issue #2: V from eq 2, m_He from eq 9 (~9 kg), m_air(0) from eq 10 (~840.9 kg at dP0 = 500 Pa)."""
+    """V from eq 2, m_He from eq 9 (~9 kg), m_air(0) from eq 10 (~840.9 kg at dP0 = 500 Pa)."""
     sc = load_scenario(PAPER_SCENARIO_PATH)
     assert sc.volume_m3 == pytest.approx(736.0, abs=0.05)
     assert not sc.helium_given
@@ -19,7 +19,7 @@ def test_paper_scenario_derived_values():
 
 
 def test_default_scenario_contract_fields():
-    """issue #2: the fields the firmware copies into its parameters exist."""
+    """The fields the firmware copies into its parameters exist."""
     sc = load_scenario()
     assert sc.name == "default" and load_scenario(None) == load_scenario(DEFAULT_SCENARIO_PATH)
     assert (sc.thrust.min_n, sc.thrust.max_n) == (0.0, 1000.0)
@@ -54,7 +54,7 @@ def _mutate(old, new):
     ("dp_pa = 500.0", "dp_pa = 1e9", "initial.dp_pa"),
 ])
 def test_validation_errors_are_one_line_and_named(tmp_path, old, new, key):
-    """issue #2: unknown/missing/wrong-type/out-of-range -> one line naming file, key, value, range."""
+    """Unknown/missing/wrong-type/out-of-range -> one line naming file, key, value, range."""
     p = _write(tmp_path, _mutate(old, new))
     with pytest.raises(ScenarioError) as exc:
         load_scenario(p)
@@ -64,7 +64,7 @@ def test_validation_errors_are_one_line_and_named(tmp_path, old, new, key):
 
 
 def test_sensor_table_and_unknown_sensor(tmp_path):
-    """issue #2: [sensors.<name>] sets noise/bias/quantum; unknown sensor names are rejected."""
+    """[sensors.<name>] sets noise/bias/quantum; unknown sensor names are rejected."""
     p = _write(tmp_path, DEFAULT_SCENARIO_PATH.read_text() + "\n[sensors.dp_pa]\nnoise_std = 2.0\nquantum = 0.5\n")
     sc = load_scenario(p)
     assert sc.sensors["dp_pa"].noise_std == 2.0 and sc.sensors["dp_pa"].quantum == 0.5
@@ -74,7 +74,7 @@ def test_sensor_table_and_unknown_sensor(tmp_path):
 
 
 def test_missing_file_and_bad_toml(tmp_path):
-    """issue #2: unreadable files fail with one ScenarioError line too."""
+    """Unreadable files fail with one ScenarioError line too."""
     with pytest.raises(ScenarioError, match="not found"):
         load_scenario(tmp_path / "nope.toml")
     with pytest.raises(ScenarioError, match="TOML"):
@@ -82,7 +82,7 @@ def test_missing_file_and_bad_toml(tmp_path):
 
 
 def test_helium_override_and_eq9(tmp_path):
-    """issue #2: m_He comes from eq 9 unless given; the eq 9 value is kept for reference."""
+    """m_He comes from eq 9 unless given; the eq 9 value is kept for reference."""
     sc = load_scenario()
     assert sc.helium_given and sc.helium_kg == 4.4
     assert sc.helium_eq9_kg == pytest.approx(9.0, abs=0.01)

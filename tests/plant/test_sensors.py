@@ -1,4 +1,4 @@
-"""Sensor error steps: bias, noise, quantisation, composable and seeded (issue #2)."""
+"""Sensor error steps: bias, noise, quantisation, composable and seeded."""
 import numpy as np
 import pytest
 
@@ -8,7 +8,7 @@ from plant.state import SENSOR_NAMES, SensorFrame
 
 
 def test_steps_are_identities_when_ideal():
-    """issue #2: an ideal spec leaves the value untouched and draws nothing."""
+    """An ideal spec leaves the value untouched and draws nothing."""
     spec = SensorSpec()
     rng = np.random.default_rng(0)
     state = rng.bit_generator.state
@@ -17,7 +17,7 @@ def test_steps_are_identities_when_ideal():
 
 
 def test_each_step_alone():
-    """issue #2: bias adds, quantisation rounds to the step, noise has the requested std."""
+    """Bias adds, quantisation rounds to the step, noise has the requested std."""
     assert add_bias(1.0, SensorSpec(bias=0.25)) == 1.25
     assert quantise(1.26, SensorSpec(quantum=0.5)) == 1.5
     rng = np.random.default_rng(1)
@@ -26,13 +26,13 @@ def test_each_step_alone():
 
 
 def test_composition_order_bias_noise_quantise():
-    """issue #2: value -> bias -> noise -> quantisation."""
+    """Value -> bias -> noise -> quantisation."""
     spec = SensorSpec(noise_std=0.0, bias=0.3, quantum=1.0)
     assert measure_channel(0.3, spec, np.random.default_rng(0)) == 1.0  # round(0.6)
 
 
 def test_measure_builds_a_frame_with_every_channel():
-    """issue #2: every SensorFrame channel is present; same seed, same frame."""
+    """Every SensorFrame channel is present; same seed, same frame."""
     truth = {name: float(i) for i, name in enumerate(SENSOR_NAMES)}
     specs = {"dp_pa": SensorSpec(noise_std=1.0)}
     a = measure(1.0, truth, specs, np.random.default_rng(5))
@@ -42,7 +42,7 @@ def test_measure_builds_a_frame_with_every_channel():
 
 
 def test_fast_frame_paths_equal_the_dataclass():
-    """issue #3 §7: the plant's per-frame fast paths build the same frame (and the same draws)."""
+    """The plant's per-frame fast paths build the same frame (and the same draws)."""
     values = tuple(float(i) + 0.5 for i in range(len(SENSOR_NAMES) + 1))
     f = frame(values)
     assert f == SensorFrame(*values) and hash(f) == hash(SensorFrame(*values)) and f.as_dict()["dp_pa"] == 2.5

@@ -1,4 +1,4 @@
-"""Solar position vs NREL SPA (pvlib) and eq 16-19 fluxes (issue #2)."""
+"""Solar position vs NREL SPA (pvlib) and eq 16-19 fluxes."""
 import math
 import warnings
 from datetime import datetime, timedelta, timezone
@@ -18,7 +18,7 @@ def _vec(el, az):
 
 
 def test_solar_position_matches_spa_many_sites_and_times():
-    """issue #2: elevation and sun direction within 0.05 deg of NREL SPA (geometric, no refraction)."""
+    """Elevation and sun direction within 0.05 deg of NREL SPA (geometric, no refraction)."""
     rng = np.random.default_rng(2)
     n = 400
     base = datetime(2000, 1, 1, tzinfo=timezone.utc)
@@ -38,7 +38,7 @@ def test_solar_position_matches_spa_many_sites_and_times():
 
 
 def test_xiamen_launch_geometry():
-    """issue #2: default launch (Xiamen, 08:00 +08:00 on 2026-09-23) has the sun low in the east."""
+    """Default launch (Xiamen, 08:00 +08:00 on 2026-09-23) has the sun low in the east."""
     t = datetime.fromisoformat("2026-09-23T08:00:00+08:00")
     pos = sun.solar_position_at(t, 24.446111, 118.067778)
     assert 20.0 < pos.elevation_deg < 35.0
@@ -48,7 +48,7 @@ def test_xiamen_launch_geometry():
 
 
 def test_fluxes_eq16_19():
-    """issue #2: eq 16-19 with e = 0.01671; zero at night; p_t^m -> 1 at very low pressure."""
+    """Eq 16-19 with e = 0.01671; zero at night; p_t^m -> 1 at very low pressure."""
     params = sun.SolarFluxParams()
     assert params.eccentricity == 0.01671
     assert sun.solar_fluxes(-1.0, 101325.0, 266).total_wm2 == 0.0
@@ -64,14 +64,14 @@ def test_fluxes_eq16_19():
 
 
 def test_perihelion_brighter_than_aphelion():
-    """issue #2: eq 16 distance factor: January (n~3) brighter than July (n~185)."""
+    """Eq 16 distance factor: January (n~3) brighter than July (n~185)."""
     jan = sun.solar_fluxes(50.0, 1e-3, 3).direct_wm2
     jul = sun.solar_fluxes(50.0, 1e-3, 185).direct_wm2
     assert jan / jul == pytest.approx(((1 + 0.01671) / (1 - 0.01671)) ** 2, rel=0.01)
 
 
 def test_spa_paper_example():
-    """issue #2: published NREL SPA example (Reda & Andreas 2004, Table A4.1): 2003-10-17 12:30:30 -07:00,
+    """Published NREL SPA example (Reda & Andreas 2004, Table A4.1): 2003-10-17 12:30:30 -07:00,
     39.742476 N 105.1786 W: azimuth 194.34024 deg, zenith 50.11162 deg with refraction, i.e.
     50.12795 deg geometric."""
     t = datetime.fromisoformat("2003-10-17T12:30:30-07:00")

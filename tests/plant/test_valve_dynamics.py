@@ -1,4 +1,4 @@
-"""Valve (corrected eq 33, eq 45) and dynamics (eq 20-23, corrected eq 22) (issue #2)."""
+"""Valve (corrected eq 33, eq 45) and dynamics (eq 20-23, corrected eq 22)."""
 import math
 
 import numpy as np
@@ -9,7 +9,7 @@ from plant import valve
 
 
 def test_valve_area_and_flow_direction():
-    """issue #2: S = pi d^2/4; outflow mdot < 0 for dP > 0, zero for dP <= 0 (ERRATA eq 33)."""
+    """S = pi d^2/4; outflow mdot < 0 for dP > 0, zero for dP <= 0 (docs/model.md#eq-33)."""
     a = valve.valve_area_m2(0.16)
     assert a == pytest.approx(math.pi * 0.16 ** 2 / 4)
     m = valve.valve_mass_flow_kgps(0.5, 101_700.0, 350.0, 288.0, a, 0.6, 287.0)
@@ -19,7 +19,7 @@ def test_valve_area_and_flow_direction():
 
 
 def test_opening_for_flow_inverts_eq33():
-    """issue #2: ERRATA eq 45 is the inverse of eq 33, clipped to [0, 1]."""
+    """Corrected eq 45 (docs/model.md#eq-45) is the inverse of eq 33, clipped to [0, 1]."""
     a = valve.valve_area_m2(0.16)
     m = valve.valve_mass_flow_kgps(0.37, 50_000.0, 380.0, 250.0, a, 0.6, 287.0)
     assert valve.opening_for_flow(m, 50_000.0, 380.0, 250.0, a, 0.6, 287.0) == pytest.approx(0.37)
@@ -27,7 +27,7 @@ def test_opening_for_flow_inverts_eq33():
 
 
 def test_cd_eq22_corrected():
-    """issue #2: Cd = 0.5 below 1e5, 0.1 above 1e6, positive polynomial (Re^4) between."""
+    """Cd = 0.5 below 1e5, 0.1 above 1e6, positive polynomial (Re^4) between."""
     assert dyn.drag_coefficient(5e4) == 0.5
     assert dyn.drag_coefficient(2e6) == 0.1
     re = np.linspace(1e5, 1e6, 500)
@@ -39,13 +39,13 @@ def test_cd_eq22_corrected():
 
 
 def test_cd_continuity_at_the_joins():
-    """issue #2: the piecewise Cd steps at 1e5 and 1e6 are small (<0.01 and <0.035)."""
+    """The piecewise Cd steps at 1e5 and 1e6 are small (<0.01 and <0.035)."""
     assert abs(dyn.drag_coefficient(1e5) - 0.5) < 0.01
     assert abs(dyn.drag_coefficient(1e6) - 0.1) < 0.035
 
 
 def test_buoyancy_drag_and_motion():
-    """issue #2: eq 20 B = rho g V - M g, eq 21 drag opposes motion, eq 23 acceleration."""
+    """Eq 20 B = rho g V - M g, eq 21 drag opposes motion, eq 23 acceleration."""
     assert dyn.net_buoyancy_n(1.225, 736.0, 900.0, 9.80665) == pytest.approx((1.225 * 736.0 - 900.0) * 9.80665)
     s = 736.0 ** (2 / 3)
     assert dyn.drag_n(1.0, 2.0, s, 0.1) > 0 > dyn.drag_n(1.0, -2.0, s, 0.1)

@@ -1,4 +1,4 @@
-"""Interior view factors and radiosity exchange (issue #2)."""
+"""Interior view factors and radiosity exchange."""
 import numpy as np
 import pytest
 
@@ -16,7 +16,7 @@ def paper_mesh():
 
 
 def test_reciprocity_and_closure(paper_mesh):
-    """issue #2: A_i F_ij = A_j F_ji and sum_j F_ij = 1 to numerical precision."""
+    """A_i F_ij = A_j F_ji and sum_j F_ij = 1 to numerical precision."""
     f = view_factors(paper_mesh)
     a = paper_mesh.area_m2
     g = a[:, None] * f
@@ -26,7 +26,7 @@ def test_reciprocity_and_closure(paper_mesh):
 
 
 def test_sphere_view_factors_are_area_fractions():
-    """issue #2: inside a sphere F_ij = A_j / A exactly; the centroid method is within 1.5 %."""
+    """Inside a sphere F_ij = A_j / A exactly; the centroid method is within 1.5 %."""
     m = build_mesh(HullGeometry(3.0, 3.0, 3.0), 12, 24)
     f = view_factors(m)
     exact = m.area_m2[None, :] / m.area_m2.sum()
@@ -34,7 +34,7 @@ def test_sphere_view_factors_are_area_fractions():
 
 
 def test_exchange_sums_to_zero_and_vanishes_when_isothermal(paper_mesh):
-    """issue #2: interior exchange sums to zero; no net flux in an isothermal enclosure."""
+    """Interior exchange sums to zero; no net flux in an isothermal enclosure."""
     f = view_factors(paper_mesh)
     w = exchange_matrix(f, paper_mesh.area_m2, 0.43)
     assert np.max(np.abs(w - w.T)) < 1e-12 * np.abs(w).max()
@@ -46,7 +46,7 @@ def test_exchange_sums_to_zero_and_vanishes_when_isothermal(paper_mesh):
 
 
 def test_circulant_operator_equals_dense(paper_mesh):
-    """issue #2: the FFT block-circulant operator reproduces the dense matrix product."""
+    """The FFT block-circulant operator reproduces the dense matrix product."""
     f = view_factors(paper_mesh)
     w = exchange_matrix(f, paper_mesh.area_m2, 0.43)
     op = CirculantExchange.from_dense(w, paper_mesh)
@@ -57,7 +57,7 @@ def test_circulant_operator_equals_dense(paper_mesh):
 
 
 def test_heat_flows_from_hot_to_cold(paper_mesh):
-    """issue #2: a hot panel loses heat, all others gain (second law)."""
+    """A hot panel loses heat, all others gain (second law)."""
     w = exchange_matrix(view_factors(paper_mesh), paper_mesh.area_m2, 0.43)
     t = np.full(paper_mesh.count, 250.0)
     t[40] = 300.0
@@ -66,7 +66,7 @@ def test_heat_flows_from_hot_to_cold(paper_mesh):
 
 
 def test_two_panel_limit_blackbody():
-    """issue #2: for eps = 1 the exchange reduces to A_i F_ij sigma (T_j^4 - T_i^4)."""
+    """For eps = 1 the exchange reduces to A_i F_ij sigma (T_j^4 - T_i^4)."""
     m = build_mesh(PAPER, 8, 12)
     f = view_factors(m)
     w = exchange_matrix(f, m.area_m2, 1.0)
@@ -76,7 +76,7 @@ def test_two_panel_limit_blackbody():
 
 @pytest.mark.parametrize("rows,cols", [(12, 24), (7, 9)])
 def test_fourier_mode_build_equals_dense_build(rows, cols):
-    """issue #2: the per-mode (circulant) construction reproduces the dense W and closes exactly."""
+    """The per-mode (circulant) construction reproduces the dense W and closes exactly."""
     m = build_mesh(PAPER, rows, cols)
     w = exchange_matrix(view_factors(m), m.area_m2, 0.43)
     op = circulant_exchange(m, 0.43)

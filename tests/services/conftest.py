@@ -1,4 +1,4 @@
-"""Fixtures of the ground-link tests (issue #4); the kit itself is svc_kit.py."""
+"""Fixtures of the ground-link tests; the kit itself is svc_kit.py."""
 
 import pytest
 

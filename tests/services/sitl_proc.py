@@ -1,4 +1,4 @@
-"""Start/stop helpers for the interoperability tests (issue #4 section 7): the real
+"""Start/stop helpers for the interoperability tests: the real
 ``airship-sitl`` process and a ground-station console driven through its stdin."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Ground-link test kit (issue #4): a behaving double of the Vehicle API of CONTRACTS.md,
+"""Ground-link test kit: a behaving double of the Vehicle API (docs/contracts.md#vehicle-api),
 a raw-pymavlink ground station on a UDP loopback socket, and a harness that steps
 the vehicle's GroundLink in sim time with a hand-driven clock."""
 
@@ -23,7 +23,7 @@ NAMES = ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD", "ABORT")
 
 
 class FakeVehicle:
-    """Implements exactly the Vehicle API of CONTRACTS.md, with simple phase rules."""
+    """Implements exactly the Vehicle API (docs/contracts.md#vehicle-api), with simple phase rules."""
 
     def __init__(self):
         self.params = default_table()

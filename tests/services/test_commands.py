@@ -1,4 +1,4 @@
-"""Issue #4 section 4: COMMAND_LONG/INT, one ACK per request, duplicates and retransmissions."""
+"""COMMAND_LONG/INT, one ACK per request, duplicates and retransmissions."""
 
 from svc_kit import ARMED, ABORT, ASCENT, HOLD, M, make_harness
 

@@ -1,4 +1,4 @@
-"""Issue #4 section 1: heartbeat, identity, time sync, STATUSTEXT, MAVFTP NAK, link-up."""
+"""Heartbeat, identity, time sync, STATUSTEXT, MAVFTP NAK, link-up."""
 
 import struct
 

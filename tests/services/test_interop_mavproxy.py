@@ -1,4 +1,4 @@
-"""Issue #4 section 7: MAVProxy (installed --no-deps, console only) against the real
+"""MAVProxy (installed --no-deps, console only) against the real
 airship-sitl process: detects the vehicle, fetches all parameters (after the MAVFTP NAK),
 sets one, arms, and shows ENVELOPE_STATUS with --dialect airship."""
 

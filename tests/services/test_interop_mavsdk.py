@@ -1,4 +1,4 @@
-"""Issue #4 section 7: MAVSDK-Python against the real airship-sitl process: connects,
+"""MAVSDK-Python against the real airship-sitl process: connects,
 reads all parameters, sets one, arms."""
 
 import json

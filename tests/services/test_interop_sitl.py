@@ -1,4 +1,4 @@
-"""Issue #4: the services inside the real airship-sitl process, from a raw pymavlink ground
+"""The services inside the real airship-sitl process, from a raw pymavlink ground
 station: full parameter list, mission upload validated by the real Vehicle, arm + takeoff,
 MISSION_ITEM_REACHED in lockstep, and --signing-key through the CLI."""
 

@@ -1,4 +1,4 @@
-"""Issue #4 section 5: mission upload/download/clear/current/reached, validation, lost,
+"""Mission upload/download/clear/current/reached, validation, lost,
 duplicated and out-of-order items, timeouts and retries."""
 
 import pytest

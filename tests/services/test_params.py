@@ -1,4 +1,4 @@
-"""Issue #4 section 3: PARAM protocol (paced list, read, validated set, persistence)."""
+"""PARAM protocol (paced list, read, validated set, persistence)."""
 
 import pytest
 

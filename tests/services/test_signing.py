@@ -1,4 +1,4 @@
-"""Issue #4 section 6: MAVLink 2 signing: key file checks, unsigned / wrong-key / replayed
+"""MAVLink 2 signing: key file checks, unsigned / wrong-key / replayed
 commands, param writes and mission uploads rejected and counted, --allow-unsigned-heartbeat."""
 
 import pytest

@@ -1,4 +1,4 @@
-"""Issue #4 section 2: telemetry in sim time, SET/GET_MESSAGE_INTERVAL, REQUEST_MESSAGE."""
+"""Telemetry in sim time, SET/GET_MESSAGE_INTERVAL, REQUEST_MESSAGE."""
 
 import pytest
 
