@@ -205,7 +205,7 @@ class HilBridge:
         self._send_frame(frame)
 
     def _on_fault_request(self, m) -> None:
-        from plant.faults_link import answer_request
+        from plant.hil_faults import answer_request
 
         for text in answer_request(self.faults, m, self.time_us * 1e-6):
             self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE,

@@ -28,4 +28,5 @@ def test_firmware_and_gcs_agree_with_the_contract():
 
 def test_names_of_unknown_values():
     assert phase_name(2) == "ASCENT" and phase_name(42) == "PHASE_42"
-    assert alarm_names(Alarm.SENSOR_REJECTED | 1 << 12) == ["SENSOR_REJECTED", "BIT12"]
+    unused = next(b for b in range(32) if not any(int(a) == 1 << b for a in Alarm))
+    assert alarm_names(Alarm.SENSOR_REJECTED | 1 << unused) == ["SENSOR_REJECTED", f"BIT{unused}"]

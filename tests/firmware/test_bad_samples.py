@@ -19,9 +19,9 @@ AT_S = 300.0  # onset, in ASCENT
 END_S = 400.0
 
 
-def fly(mutate, answer_time=None, end_s=END_S):
+def fly(mutate, answer_time=None, end_s=END_S, params=None):
     """Fly to end_s; mutate(msgs, t_s) may change each frame's messages from AT_S on."""
-    sitl = Sitl(SitlConfig(max_sim_s=end_s, record_hz=1.0))
+    sitl = Sitl(SitlConfig(max_sim_s=end_s, record_hz=1.0, param_overrides=dict(params or {})))
     bridge = sitl.plant.bridge
     send, handle = bridge._send_many, bridge.handle
     true_dp = []
@@ -130,10 +130,22 @@ def test_t_air_zero_kelvin_for_10_s():
         if t < AT_S + 10.0 - 1e-6:
             of(msgs, "ENVELOPE_SENSORS").t_air_k = 0.0
 
-    sitl, r, dp = fly(mutate)
+    # The validation layer alone: failsafe actions "continue" (the default actions are the fault matrix's).
+    sitl, r, dp = fly(mutate, params={"FS_PLS_ACTION": 0, "FS_SENS_ACTION": 0})
     assert sitl.hil.rejections["T_AIR"] == 100
     assert r.alarms_ever & Alarm.SENSOR_REJECTED and not r.alarms & Alarm.SENSOR_REJECTED  # raised, then cleared
     assert_survived(sitl, r, dp)
+
+
+def test_t_air_zero_kelvin_with_default_failsafes_stops_the_ascent_and_says_why():
+    def mutate(msgs, t):
+        if t < AT_S + 10.0 - 1e-6:
+            of(msgs, "ENVELOPE_SENSORS").t_air_k = 0.0
+
+    sitl, r, dp = fly(mutate)
+    assert r.alarms_ever & Alarm.TEMP_IMPLAUSIBLE and r.alarms_ever & Alarm.FAILSAFE
+    assert sitl.vehicle.phase in (phases.HOLD, phases.ABORT)
+    assert any(text.startswith("FAILSAFE") for _, _, text in r.events)
 
 
 @pytest.mark.parametrize("attr", ["diff_pressure", "zacc"])

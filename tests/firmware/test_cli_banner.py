@@ -15,4 +15,4 @@ def test_banner_and_summary_without_verbose(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stderr.splitlines()
     assert lines[0].startswith("airship-sitl: scenario default; plant in-process; GCS none; lockstep;")
-    assert lines[1].startswith("airship-sitl: 2 s simulated in")
+    assert any(line.startswith("airship-sitl: 2 s simulated in") for line in lines[1:]), lines

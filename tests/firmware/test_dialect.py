@@ -94,7 +94,8 @@ def test_ids_unused_by_bundled_dialects():
 
     ours_msg = set(OUR_MESSAGES.values())
     ours_cmd = set(OUR_COMMANDS.values())
-    xmls = sorted((Path(pymavlink.__file__).parent / "dialects").glob("v*/*.xml"))
+    # airship.xml itself may be installed there for pymavlink's tools (python -m mavlink_dialect install)
+    xmls = sorted(p for p in (Path(pymavlink.__file__).parent / "dialects").glob("v*/*.xml") if p.name != "airship.xml")
     assert xmls
     for path in xmls:
         root = ET.parse(path).getroot()

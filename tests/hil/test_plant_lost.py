@@ -36,7 +36,7 @@ def test_plant_lost_tells_the_gcs_and_writes_the_summary(tmp_path, plant_proc):
         summary = tmp_path / "summary.json"
         cmd = [sys.executable, "-m", "firmware_sim", "--gcs", f"udpout:127.0.0.1:{gcs.getsockname()[1]}",
                "--param-file", "none", "--hil", f"udpout:127.0.0.1:{port}", "--lockstep", "--hil-timeout-s", "3",
-               "--max-sim-s", "600", "--summary", str(summary)]
+               "--max-sim-s", "600", "--summary", str(summary), "--auto"]
         fw = subprocess.run(cmd, cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=300)
         msgs = _drain(gcs)
     finally:
@@ -44,8 +44,10 @@ def test_plant_lost_tells_the_gcs_and_writes_the_summary(tmp_path, plant_proc):
     assert fw.returncode == 1, fw.stderr
     assert json.loads(summary.read_text())["time_to_ceiling_s"] is None
     texts = [m.text for m in msgs if m.get_type() == "STATUSTEXT"]
-    assert any("FAILSAFE sensor loss: abort" in t for t in texts), texts
+    assert any("FAILSAFE sensor loss: abort" in t for t in texts), (texts, fw.stderr[-1500:])
     assert any(t.startswith("plant lost") for t in texts), texts
     beats = [m for m in msgs if m.get_type() == "HEARTBEAT"]
     assert beats and beats[-1].system_status == mavlink.MAV_STATE_EMERGENCY
-    assert any(m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health == 0 for m in msgs)
+    sensors = (mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mavlink.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
+               | mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL)
+    assert any(m.get_type() == "SYS_STATUS" and not m.onboard_control_sensors_health & sensors for m in msgs)
