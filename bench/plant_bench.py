@@ -1,4 +1,4 @@
-"""Plant speed bench (issue #2, section 7).
+"""Plant speed bench.
 
 For each grid (12x24 and 24x48): 8 simulated hours at a 0.1 s step with the valve
 and thrust following a scripted schedule; prints steps/s, the real-time factor
@@ -76,24 +76,25 @@ def split_costs(plant) -> dict:
         inside = coupling.g_air_wm2k * (s.t_air_k - film)
         mem.advance_film(film, inside, q, np.zeros_like(film) + 0.01, 5.0, m.heat_capacity_jm2k)
 
-    from plant.model import fast_terms
+    from plant.atmosphere import sutherland_viscosity_pas
+    from plant.model import rates
 
-    x, u, params = plant._x, plant._u(), plant._p
+    x, u, params = plant._x, plant._u, plant._p
     atm = params.atmosphere
 
     def fast_model():
-        fast_terms(0.0, x, u, params)
+        rates(0.0, x, u, params)
 
     def dynamics_part():
-        # The eq 20-23 share of fast_terms: atmosphere lookup, Cd(Re), buoyancy, drag, acceleration.
-        p, t, rho = atm(x[0])
-        mass = x[2] + params.m_he_kg + params.m_s_kg
-        av = abs(x[1])
-        mu = 1.458e-6 * t * math.sqrt(t) / (t + 110.4)
-        cd = drag_coefficient(rho * av * params.length_m / mu)
+        # The eq 20-23 share of rates(): atmosphere lookup, Cd(Re), buoyancy, drag, acceleration.
+        h, v, m_air, _, _, m_he = x
+        p, t, rho = atm(h)
+        mass = m_air + m_he + params.m_s_kg
+        av = abs(v)
+        cd = drag_coefficient(rho * av * params.length_m / sutherland_viscosity_pas(t))
         buoy = (rho * params.volume_m3 - mass) * params.g_mps2
-        drag = 0.5 * rho * x[1] * av * params.ref_area_m2 * cd
-        return (buoy - drag + u[1]) / mass
+        drag = 0.5 * rho * v * av * params.ref_area_m2 * cd
+        return (buoy - drag + u[1]) / mass  # u[1]: FastInput.thrust_n
 
     def sun_part():
         sun.solar_position(2_461_306.5, sc.site.latitude_deg, sc.site.longitude_deg)

@@ -117,10 +117,12 @@ def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     """dx/dt at (t, x, u) in FastState field order: the hot path (two calls per Heun step).
 
     Eq 20-23 (dynamics), 29-33 (gas, valve) with the held eq 30 heat inputs. A
-    plain tuple because the integrator only indexes it; ``x`` may be a plain tuple
-    in FastState order too. The laws are written out here (a call costs as much
-    as a one-line law); tests/plant/test_model.py pins them to the named functions
-    of plant.gas, plant.valve and plant.dynamics that :func:`outputs` calls.
+    plain tuple because the integrator only unpacks it; ``x`` and ``u`` may be
+    plain tuples in their records' field order too (the plant keeps them so:
+    CPython unpacks an exact tuple several times faster than a NamedTuple). The
+    laws are written out here (a call costs as much as a one-line law);
+    tests/plant/test_model.py pins them to the named functions of plant.gas,
+    plant.valve and plant.dynamics that :func:`output_values` calls.
     """
     h, v, m_air, t_air, t_he, m_he = x
     valve, thrust, ua_air, uat_air, ua_he, uat_he, ua_dia, he_leak, air_leak = u
@@ -162,12 +164,20 @@ def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     drag = 0.5 * rho * v * av * p.ref_area_m2 * drag_coefficient(rho * av * p.length_m / sutherland_viscosity_pas(t_atm))
     accel = (buoy - drag + thrust) / mass  # eq 23
     if h <= p.ground_m and v <= 0.0 and accel < 0.0:
-        accel = 0.0  # ground reaction (see _acceleration)
+        accel = 0.0  # ground reaction (see outputs)
     return (v, accel, mdot_air, ta_dot, th_dot, -he_leak)
 
 
 def outputs(t: float, x: FastState, u: FastInput, p: FastParams) -> FastOutput:
-    """y at (t, x, u): atmosphere, pressures, volumes, valve flow and the vertical forces."""
+    """y at (t, x, u) as a named record (see :func:`output_values`)."""
+    return _state(FastOutput, output_values(t, x, u, p))
+
+
+def output_values(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
+    """y at (t, x, u) in FastOutput field order: atmosphere, pressures, volumes, valve flow, vertical forces.
+
+    Composed from the named functions of plant.gas, plant.valve and plant.dynamics.
+    """
     h, v, m_air, t_air, t_he, m_he = x
     valve, thrust, _, _, _, _, _, _, air_leak = u
     p_atm, t_atm, rho = p.atmosphere(h)
@@ -181,22 +191,9 @@ def outputs(t: float, x: FastState, u: FastInput, p: FastParams) -> FastOutput:
     mdot = valve_mass_flow_kgps(valve, p_in, dp, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
     mass = m_air + m_he + p.m_s_kg  # eq 1
     buoy = net_buoyancy_n(rho, vol, mass, p.g_mps2)  # eq 20
-    drag = _drag(v, rho, t_atm, p)
-    accel = _acceleration(h, v, buoy, drag, thrust, mass, p)
-    return _state(FastOutput, (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - air_leak * wet,
-                               buoy, drag, accel))
-
-
-def _drag(v: float, rho: float, t_atm: float, p: FastParams) -> float:
-    """Eq 21 with Cd(Re) of corrected eq 22; Re on the hull length and Sutherland's viscosity."""
-    re = rho * (v if v >= 0.0 else -v) * p.length_m / sutherland_viscosity_pas(t_atm)
-    return drag_n(rho, v, p.ref_area_m2, drag_coefficient(re))
-
-
-def _acceleration(h: float, v: float, buoyancy: float, drag: float, thrust: float, mass: float,
-                  p: FastParams) -> float:
-    """Eq 23, dv/dt = (B - D + T) / M, with the ground reaction at the launch site."""
-    accel = vertical_acceleration_mps2(buoyancy, drag, thrust, mass)
+    re = rho * abs(v) * p.length_m / sutherland_viscosity_pas(t_atm)  # Reynolds number on the hull length
+    drag = drag_n(rho, v, p.ref_area_m2, drag_coefficient(re))  # eq 21, Cd of corrected eq 22
+    accel = vertical_acceleration_mps2(buoy, drag, thrust, mass)  # eq 23
     if h <= p.ground_m and v <= 0.0 and accel < 0.0:
         accel = 0.0  # ground reaction: a heavier-than-air airship rests on the field until it can lift
-    return accel
+    return (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - air_leak * wet, buoy, drag, accel)

@@ -23,7 +23,7 @@ import numpy as np
 from plant import gas, membrane as mem, sensors as sens
 from plant.environment import Environment, environment_for_scenario
 from plant.integrate import heun_stepper
-from plant.model import FastInput, FastOutput, FastParams, FastState, outputs, rates
+from plant.model import FastInput, FastOutput, FastParams, FastState, output_values, rates
 from plant.scenario import Scenario
 from plant.state import ActuatorInput, PlantDisturbance, SensorFrame, TrueState
 from plant import sun as sunmod
@@ -32,7 +32,6 @@ from plant.sun import SIGMA_WM2K4
 log = logging.getLogger(__name__)
 
 MAX_FAST_STEP_S = 0.25  # larger requested steps are split
-_input = tuple.__new__  # FastInput from a plain tuple (see plant.model)
 _heun = heun_stepper(len(FastState._fields))
 
 
@@ -62,7 +61,10 @@ class Plant:
         t_atm0 = sc.initial_t_atm_k
         t_gas = t_atm0 + sc.initial.gas_superheat_k
         self._t = 0.0
-        self._x = FastState(sc.site.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas, sc.helium_kg)
+        # The fast state and input are kept as plain tuples in FastState / FastInput field order: CPython
+        # unpacks an exact tuple several times faster than a NamedTuple, and the hot path unpacks them
+        # three times a step. fast_state / fast_input give them named.
+        self._x = (sc.site.altitude_m, sc.initial.climb_mps, sc.air_initial_kg, t_gas, t_gas, sc.helium_kg)
         self._film = np.full(self._membrane.mesh.count, t_atm0 + sc.initial.film_superheat_k)
         self._film_stats = self._film_summary()
         self._map_binning: dict = {}
@@ -99,6 +101,21 @@ class Plant:
         return self._membrane
 
     @property
+    def fast_state(self) -> FastState:
+        """x of the fast model: h, v, m_air, T_air, T_He, m_He."""
+        return FastState._make(self._x)
+
+    @property
+    def fast_input(self) -> FastInput:
+        """u of the fast model as held now: actuators, film-to-gas conductances, hull leaks."""
+        return FastInput._make(self._u)
+
+    @property
+    def outputs(self) -> FastOutput:
+        """y of the fast model now (atmosphere, pressures, volumes, flows, forces)."""
+        return FastOutput._make(self._output_values())
+
+    @property
     def disturbance(self) -> PlantDisturbance:
         return self._disturbance
 
@@ -119,7 +136,7 @@ class Plant:
         thrust = f if lo < f <= hi else (hi if f > hi else lo)  # clipped to the scenario's range; NaN -> min
         if valve != self._valve or thrust != self._thrust:
             self._valve, self._thrust = valve, thrust
-            self._u = _input(FastInput, (valve, thrust) + self._u_held)
+            self._u = (valve, thrust) + self._u_held
         if dt_s <= MAX_FAST_STEP_S:
             self._fast_step(dt_s)
             return
@@ -128,7 +145,7 @@ class Plant:
             self._fast_step(dt_s / n_sub)
 
     def sensors(self) -> SensorFrame:
-        p_atm, t_atm, _, _, dp, v_air, _, _, _, _, _, accel = self._outputs()  # FastOutput, unpacked (cheaper)
+        p_atm, t_atm, _, _, dp, v_air, _, _, _, _, _, accel = self._output_values()
         h, v, _, t_air, t_he, _ = self._x
         fmin, fmean, fmax = self._film_stats
         values = (p_atm, dp, t_air, t_he, t_atm, h, v, accel, v_air, fmin, fmean, fmax)
@@ -138,7 +155,7 @@ class Plant:
 
     @property
     def state(self) -> TrueState:
-        y = self._outputs()
+        y = self.outputs
         h, v, m_air, t_air, t_he, m_he = self._x
         sc = self.scenario
         return TrueState(
@@ -175,17 +192,17 @@ class Plant:
         c, d = self._coupling, self._disturbance
         self._u_held = (c.ua_air_wk, c.uat_air_w, c.ua_he_wk, c.uat_he_w, c.ua_dia_wk, d.he_leak_kgps,
                         d.air_leak_kgps)
-        self._u = _input(FastInput, (self._valve, self._thrust) + self._u_held)
+        self._u = (self._valve, self._thrust) + self._u_held
 
-    def _outputs(self) -> FastOutput:
-        return outputs(self._t, self._x, self._u, self._p)
+    def _output_values(self) -> tuple:
+        return output_values(self._t, self._x, self._u, self._p)
 
     def _fast_step(self, dt: float) -> None:
         x = self._x
         t = self._t
         x1 = self._x = _heun(rates, t, x, self._u, self._p, dt)
         if x1[0] < self._p.ground_m:  # touched down: the field stops the hull
-            x1 = self._x = x1._replace(altitude_m=self._p.ground_m, climb_mps=0.0)
+            x1 = self._x = (self._p.ground_m, 0.0) + x1[2:]
         # Trapezoidal time-average of the gas temperatures for the film's inside terms.
         h = 0.5 * dt
         self._acc_dt += dt
@@ -212,7 +229,7 @@ class Plant:
         dt_th = self._t - self._last_thermal_t
         t_air_mean = self._acc_ta / self._acc_dt
         t_he_mean = self._acc_th / self._acc_dt
-        y = self._outputs()
+        y = self.outputs
         env = self.environment
         q_sun = mem.solar_absorbed_wm2(self._membrane, self._cos_direct, env.solar_fluxes(self._sun_el, y.p_atm_pa))
         h, v = self._x[0], self._x[1]
@@ -237,7 +254,7 @@ class Plant:
 
     def _update_coupling(self) -> None:
         g = self.scenario.gas
-        x = self._x
+        x = self.fast_state
         p_in = gas.internal_pressure_pa(x.m_air_kg, x.t_air_k, x.m_he_kg, x.t_he_k, self.scenario.volume_m3, g)
         v_air = gas.air_volume_m3(x.m_air_kg, x.t_air_k, p_in, g)
         self._coupling = mem.inner_coupling(self._membrane, self._film, x.t_air_k, x.t_he_k, p_in, v_air,

@@ -69,12 +69,12 @@ def test_fast_path_is_the_named_physics(x, u, printed):
 
 
 def test_records_are_named_and_default_to_no_leak():
-    x = Plant(default_coarse())
-    assert isinstance(x._x, FastState) and isinstance(x._u, FastInput)
-    assert x._u.he_leak_kgps == x._u.air_leak_kgps == 0.0
-    y = outputs(0.0, x._x, x._u, x._p)
-    assert isinstance(y, FastOutput) and y.dp_pa == pytest.approx(SC.initial.dp_pa)
-    assert x._x.m_he_kg == SC.helium_kg
+    p = Plant(default_coarse())
+    x, u = p.fast_state, p.fast_input
+    assert isinstance(x, FastState) and isinstance(u, FastInput) and u.he_leak_kgps == u.air_leak_kgps == 0.0
+    y = outputs(0.0, x, u, p._p)
+    assert isinstance(y, FastOutput) and y == p.outputs and y.dp_pa == pytest.approx(SC.initial.dp_pa)
+    assert x.m_he_kg == SC.helium_kg and y.p_in_pa == p.state.p_in_pa
 
 
 def test_sutherland_viscosity_is_written_once():
@@ -139,8 +139,8 @@ def test_a_leak_fades_out_with_its_gas():
     s = _fly(PlantDisturbance(air_leak_kgps=0.5), seconds=2400.0, dt_s=0.5).state
     assert 0.0 < s.m_air_kg < 1.0 and math.isfinite(s.t_air_k) and s.ballonet_empty
     p = Plant(default_coarse())
-    x = p._x._replace(m_he_kg=0.5 * p._p.m_he_floor_kg)
-    u = p._u._replace(he_leak_kgps=1e-3)
+    x = p.fast_state._replace(m_he_kg=0.5 * p._p.m_he_floor_kg)
+    u = p.fast_input._replace(he_leak_kgps=1e-3)
     assert rates(0.0, x, u, p._p)[5] == pytest.approx(-0.5e-3)
 
 
@@ -148,9 +148,9 @@ def test_disturbance_is_held_until_replaced_and_checked():
     p = Plant(default_coarse())
     d = PlantDisturbance(he_leak_kgps=1e-5, air_leak_kgps=0)
     p.set_disturbance(d)
-    assert p.disturbance is d and p._u.he_leak_kgps == 1e-5 and isinstance(d.air_leak_kgps, float)
+    assert p.disturbance is d and p.fast_input.he_leak_kgps == 1e-5 and isinstance(d.air_leak_kgps, float)
     p.set_disturbance(PlantDisturbance())
-    assert p._u.he_leak_kgps == 0.0
+    assert p.fast_input.he_leak_kgps == 0.0
     for bad in (-1e-3, math.nan, math.inf, True, "1"):
         with pytest.raises(ValueError, match="he_leak_kgps"):
             PlantDisturbance(he_leak_kgps=bad)
