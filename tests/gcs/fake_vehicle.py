@@ -57,6 +57,10 @@ class FakeVehicle:
         self.commands: list = []  # (command, signed) received
         self.rx_seq: list[int] = []  # sequence numbers of every frame from the GCS
         self.sent = 0
+        #: Optional fn() -> True while the consumer lags: simulated time then stands still (no frame is lost
+        #: to a slow reader on a busy machine; the flight just takes longer).
+        self.backpressure = None
+        self.delivered = 0  # messages sent while a GCS was there to receive them
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -83,6 +87,8 @@ class FakeVehicle:
         if mav.seq == before:  # the transport does not advance it (see gcs.client.VehicleClient.send)
             mav.seq = (before + 1) % 256
         self.sent += 1
+        if self.link.peers:  # a listening (udpin) vehicle drops what it sends before a GCS has spoken
+            self.delivered += 1
 
     def _run(self) -> None:
         last = time.monotonic()
@@ -92,6 +98,8 @@ class FakeVehicle:
             now = time.monotonic()
             dt = (now - last) * self.speedup
             last = now
+            if self.backpressure is not None and self.backpressure():
+                continue  # the consumer is behind: simulated time waits for it instead of overflowing its socket
             n = max(1, int(dt / 0.05) + 1)  # sim substeps <= 50 ms so 10 Hz streams keep their timestamps
             for _ in range(min(n, 200)):
                 self._step(dt / n)

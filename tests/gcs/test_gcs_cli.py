@@ -29,7 +29,15 @@ def vehicle():
         v.stop()
 
 
-def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
+def test_run_script_flies_and_logs(vehicle, tmp_path, capsys, monkeypatch):
+    import gcs.cli
+
+    clients = []
+    real_client = gcs.cli.VehicleClient
+    monkeypatch.setattr(gcs.cli, "VehicleClient", lambda *a, **k: clients.append(real_client(*a, **k)) or clients[-1])
+    # Sim time waits while the GCS is more than 1000 messages behind: a busy machine slows the flight down,
+    # it never buries the ACKs under a backlog of telemetry.
+    vehicle.backpressure = lambda: bool(clients) and vehicle.delivered - clients[-1].seq.received > 1000
     script = tmp_path / "flight.txt"
     script.write_text("# scripted ascent\nmission upload paper\nmission clear\narm\nascend 1200\n"
                       "wait phase==HOLD sim_timeout=3000 timeout=300\nwait altitude>=1199 sim_timeout=60 timeout=300\nstatus\n")

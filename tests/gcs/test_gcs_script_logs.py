@@ -61,7 +61,10 @@ def test_condition_parser():
 
 
 def test_script_flight_logs_tlog_rrd_and_report(session, make_vehicle, tmp_path):
-    make_vehicle(speedup=400, ceiling_m=1500)
+    v = make_vehicle(speedup=400, ceiling_m=1500)
+    # Sim time waits while the GCS is more than 1000 messages behind (Rerun costs ms a film map): a busy
+    # machine makes the flight slower, never lossy.
+    v.backpressure = lambda: v.delivered - session.client.seq.received > 1000
     session.client.wait_heartbeat(5)
     prof = tmp_path / "p.csv"
     prof.write_text("top_altitude_m,climb_mps\n500,2.0\n1500,3.0\n")
