@@ -82,6 +82,7 @@ class ClimbReference:
         self.v_from = 0.0
         self.v_to = 0.0
         self.a = a_start
+        self.settled = False  # the current transition is over: r = v_to, ṙ = 0 until the next
         self.r = 0.0
         self.rdot = 0.0
         self.h_d_m = 0.0  # h_d used by the deceleration that started
@@ -95,6 +96,7 @@ class ClimbReference:
 
     def _transition(self, t_s: float, v_from: float, v_to: float, a: float) -> None:
         self.t_switch_s, self.v_from, self.v_to, self.a = t_s, v_from, v_to, a
+        self.settled = False
 
     def decel_distance_m(self) -> float:
         """h_d = 1.5 v / a (integral of eq 37)."""
@@ -126,7 +128,8 @@ class ClimbReference:
                 self.decelerating = True
                 self.h_d_m = self.decel_distance_m()
                 self._transition(t_s, self.r, 0.0, self.a_decel)
-        self._eval(t_s)
+        if not self.settled:
+            self._eval(t_s)
         return self.r
 
     def _eval(self, t_s: float) -> None:
@@ -134,8 +137,9 @@ class ClimbReference:
         if tau < 0.0:
             tau = 0.0
         at = self.a * tau
-        if at > 40.0:  # e^-40 < 1e-17: the transition is over (saves the exp every tick)
+        if at > 40.0:  # e^-40 < 1e-17: the transition is over (r, ṙ stay put until the next one)
             self.r, self.rdot = self.v_to, 0.0
+            self.settled = True
             return
         x = _exp(-at)
         dv = self.v_to - self.v_from
