@@ -30,6 +30,14 @@ VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = Alarm.VALVE_SATURATED.value, Al
 SENSOR_REJECTED = Alarm.SENSOR_REJECTED.value
 NAMES = {a.value: a.name.lower().replace("_", " ").replace("dp ", "dP ") for a in Alarm}
 _EMPTY_FLAG = EnvelopeFlags.BALLONET_EMPTY.value
+# Plausibility checks (firmware_sim.plausibility) and failsafes (firmware_sim.failsafe): set from outside.
+DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE = Alarm.DP_SENSOR_FAULT.value, Alarm.ALT_MISMATCH.value, \
+    Alarm.TEMP_IMPLAUSIBLE.value
+TIME_JUMP, VALVE_INEFFECTIVE, THRUST_INEFFECTIVE = Alarm.TIME_JUMP.value, Alarm.VALVE_INEFFECTIVE.value, \
+    Alarm.THRUST_INEFFECTIVE.value
+GCS_LINK_LOST, FAILSAFE, FRAME_LOSS = Alarm.GCS_LINK_LOST.value, Alarm.FAILSAFE.value, Alarm.FRAME_LOSS.value
+EXTERNAL = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
+    | GCS_LINK_LOST | FAILSAFE | FRAME_LOSS
 
 
 _PERSISTENT = THRUST_SATURATED | CLIMB_RUNAWAY | VALVE_SATURATED  # debounced both ways
@@ -99,7 +107,7 @@ class AlarmMonitor:
 
     def update(self, t: float, sample, status) -> int:
         """One tick from the sample and the status it produced; returns the flags."""
-        flags = self.flags & SENSOR_TIMEOUT
+        flags = self.flags & (SENSOR_TIMEOUT | EXTERNAL)
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
         elif sample.time_us >= 0 and ballonet_reads_empty(sample, self.bal_empty_m3):
@@ -124,6 +132,12 @@ class AlarmMonitor:
         if flags != self.flags:
             self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
         return flags
+
+    def set_external(self, mask: int, bits: int, altitude_m: float, t: float) -> None:
+        """Set the bits under ``mask`` (plausibility, failsafe) to ``bits``, with the raise/clear events."""
+        flags = (self.flags & ~mask) | (bits & mask)
+        if flags != self.flags:
+            self._changed(self.flags, flags, altitude_m, t)
 
     def set_sensor_timeout(self, on: bool, altitude_m: float, t: float) -> None:
         flags = (self.flags | SENSOR_TIMEOUT) if on else (self.flags & ~SENSOR_TIMEOUT)

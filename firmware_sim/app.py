@@ -8,8 +8,17 @@ link is serviced with the sim time; the actuator answer goes back to the plant.
 With the in-process plant (:mod:`firmware_sim.inproc_plant`) the plant is
 stepped right after the answer, over the same messages as an external plant.
 
-Loop overruns = scheduler ticks missed + frames handled more than one control
-period later than real time × speedup.
+Loop overruns = control ticks missed: scheduler ticks skipped + the control
+periods lost whenever a paced frame is handled more than one period later than
+real time × speedup (a 1 s stall at 10 Hz counts 10, not 1).
+
+Boot: with ``manual=False`` (the library default, for batch runs) the vehicle
+arms and takes off by itself at t = 0; the CLI boots disarmed and waits for a
+ground station (``manual=True``) unless given ``--auto``.
+
+Parameters, lowest precedence first: defaults, the scenario's vehicle constants,
+the parameter file (read here, whatever links exist; :mod:`firmware_sim.param_file`),
+``param_overrides`` (``--set``), ``control_rate_hz``.
 """
 
 from __future__ import annotations
@@ -19,9 +28,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from firmware_sim import phases
+from firmware_sim.alarms import DP_SENSOR_FAULT
 from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.failsafe import FailsafeManager
+from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
 from firmware_sim.params import default_table
+from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
 from firmware_sim.vehicle import Vehicle
@@ -35,7 +48,7 @@ class SitlError(Exception):
 
 @dataclass
 class SitlConfig:
-    scenario: Path | None = None
+    scenario: Path | object | None = None  # a path, or a plant.Scenario object (resolved in inproc_plant)
     seed: int = 0
     hil_url: str | None = None  # None = in-process plant
     lockstep: bool = True
@@ -74,14 +87,25 @@ class RunResult:
 class Sitl:
     def __init__(self, cfg: SitlConfig):
         self.cfg = cfg
+        self.param_warnings: list[str] = []
         self.params = default_table()
-        self._apply_vehicle_config()
+        constants = self._apply_vehicle_config()
+        if cfg.param_file is not None and cfg.param_file.exists():
+            from firmware_sim.param_file import ParamFileError, apply_param_file
+
+            try:
+                self.param_warnings = apply_param_file(self.params, cfg.param_file, constants)
+            except ParamFileError as exc:
+                raise SitlError(str(exc)) from None
         for name, value in cfg.param_overrides.items():
             self._set_param(name, value)
         if cfg.control_rate_hz is not None:
             self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
         self.vehicle = Vehicle(self.params)
         self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
+        self.plausibility = PlausibilityMonitor(self.params)
+        self.failsafe = FailsafeManager(self.params, self.vehicle)
+        self.sample = None  # the latest sample as control sees it (plausibility may substitute ΔP)
         self.events: list[tuple[float, int, str]] = []
         self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
         self.clock = LockstepClock()
@@ -110,10 +134,12 @@ class Sitl:
         if not ok:
             raise SitlError(why)
 
-    def _apply_vehicle_config(self) -> None:
-        """Vehicle constants from the scenario file, as a ground crew loads them (never plant state)."""
-        if self.cfg.scenario is None:
-            return
+    def _apply_vehicle_config(self) -> dict[str, float]:
+        """Vehicle constants of the scenario flown, as a ground crew loads them (never plant state): the
+        given scenario, or the in-process plant's default one. Returns them (empty with an external
+        plant and no scenario: then only the parameter file knows the vehicle)."""
+        if self.cfg.scenario is None and self.cfg.hil_url is not None:
+            return {}
         from firmware_sim.inproc_plant import ConfigError, vehicle_config
 
         try:
@@ -122,6 +148,7 @@ class Sitl:
             raise SitlError(str(exc)) from None
         for name, value in values.items():
             self._set_param(name, value)
+        return {name: self.params.get(name) for name in values}
 
     def _open_links(self) -> None:
         from mavlink_dialect.transport import InprocHub, LinkError, open_link
@@ -142,11 +169,16 @@ class Sitl:
                     link.close()
                     raise SitlError(str(exc)) from None
             else:
-                link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid)
+                # URL options (latency ...) run on the wall clock here: in lockstep sim time advances only when
+                # a frame has been answered, so a delay in sim time would never elapse. Results stay the same.
+                link = open_link(cfg.hil_url, source_system=cfg.sysid, source_component=cfg.compid,
+                                 clock=self.wall)
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
         self.hil = HilLink(link, self._on_frame, self._on_reset, params=self.params)
+        relay = self.vehicle.fault_relay = FaultRelay(link, self.vehicle._emit)
+        self.hil.on_text = relay.on_plant_text
         self.ground = []
         if cfg.gcs_urls:
             from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
@@ -155,7 +187,8 @@ class Sitl:
                 try:
                     self.ground.append(GroundLink(
                         url, self.vehicle, sysid=cfg.sysid, compid=cfg.compid, signing_key=cfg.signing_key,
-                        allow_unsigned_heartbeat=cfg.allow_unsigned_heartbeat, param_file=cfg.param_file))
+                        allow_unsigned_heartbeat=cfg.allow_unsigned_heartbeat, param_file=cfg.param_file,
+                        load_param_file=False))  # read above, in precedence order
                 except LinkError as exc:
                     self.close()
                     raise SitlError(str(exc)) from None
@@ -183,7 +216,7 @@ class Sitl:
                 self.auto_started = ok
                 if not ok:
                     log.warning("automatic takeoff refused: %s", why)
-        sample = self.hil.sample
+        sample = self.sample or self.hil.sample
         self.command, status = v.step(sample, now_us)
         v.loop_overruns = self.sched.overruns + self.pace_overruns
         self.recorder.update(status, sample, self._control_period_s)
@@ -195,10 +228,48 @@ class Sitl:
             return True
         return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
 
+    def _monitor(self, sample):
+        """Plausibility checks and failsafes on the frame just received, before control runs; returns the
+        sample control uses (ΔP from the gas state while the ΔP sensor is in doubt)."""
+        v = self.vehicle
+        pls = self.plausibility
+        t_us = sample.time_us
+        bits = pls.on_frame(sample, v)
+        if pls.reanchor:  # time went backwards: re-anchor the tasks instead of freezing until it catches up
+            pls.reanchor = False
+            self.sched.reset()
+        if bits != pls.reported:
+            pls.reported = bits
+            v.alarms.set_external(PLAUSIBILITY_MASK, bits, sample.altitude_m, t_us * 1e-6)
+        if bits & DP_SENSOR_FAULT:  # the ECS flies on the gas-state ΔP; unknown -> 0 Pa: valve closed
+            dp = pls.dp_gas_pa
+            dp = dp if dp == dp and abs(dp) < 1e5 else 0.0
+            sample = sample._replace(dp_pa=dp, p_in_pa=sample.p_atm_pa + dp)
+        self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
+        return sample
+
+    def _gcs_silence_s(self) -> float | None:
+        """Sim seconds since the last GCS heartbeat on any ground link; None before the first. In lockstep a
+        1 Hz GCS is far apart in sim time, so silence counts only once the wall clock agrees (>= 3 s)."""
+        best_sim = best_wall = None
+        for g in self.ground:
+            sim_us, wall_s = g.gcs_last_seen()
+            if sim_us is not None and (best_sim is None or sim_us > best_sim):
+                best_sim = sim_us
+            if wall_s is not None and (best_wall is None or wall_s > best_wall):
+                best_wall = wall_s
+        if best_sim is None:
+            return None
+        silence = (self.clock.now_us - best_sim) * 1e-6
+        wall_silence = self.wall.monotonic_s() - best_wall
+        floor = min(self.params.get("FS_GCS_TIMEOUT"), 3.0)
+        return silence if wall_silence > floor else min(silence, wall_silence)
+
     def _on_frame(self, sample) -> None:
         t_us = sample.time_us
-        self.vehicle.observe(sample)
         self.clock.now_us = t_us
+        sample = self.sample = self._monitor(sample)
+        self.vehicle.observe(sample)
         if not self._free_run and self._paced():
             self._pace(t_us)
         elif self.wall.anchored:
@@ -214,8 +285,8 @@ class Sitl:
         wall = self.wall
         if not wall.anchored:
             wall.anchor(t_us)
-        elif wall.lag_us(t_us) > self.control_task.period_us:
-            self.pace_overruns += 1
+        elif (lag_us := wall.lag_us(t_us)) > self.control_task.period_us:
+            self.pace_overruns += int(lag_us // self.control_task.period_us)  # control ticks missed
             self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
             wall.anchor(t_us)  # do not try to catch up a backlog
         while not wall.sleep_until(t_us):
@@ -226,6 +297,8 @@ class Sitl:
         self.sched.reset()
         self.vehicle.on_plant_reset()
         self.command = self.vehicle.command
+        self.plausibility.reset()
+        self.failsafe.reset()
         self.auto_started = False
 
     # ------------------------------------------------------------- run
@@ -279,10 +352,23 @@ class Sitl:
                 last_hb = now
             if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
                 self.vehicle.set_sensor_timeout(True)
+                self.failsafe.update(self.clock.now_us * 1e-6, self._gcs_silence_s)
             if now - last_rx > cfg.hil_timeout_s:
                 log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
                 self.plant_lost = True
+                self._tell_ground_plant_lost(now - last_rx)
                 return
+
+    def _tell_ground_plant_lost(self, silent_s: float) -> None:
+        """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
+        v = self.vehicle
+        v._emit(0, f"plant lost: no sensor frames for {silent_s:.0f} s at {v.sample.altitude_m:.0f} m; stopping")
+        from mavlink_dialect import mavlink
+
+        for g in self.ground:
+            g.service(self.clock.now_us)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 
     def _result(self) -> RunResult:
         wall_s = self.wall.elapsed_s()

@@ -74,6 +74,7 @@ _HIL_SENSOR = mavlink.MAVLink_hil_sensor_message
 _HIL_GPS = mavlink.MAVLink_hil_gps_message
 _ENV = mavlink.MAVLink_envelope_sensors_message
 _FILM = mavlink.MAVLink_film_temperature_map_message
+_TEXT = mavlink.MAVLink_statustext_message
 _ACT = mavlink.MAVLink_hil_actuator_controls_message
 _MAKE_ACT = factory(_ACT)  # equal to _ACT(...), half the cost (once per frame)
 _ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
@@ -120,6 +121,7 @@ class HilLink:
         self.link = link
         self.on_frame = on_frame
         self.on_reset = on_reset
+        self.on_text: Callable | None = None  # the plant's STATUSTEXT (fault-injection answers)
         # bound parameters (SENS_TIMEOUT_S, FS_SENS_REJ_S, SENS_TJUMP_S)
         self.sensor_timeout_us = 2_000_000
         self.reject_alarm_us = 2_000_000
@@ -153,6 +155,8 @@ class HilLink:
                     n += 1
             elif cls is _FILM:
                 self._film(m)
+            elif cls is _TEXT and self.on_text is not None:
+                self.on_text(m)
         return n
 
     def _film(self, m) -> None:

@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from mavlink_dialect import mavlink
+from mavlink_dialect import mavlink, modes
 from mavlink_dialect.contract import Phase
 
 PHASE_NAMES = MappingProxyType({p.value: p.name for p in Phase})  # from the dialect (mavlink_dialect.contract)
@@ -91,6 +91,9 @@ class TelemetryState:
         for fd in FIELDS[name]:
             msg = self.latest.get(fd.msg_type)
             if msg is not None:
+                if fd.attr == "custom_mode":  # the phase, in the layout of mavlink_dialect.modes
+                    phase = modes.phase_of_custom_mode(msg.custom_mode)
+                    return math.nan if phase is None else float(phase)
                 return float(getattr(msg, fd.attr)) * fd.scale
         return math.nan
 

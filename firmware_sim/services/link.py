@@ -1,4 +1,4 @@
-"""GroundLink: one vehicle-side MAVLink ground link (issue #4).
+"""GroundLink: one vehicle-side MAVLink ground link.
 
 ``GroundLink(url, vehicle, ...)`` opens ``url`` with
 :func:`mavlink_dialect.transport.open_link` (default in the CLI:
@@ -13,7 +13,18 @@ in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
 and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 
-``link_up``: a HEARTBEAT from a peer arrived within the last ``LINK_SIM_S`` of sim
+Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH``
+and handles them until ``RX_TIME_BUDGET_S`` of the injected clock or
+``RX_MSG_BUDGET`` messages are used; messages beyond the count are dropped
+(``rx_dropped``). If that tick saw a flood (``RX_FLOOD_MSGS`` or more messages),
+datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDGET``
+(``rx_dropped_datagrams``), so the queue stays short and a request arriving during a
+flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
+requests but never stall the control loop that calls ``service``.
+
+Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
+
+``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
 time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
 second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
 wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
@@ -44,9 +55,17 @@ from firmware_sim.services.streams import Streams
 M = mavlink
 log = logging.getLogger(__name__)
 
+RX_BATCH = 64
+RX_MSG_BUDGET = 2048
+RX_TIME_BUDGET_S = 0.004
+RX_DISCARD_BUDGET = 4096
+RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
-REACHED_POLL_US = 100_000
+#: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
+#: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
+#: check too, and frames between them build none.
+REACHED_POLL_US = 500_000
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -61,38 +80,51 @@ _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
 _STAT_KEYS = (
-    "rx_msgs", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
+    "rx_msgs", "rx_dropped", "rx_dropped_datagrams", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
 ) + STAT_KEYS
 
 
+class _SimTime:
+    """The impairment clock of a ground link: sim seconds of its last service call."""
+
+    def __init__(self, gl):
+        self.gl = gl
+
+    def monotonic_s(self) -> float:
+        return self.gl.time_us * 1e-6
+
+
 class GroundLink:
     def __init__(self, url, vehicle, *, sysid: int = 1, compid: int = 1, signing_key: bytes | None = None,
                  allow_unsigned_heartbeat: bool = False, param_file: Path | None = None,
-                 clock=None, link=None, hub=None):
+                 load_param_file: bool = True, clock=None, link=None, hub=None):
         self.vehicle = vehicle
         self.sysid, self.compid = sysid, compid
         self.clock = clock if clock is not None else WallClock()
         self.stats: collections.Counter = collections.Counter({k: 0 for k in _STAT_KEYS})
         if signing_key is not None:
             signing_key = check_key(signing_key)  # fail before opening a socket
-        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub)
+        self.time_us = 0
+        self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub,
+                                                            clock=_SimTime(self))
         self.mav = self.link.mav
         self.signing = None
         if signing_key is not None:
             self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
                                         allow_unsigned_heartbeat=allow_unsigned_heartbeat)
-        self.time_us = 0
         self._gcs_seen_sim_us: int | None = None
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
+        self._vehicle_event = False  # the vehicle reported something since the last service()
         self._statustext_id = 0
         self._tel = None
         self._closed = False
+        self._batch: list | None = None  # messages of the current service() call, sent at its end
         self.streams = Streams(self)
-        self.params = ParamService(self, param_file)
+        self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
         self.missions = MissionService(self)
         self._dispatch = {
@@ -105,6 +137,7 @@ class GroundLink:
             "TIMESYNC": self._on_timesync,
             "FILE_TRANSFER_PROTOCOL": self._on_ftp,
             "SETUP_SIGNING": self._on_setup_signing,
+            "SET_MODE": self.commands.handle_set_mode,
         }
         for t in ("MISSION_COUNT", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST",
                   "MISSION_REQUEST_INT", "MISSION_CLEAR_ALL", "MISSION_ACK", "MISSION_SET_CURRENT"):
@@ -118,33 +151,76 @@ class GroundLink:
             return True
         return self._gcs_seen_wall_s is not None and self.clock.monotonic_s() - self._gcs_seen_wall_s <= LINK_WALL_S
 
+    def gcs_last_seen(self) -> tuple[int | None, float | None]:
+        """(sim µs, monotonic s) of the last GCS heartbeat, None before the first (failsafe input)."""
+        return self._gcs_seen_sim_us, self._gcs_seen_wall_s
+
     @property
     def time_boot_ms(self) -> int:
         return (self.time_us // 1000) & 0xFFFFFFFF
 
     def service(self, time_us: int) -> None:
+        # What this tick sends leaves in one write (one datagram on UDP): one wake-up of the ground station
+        # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
+        # duplication and reordering act on messages.
+        self._batch = [] if getattr(self.link, "impairment", None) is None else None
+        try:
+            self._service(time_us)
+        finally:
+            batch, self._batch = self._batch, None
+            if batch:
+                self._write(batch)
+
+    def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        for msg in self.link.recv():
-            self.stats["rx_msgs"] += 1
-            handler = self._dispatch.get(msg.get_type())
-            if handler is not None:
-                try:
-                    handler(msg)
-                except Exception:  # one malformed request must not take the link down
-                    log.exception("handling %s", msg.get_type())
-                self._tel = None  # the handler may have changed the vehicle
+        self._receive()
         self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+        self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
         self.params.service()
         self.streams.service(self.time_us)
         tel = None
-        if self.time_us >= self._next_reached_poll_us:
-            self._next_reached_poll_us = self.time_us + REACHED_POLL_US
+        if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
+            self._next_reached_poll_us = (self.time_us // REACHED_POLL_US + 1) * REACHED_POLL_US
+            self._vehicle_event = False
             tel = self.telemetry()
         self.missions.service(tel)
         self._tel = None
+
+    def _receive(self) -> None:
+        """Handle what arrived, within the tick's budget (see module docstring)."""
+        stats, clock = self.stats, self.clock
+        t_end = None
+        handled = 0
+        while True:
+            msgs = self.link.recv(max_packets=RX_BATCH)
+            if not msgs:
+                return
+            if t_end is None:  # the clock is read only when something arrived (every frame in lockstep)
+                t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
+            room = RX_MSG_BUDGET - handled
+            if len(msgs) > room:
+                stats["rx_dropped"] += len(msgs) - room
+                del msgs[room:]
+            for msg in msgs:
+                stats["rx_msgs"] += 1
+                handler = self._dispatch.get(msg.get_type())
+                if handler is not None:
+                    try:
+                        handler(msg)
+                    except Exception:  # one malformed request must not take the link down
+                        log.exception("handling %s", msg.get_type())
+                    self._tel = None  # the handler may have changed the vehicle
+            handled += len(msgs)
+            if handled >= RX_MSG_BUDGET or clock.monotonic_s() >= t_end:
+                # Out of budget. A flood (hundreds of messages this tick) has its backlog discarded so the queue
+                # stays fresh; otherwise (a slow tick, a descheduled process) the rest waits for the next tick.
+                discard = getattr(self.link, "discard", None)
+                if handled >= RX_FLOOD_MSGS and discard is not None:
+                    stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
+                return
 
     def telemetry(self):
         """vehicle.telemetry(), built at most once per service call."""
@@ -161,8 +237,19 @@ class GroundLink:
         if self._closed:
             return
         self.stats["tx_msgs"] += 1
+        if self._batch is not None:
+            self._batch.append(msg)
+        else:
+            self._write([msg])
+
+    def _write(self, msgs: list) -> None:
+        if self._closed:
+            return
         try:
-            self.link.send(msg)
+            if len(msgs) == 1:
+                self.link.send(msgs[0])
+            else:
+                self.link.send_many(msgs)
         except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
             self.stats["tx_errors"] += 1
             log.debug("send failed: %s", exc)
@@ -194,14 +281,19 @@ class GroundLink:
 
     # --- handlers ---------------------------------------------------------------------
     def _on_vehicle_event(self, severity: int, text: str) -> None:
+        self._vehicle_event = True
         self.statustext(severity, text)
+
+    def note_peer(self) -> None:
+        """A ground station spoke (HEARTBEAT or a command): the link is up."""
+        self._gcs_seen_sim_us = self.time_us
+        self._gcs_seen_wall_s = self.clock.monotonic_s()
 
     def _on_heartbeat(self, msg) -> None:
         if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid):
             return  # our own echo on a shared bus
         self.stats["gcs_heartbeats"] += 1
-        self._gcs_seen_sim_us = self.time_us
-        self._gcs_seen_wall_s = self.clock.monotonic_s()
+        self.note_peer()
 
     def _on_timesync(self, msg) -> None:
         if msg.tc1 == 0:  # a request; tc1 != 0 is an answer to someone else

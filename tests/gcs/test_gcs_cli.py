@@ -32,19 +32,19 @@ def vehicle():
 def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
     script = tmp_path / "flight.txt"
     script.write_text("# scripted ascent\nmission upload paper\nmission clear\narm\nascend 1200\n"
-                      "wait phase==HOLD timeout=30\nwait altitude>=1199\nstatus\n")
+                      "wait phase==HOLD sim_timeout=3000 timeout=300\nwait altitude>=1199 sim_timeout=60 timeout=300\nstatus\n")
     tlog, rrd = tmp_path / "f.tlog", tmp_path / "f.rrd"
     rc = main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}",
                "--tlog", str(tlog), "--rerun", "save", str(rrd)])
     out = capsys.readouterr().out
     assert rc == 0, out
-    assert "phase==HOLD: phase = 4" in out and "altitude 1200.0 m" in out
+    assert "phase==HOLD: phase = HOLD" in out and "altitude 1200.0 m" in out
     assert tlog.stat().st_size > 0
     assert any(c.entity_path == "/flight/altitude" for c in RrdReader(str(rrd)).stream())
 
     # report and replay from that tlog
     assert main(["report", str(tlog), "--out", str(tmp_path / "rep"), "--ceiling", "1200"]) == 0
-    assert len(list((tmp_path / "rep").glob("fig*.png"))) == 11
+    assert len(list((tmp_path / "rep").glob("fig*.png"))) == 14
     assert main(["replay", str(tlog), "--rerun", "save", str(tmp_path / "replay.rrd")]) == 0
     ents = {c.entity_path for c in RrdReader(str(tmp_path / "replay.rrd")).stream()}
     assert {"/flight/altitude", "/envelope/dp", "/hull/mesh", "/thermal/diff/air_minus_he"} <= ents
@@ -52,7 +52,7 @@ def test_run_script_flies_and_logs(vehicle, tmp_path, capsys):
 
 def test_run_script_failure_exits_nonzero(vehicle, tmp_path):
     script = tmp_path / "bad.txt"
-    script.write_text("arm\nwait altitude>=100 timeout=0.5\n")  # never takes off
+    script.write_text("arm\nwait altitude>=100 sim_timeout=30 timeout=300\n")  # never takes off
     assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{vehicle.port}"]) == 1
 
 

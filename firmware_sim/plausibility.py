@@ -1,0 +1,303 @@
+"""Plausibility checks in flight: each one a named alarm (dialect AIRSHIP_ALARM) with its own PLS_* parameters.
+
+They run once per sensor frame, from measured values and configuration only (never
+the plant's thermal model):
+
+* DP_SENSOR_FAULT: the helium fills the hull volume the ballonet leaves, so
+  P_in = M_HE_KG R_He T_He / (HULL_VOL_M3 - V_ballonet) (eq 31 solved for the helium
+  side) and ΔP_gas = P_in - P_atm, independent of the ΔP sensor. |ΔP_meas - ΔP_gas|
+  above PLS_DP_RES_PA for PLS_DP_RES_S raises it (a stuck or drifting ΔP sensor, a
+  faulty T_He / ballonet sensor, or a helium leak). It is latched for the flight (a
+  stuck sensor may read right again by chance while the truth moves on). It is raised at once
+  when frame validation has given up on the ΔP (or P_in) channel. While it is raised the ECS flies
+  on ΔP_gas (the vehicle's ΔP becomes ΔP_gas); if ΔP_gas is not finite, the valve's
+  safe state applies (closed).
+* ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
+  atmosphere)| above PLS_ALT_ERR_M, immediately. The margin covers a real atmosphere
+  that differs from the standard one.
+* TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K]
+  or not finite, immediately.
+* FRAME_LOSS: more than PLS_LOSS_PCT % of the frames lost (frame_seq gaps) over PLS_LOSS_S.
+* TIME_JUMP: the frame time went backwards, jumped forward by more than PLS_TJUMP_S,
+  or frame_seq and time disagree (Δseq frame periods != Δt). Held for ALM_DELAY_S.
+  A backward jump re-anchors the control schedule so that control does not freeze.
+* VALVE_INEFFECTIVE: P_in changes by what the valve's commanded exhaust and the
+  measured gas temperatures predict, from P_in V = m_air R_air T_air + m_He R_He T_He:
+  dP_in = (R_air T_air dm_air + m_air R_air dT_air + m_He R_He dT_He) / V with
+  dm_air the ECS's commanded flow × dt. The measured minus the predicted change of P_in
+  over the last PLS_VLV_S beyond ±PLS_VLV_RES_PA raises it: ΔP rising although the valve was
+  commanded open (stuck closed) or falling faster than commanded (stuck open, air leak).
+  Not judged while the ΔP sensor itself is in doubt (DP_SENSOR_FAULT, or its gas-state
+  residual above a quarter of PLS_DP_RES_PA: a valve fault leaves the ΔP sensor and the
+  gas state consistent, a sensor fault does not), nor below PLS_VLV_MIN_M3 of ballonet
+  air (there the ballonet-empty alarm speaks).
+* THRUST_INEFFECTIVE: in flight the B - D estimate (M a - T_commanded) changes only
+  slowly (venting ~0.5 N/s); when it departs from its own PLS_THR_S low-pass by more
+  than PLS_THR_RES_N, the commanded thrust did not act (lost or capped).
+Each alarm clears after its condition has been absent for ALM_DELAY_S.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from firmware_sim import phases
+from firmware_sim.records import SensorChannel
+from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
+                                 TIME_JUMP, VALVE_INEFFECTIVE)
+
+R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
+R_HE = 2078.0  # J/(kg K)
+ON_GROUND_M = 2.0
+EVAL_US = 500_000  # full evaluation period (sim time)
+# plain ints: IntFlag arithmetic costs ~10 µs per frame here
+_TIME_CHANNELS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ)
+_DP_CHANNELS = int(SensorChannel.DP | SensorChannel.P_IN)
+_TEMP_CHANNELS = int(SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN
+                     | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX)
+MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
+    | FRAME_LOSS
+
+
+def pressure_altitude_m(p_pa: float) -> float:
+    """US 1976 standard atmosphere, inverted for geopotential altitude up to 32 km (NaN if p <= 0)."""
+    if not p_pa > 0.0:
+        return math.nan
+    if p_pa >= 22632.06:  # troposphere, lapse -6.5 K/km
+        return 288.15 / 0.0065 * (1.0 - (p_pa / 101325.0) ** 0.190263)
+    if p_pa >= 5474.889:  # tropopause, isothermal 216.65 K
+        return 11000.0 - 6341.62 * math.log(p_pa / 22632.06)
+    return 20000.0 + 216.65 / 0.001 * ((p_pa / 5474.889) ** (-0.0341632) - 1.0)  # +1 K/km
+
+
+class _Debounce:
+    """On after on_s of the condition, off after off_s without it."""
+
+    __slots__ = ("on", "since", "off_since")
+
+    def __init__(self):
+        self.on = False
+        self.since = self.off_since = None
+
+    def update(self, cond: bool, t: float, on_s: float, off_s: float) -> bool:
+        if cond:
+            self.off_since = None
+            if self.since is None:
+                self.since = t
+            if not self.on and t - self.since >= on_s:
+                self.on = True
+        else:
+            self.since = None
+            if self.on:
+                if self.off_since is None:
+                    self.off_since = t
+                if t - self.off_since >= off_s:
+                    self.on = False
+        return self.on
+
+
+class PlausibilityMonitor:
+    def __init__(self, params):
+        self.params = params
+        self.flags = 0
+        self.reported = -1  # the bits last written into the vehicle's alarms (the app keeps it)
+        self.dp_gas_pa = math.nan  # the gas-state ΔP of the last frame
+        self.dp_raw_pa = math.nan  # the ΔP sensor's last reading
+        self.dp_residual_pa = 0.0
+        self.valve_residual_pa = 0.0
+        self.frame_us: int | None = None  # learned frame period
+        self.reanchor = False  # set on a backward time jump: the app re-anchors its scheduler
+        self._deb = {bit: _Debounce() for bit in (DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP,
+                                                  VALVE_INEFFECTIVE, THRUST_INEFFECTIVE, FRAME_LOSS)}
+        self.loss_share = 0.0  # lost / expected frames, exponentially weighted over PLS_LOSS_S
+        self._next_eval_us = -1
+        self._flow_kg = 0.0  # commanded exhaust integrated since the last evaluation (kg, <= 0)
+        self._flow_t_us: int | None = None
+        self._last_t_us: int | None = None
+        self._last_seq: int | None = None
+        self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
+        self._win: deque = deque()  # (t_us, p_in, cumulative predicted change) over PLS_VLV_S
+        self._res_env = 0.0  # decaying peak of |ΔP residual| (the ΔP sensor agrees with the gas state)
+        self._bd_slow: float | None = None  # B - D estimate low-passed with PLS_THR_S
+        self._bd_t = 0.0
+        self._reload()
+        params.add_listener(lambda name, value: self._reload())
+
+    def _reload(self) -> None:
+        g = self.params.get
+        self.dp_res, self.dp_res_s = g("PLS_DP_RES_PA"), g("PLS_DP_RES_S")
+        self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
+        self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
+        self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
+        self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
+        self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
+
+    def reset(self) -> None:
+        """A new flight (plant reset)."""
+        self.reported = -1
+        for deb in self._deb.values():
+            deb.on, deb.since, deb.off_since = False, None, None
+        self._last_t_us = self._last_seq = self._prev = None
+        self._bd_slow = None
+        self._win.clear()
+        self._res_env = 0.0
+        self.loss_share = 0.0
+        self._next_eval_us = -1
+        self._flow_kg = 0.0
+        self._flow_t_us = None
+        self.frame_us = None
+        self.valve_residual_pa = 0.0
+
+    # ------------------------------------------------------------------ per frame
+    def on_frame(self, smp, v) -> int:
+        """Called on every frame; returns the alarm bits.
+
+        Per frame only the time/sequence check runs and the commanded exhaust is integrated;
+        the other checks run every EVAL_S of sim time, at once on a time jump or a rejected
+        value (a full evaluation per frame cost a third of the flight loop).
+        """
+        t_us = smp.time_us
+        jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
+        fu = self._flow_t_us
+        if fu is not None and 0 < t_us - fu <= 1_000_000:
+            self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
+        self._flow_t_us = t_us
+        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP):
+            if self.flags & DP_SENSOR_FAULT:
+                v_he = self.volume - smp.ballonet_volume_m3
+                self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
+            return self.flags
+        self._next_eval_us = t_us + EVAL_US
+        return self._evaluate(smp, v, t_us, jump)
+
+    def _evaluate(self, smp, v, t_us: int, jump: bool) -> int:
+        t = t_us * 1e-6
+        d = self._deb
+        delay = self.delay_s
+        flags = 0
+        # ΔP against the gas state (eq 31 on the helium side).
+        v_he = self.volume - smp.ballonet_volume_m3
+        dp_gas = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
+        self.dp_gas_pa = dp_gas
+        dp = self.dp_raw_pa = smp.dp_pa
+        res = self.dp_residual_pa = dp - dp_gas
+        deb = d[DP_SENSOR_FAULT]
+        if smp.failed & _DP_CHANNELS:
+            deb.on = True  # the frame validation gave up on the ΔP sensor: the gas state takes over at once
+        if deb.on:
+            flags |= DP_SENSOR_FAULT  # latched: a sensor found wrong stays distrusted for the flight
+        elif not -self.dp_res <= res <= self.dp_res or deb.since is not None:
+            if deb.update(not -self.dp_res <= res <= self.dp_res, t, self.dp_res_s, math.inf):
+                flags |= DP_SENSOR_FAULT
+        deb = d[ALT_MISMATCH]
+        err = smp.altitude_m - pressure_altitude_m(smp.p_atm_pa)
+        bad = not -self.alt_err <= err <= self.alt_err
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= ALT_MISMATCH
+        lo, hi = self.t_min, self.t_max
+        bad = not (lo <= smp.t_air_k <= hi and lo <= smp.t_he_k <= hi and lo <= smp.t_atm_k <= hi
+                   and lo <= smp.film_t_min_k <= hi and lo <= smp.film_t_mean_k <= hi and lo <= smp.film_t_max_k <= hi)
+        bad = bad or bool(smp.rejected & _TEMP_CHANNELS)
+        deb = d[TEMP_IMPLAUSIBLE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= TEMP_IMPLAUSIBLE
+        deb = d[TIME_JUMP]
+        if (jump or deb.on) and deb.update(jump, t, 0.0, delay):
+            flags |= TIME_JUMP
+        bad = self.loss_share * 100.0 > self.loss_pct
+        deb = d[FRAME_LOSS]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= FRAME_LOSS
+        # A valve fault leaves the gas state consistent with the ΔP sensor; a sensor fault does not.
+        env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.95 + 0.05 * abs(res)
+        self._res_env = env if env == env else math.inf
+        doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected or not env <= 0.25 * self.dp_res
+        bad = self._valve_check(smp, v, doubt)
+        deb = d[VALVE_INEFFECTIVE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= VALVE_INEFFECTIVE
+        bad = self._thrust_check(smp, v, t)
+        deb = d[THRUST_INEFFECTIVE]
+        if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
+            flags |= THRUST_INEFFECTIVE
+        self.flags = flags
+        return flags
+
+    def _time_jump(self, t_us: int, seq: int) -> bool:
+        last_t, last_seq = self._last_t_us, self._last_seq
+        self._last_t_us, self._last_seq = t_us, seq
+        if last_t is None:
+            return False
+        dt_us, dseq = t_us - last_t, seq - last_seq
+        if dseq >= 1 and self.frame_us is not None and dt_us > 0:
+            # share of frames lost, weighted over PLS_LOSS_S: each arrival stands for dseq frame slots
+            w = min(1.0, dseq * self.frame_us * 1e-6 / self.loss_s)
+            self.loss_share += w * ((dseq - 1) / dseq - self.loss_share)
+        if dt_us < 0:
+            self.reanchor = True
+            return True
+        if dt_us > self.tjump_s * 1e6 and dseq <= 1:
+            return True
+        if dseq == 1 and dt_us > 0 and self.frame_us is None:
+            self.frame_us = dt_us
+        fu = self.frame_us
+        if fu is None or dseq < 1:
+            return dseq < 0 or (dseq == 0 and dt_us > 0)
+        return abs(dt_us - dseq * fu) > max(fu // 2, 1000) and (dseq > 1 or dt_us > self.tjump_s * 1e6)
+
+    def _valve_check(self, smp, v, dp_doubt) -> bool:
+        """Windowed: (P_in now - P_in a window ago) - (predicted change over the window); sensor noise
+        enters only through the two end points, so it does not accumulate."""
+        t_us = smp.time_us
+        p_in, t_air, t_he = smp.p_atm_pa + smp.dp_pa, smp.t_air_k, smp.t_he_k
+        prev = self._prev
+        win = self._win
+        if dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0) or smp.ballonet_volume_m3 < self.vlv_min_m3:
+            self._prev = None  # start afresh once the data are trusted again
+            self._flow_kg = 0.0
+            win.clear()
+            self.valve_residual_pa = 0.0
+            return False
+        self._prev = (p_in, t_air, t_he, t_us)
+        if prev is None:
+            win.clear()
+            win.append((t_us, p_in, 0.0))
+            self._flow_kg = 0.0
+            return False
+        dt = (t_us - prev[3]) * 1e-6
+        dm_air, self._flow_kg = self._flow_kg, 0.0
+        if not 0.0 < dt <= 2.0:
+            win.clear()
+            win.append((t_us, p_in, 0.0))
+            return False
+        pred = (R_AIR * t_air * dm_air + v.est.m_air_kg * R_AIR * (t_air - prev[1])
+                + self.m_he * R_HE * (t_he - prev[2])) / self.volume
+        cum = win[-1][2] + pred
+        win.append((t_us, p_in, cum))
+        horizon = t_us - self.vlv_s * 1e6
+        while len(win) > 2 and win[1][0] <= horizon:
+            win.popleft()
+        t0, p0, c0 = win[0]
+        r = (p_in - p0) - (cum - c0)
+        self.valve_residual_pa = r if math.isfinite(r) else 0.0
+        return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > self.vlv_res
+
+    def _thrust_check(self, smp, v, t: float) -> bool:
+        if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= ON_GROUND_M or not v.est.initialised \
+                or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
+            self._bd_slow = None
+            return False
+        bd = v.est.bd_n
+        if not math.isfinite(bd):
+            return True
+        slow = self._bd_slow
+        if slow is None:
+            self._bd_slow, self._bd_t = bd, t
+            return False
+        dt = t - self._bd_t
+        self._bd_t = t
+        if dt > 0.0:
+            slow += dt / (self.thr_s + dt) * (bd - slow)
+            self._bd_slow = slow
+        return abs(bd - slow) > self.thr_res
