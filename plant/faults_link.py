@@ -12,19 +12,20 @@ from __future__ import annotations
 import math
 from typing import Dict, List
 
-from mavlink_dialect import mavlink
 from plant.faults import FaultError, FaultInjector, check_fault
 
-TARGET_BY_VALUE: Dict[int, str] = {
-    v: e.name[len("AIRSHIP_FAULT_TARGET_"):].lower() for v, e in mavlink.enums["AIRSHIP_FAULT_TARGET"].items()
-    if e.name.startswith("AIRSHIP_FAULT_TARGET_") and not e.name.endswith("_ENUM_END")}
-KIND_BY_VALUE: Dict[int, str] = {
-    v: e.name[len("AIRSHIP_FAULT_KIND_"):].lower() for v, e in mavlink.enums["AIRSHIP_FAULT_KIND"].items()
-    if e.name.startswith("AIRSHIP_FAULT_KIND_") and not e.name.endswith("_ENUM_END")}
+
+def _names(mavlink, enum: str) -> Dict[int, str]:
+    prefix = enum + "_"
+    return {v: e.name[len(prefix):].lower() for v, e in mavlink.enums[enum].items()
+            if e.name.startswith(prefix) and not e.name.endswith("_ENUM_END")}
 
 
-def answer_request(faults: FaultInjector, m, now_s: float) -> List[str]:
-    """Apply one AIRSHIP_FAULT message; returns the STATUSTEXT lines for the answer (each <= 50 bytes)."""
+def answer_request(faults: FaultInjector, m, now_s: float, mavlink) -> List[str]:
+    """Apply one AIRSHIP_FAULT message; returns the STATUSTEXT lines for the answer (each <= 50 bytes).
+
+    ``mavlink`` is the dialect module, handed in by the HIL adapter (plant/hil.py is the only
+    plant module that imports the dialect)."""
     if m.action == mavlink.AIRSHIP_FAULT_ACTION_LIST:
         lines = faults.describe()
         return [f"faults: {len(lines)}"] + [line[:50] for line in lines]
@@ -33,7 +34,8 @@ def answer_request(faults: FaultInjector, m, now_s: float) -> List[str]:
         return [f"cleared {n} fault(s)" if n else f"no fault #{m.fault_id} to clear"]
     if m.action != mavlink.AIRSHIP_FAULT_ACTION_INJECT:
         return [f"fault request: action {m.action} unknown"]
-    target, kind = TARGET_BY_VALUE.get(m.target), KIND_BY_VALUE.get(m.kind)
+    target = _names(mavlink, "AIRSHIP_FAULT_TARGET").get(m.target)
+    kind = _names(mavlink, "AIRSHIP_FAULT_KIND").get(m.kind)
     if target is None or kind is None:
         return [f"fault rejected: target {m.target} kind {m.kind} unknown"]
     raw = {"target": target, "kind": kind, "magnitude": m.magnitude, "duration_s": m.duration_s}

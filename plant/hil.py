@@ -207,7 +207,7 @@ class HilBridge:
     def _on_fault_request(self, m) -> None:
         from plant.faults_link import answer_request
 
-        for text in answer_request(self.faults, m, self.time_us * 1e-6):
+        for text in answer_request(self.faults, m, self.time_us * 1e-6, self.mav):
             self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE,
                                                                text.encode()[:50]))
 

@@ -28,4 +28,4 @@ def test_firmware_and_gcs_agree_with_the_contract():
 
 def test_names_of_unknown_values():
     assert phase_name(2) == "ASCENT" and phase_name(42) == "PHASE_42"
-    assert alarm_names(Alarm.SENSOR_REJECTED | 1 << 12) == ["SENSOR_REJECTED", "BIT12"]
+    assert alarm_names(Alarm.SENSOR_REJECTED | 1 << 30) == ["SENSOR_REJECTED", "BIT30"]
