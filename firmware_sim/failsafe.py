@@ -44,6 +44,7 @@ import logging
 
 from firmware_sim import phases
 from firmware_sim.records import SensorChannel
+from mavlink_dialect.contract import Severity
 from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_LINK_LOST, SENSOR_REJECTED, SENSOR_TIMEOUT,
                                  TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE, VALVE_INEFFECTIVE)
 
@@ -54,7 +55,7 @@ _NOT_LOSS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP 
 
 CONTINUE, HOLD, ABORT = 0, 1, 2
 ACTION_NAMES = ("continue", "hold altitude", "abort the ascent")
-SEV_EMERGENCY, SEV_CRITICAL = 0, 2
+SEV_EMERGENCY, SEV_CRITICAL = Severity.EMERGENCY.value, Severity.CRITICAL.value  # MAV_SEVERITY
 MASK = GCS_LINK_LOST | FAILSAFE
 #: source -> (alarm bits, action parameter)
 SOURCES = {
