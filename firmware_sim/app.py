@@ -28,9 +28,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from firmware_sim import phases
+from firmware_sim.alarms import DP_SENSOR_FAULT
 from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.failsafe import FailsafeManager
+from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
 from firmware_sim.params import default_table
+from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
 from firmware_sim.vehicle import Vehicle
@@ -44,7 +48,7 @@ class SitlError(Exception):
 
 @dataclass
 class SitlConfig:
-    scenario: Path | None = None
+    scenario: Path | object | None = None  # a path, or a plant.Scenario object (resolved in inproc_plant)
     seed: int = 0
     hil_url: str | None = None  # None = in-process plant
     lockstep: bool = True
@@ -98,14 +102,19 @@ class Sitl:
         if cfg.control_rate_hz is not None:
             self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
         self.vehicle = Vehicle(self.params)
+        self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
+        self.plausibility = PlausibilityMonitor(self.params)
+        self.failsafe = FailsafeManager(self.params, self.vehicle)
+        self.sample = None  # the latest sample as control sees it (plausibility may substitute ΔP)
         self.events: list[tuple[float, int, str]] = []
         self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
         self.clock = LockstepClock()
         self.wall = WallClock(cfg.speedup)
-        self.recorder = FlightRecorder(self.vehicle)
+        self.recorder = FlightRecorder(self.params)
         self.records: list = []
         self.sched = Scheduler()
         self.control_task = self.sched.add("control", self.params.get("CTRL_RATE_HZ"), self._control)
+        self._control_period_s = 1.0 / self.params.get("CTRL_RATE_HZ")
         if cfg.record_hz > 0:
             self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
         self.params.add_listener(self._on_param)
@@ -167,8 +176,9 @@ class Sitl:
         except LinkError as exc:
             raise SitlError(str(exc)) from None
         self.link = link
-        self.hil = HilLink(link, self.vehicle, self._on_frame, self._on_reset,
-                           sensor_timeout_us=int(self.params.get("SENS_TIMEOUT_S") * 1e6))
+        self.hil = HilLink(link, self._on_frame, self._on_reset, params=self.params)
+        relay = self.vehicle.fault_relay = FaultRelay(link, self.vehicle._emit)
+        self.hil.on_text = relay.on_plant_text
         self.ground = []
         if cfg.gcs_urls:
             from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
@@ -186,8 +196,7 @@ class Sitl:
     def _on_param(self, name: str, value: float) -> None:
         if name == "CTRL_RATE_HZ":
             self.control_task.period_us = int(round(1e6 / value))
-        elif name == "SENS_TIMEOUT_S":
-            self.hil.sensor_timeout_us = int(value * 1e6)
+            self._control_period_s = 1.0 / value
 
     def close(self) -> None:
         for g in getattr(self, "ground", []):
@@ -207,9 +216,10 @@ class Sitl:
                 self.auto_started = ok
                 if not ok:
                     log.warning("automatic takeoff refused: %s", why)
-        v.control_tick(now_us)
+        sample = self.sample or self.hil.sample
+        self.command, status = v.step(sample, now_us)
         v.loop_overruns = self.sched.overruns + self.pace_overruns
-        self.recorder.update(v.ecs.period_s)
+        self.recorder.update(status, sample, self._control_period_s)
         if self.cfg.until_done and v.mission_done:
             self.stop = True
 
@@ -218,8 +228,48 @@ class Sitl:
             return True
         return self.cfg.manual and self.vehicle.phase in (phases.IDLE, phases.ARMED)
 
-    def _on_frame(self, t_us: int) -> None:
+    def _monitor(self, sample):
+        """Plausibility checks and failsafes on the frame just received, before control runs; returns the
+        sample control uses (ΔP from the gas state while the ΔP sensor is in doubt)."""
+        v = self.vehicle
+        pls = self.plausibility
+        t_us = sample.time_us
+        bits = pls.on_frame(sample, v)
+        if pls.reanchor:  # time went backwards: re-anchor the tasks instead of freezing until it catches up
+            pls.reanchor = False
+            self.sched.reset()
+        if bits != pls.reported:
+            pls.reported = bits
+            v.alarms.set_external(PLAUSIBILITY_MASK, bits, sample.altitude_m, t_us * 1e-6)
+        if bits & DP_SENSOR_FAULT:  # the ECS flies on the gas-state ΔP; unknown -> 0 Pa: valve closed
+            dp = pls.dp_gas_pa
+            dp = dp if dp == dp and abs(dp) < 1e5 else 0.0
+            sample = sample._replace(dp_pa=dp, p_in_pa=sample.p_atm_pa + dp)
+        self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
+        return sample
+
+    def _gcs_silence_s(self) -> float | None:
+        """Sim seconds since the last GCS heartbeat on any ground link; None before the first. In lockstep a
+        1 Hz GCS is far apart in sim time, so silence counts only once the wall clock agrees (>= 3 s)."""
+        best_sim = best_wall = None
+        for g in self.ground:
+            sim_us, wall_s = g.gcs_last_seen()
+            if sim_us is not None and (best_sim is None or sim_us > best_sim):
+                best_sim = sim_us
+            if wall_s is not None and (best_wall is None or wall_s > best_wall):
+                best_wall = wall_s
+        if best_sim is None:
+            return None
+        silence = (self.clock.now_us - best_sim) * 1e-6
+        wall_silence = self.wall.monotonic_s() - best_wall
+        floor = min(self.params.get("FS_GCS_TIMEOUT"), 3.0)
+        return silence if wall_silence > floor else min(silence, wall_silence)
+
+    def _on_frame(self, sample) -> None:
+        t_us = sample.time_us
         self.clock.now_us = t_us
+        sample = self.sample = self._monitor(sample)
+        self.vehicle.observe(sample)
         if not self._free_run and self._paced():
             self._pace(t_us)
         elif self.wall.anchored:
@@ -227,7 +277,7 @@ class Sitl:
         self.sched.run_due(t_us)
         for g in self.ground:
             g.service(t_us)
-        self.hil.send_actuators(t_us)
+        self.hil.send_actuators(self.command)
         if t_us >= self._max_sim_us:
             self.stop = True
 
@@ -246,6 +296,9 @@ class Sitl:
     def _on_reset(self) -> None:
         self.sched.reset()
         self.vehicle.on_plant_reset()
+        self.command = self.vehicle.command
+        self.plausibility.reset()
+        self.failsafe.reset()
         self.auto_started = False
 
     # ------------------------------------------------------------- run
@@ -262,7 +315,7 @@ class Sitl:
 
     def _run_inproc(self) -> None:
         hil, link, plant = self.hil, self.link, self.plant
-        hil.send_heartbeat()  # the firmware speaks first, as with an external plant
+        hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # the firmware speaks first, as with an external plant
         plant.service()
         recv, handle, service = link.recv, hil.handle, plant.service
         while not self.stop:
@@ -285,7 +338,7 @@ class Sitl:
                 continue
             if hil.stats["frames"] == 0:
                 if now - last_hb >= 0.5:
-                    hil.send_heartbeat()
+                    hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)
                     last_hb = now
                 if now - last_rx > cfg.hil_timeout_s:
                     raise SitlError(f"no plant frames on {cfg.hil_url} within {cfg.hil_timeout_s:g} s")
@@ -295,14 +348,27 @@ class Sitl:
             for g in self.ground:
                 g.service(self.clock.now_us)
             if now - last_rx > 0.5 and now - last_hb >= 0.5:
-                hil.send_heartbeat()  # a restarted plant learns its peer again (its frame 0 reads as a reset)
+                hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # a restarted plant learns its peer again (its first frame carries RESET)
                 last_hb = now
             if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
                 self.vehicle.set_sensor_timeout(True)
+                self.failsafe.update(self.clock.now_us * 1e-6, self._gcs_silence_s)
             if now - last_rx > cfg.hil_timeout_s:
                 log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
                 self.plant_lost = True
+                self._tell_ground_plant_lost(now - last_rx)
                 return
+
+    def _tell_ground_plant_lost(self, silent_s: float) -> None:
+        """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
+        v = self.vehicle
+        v._emit(0, f"plant lost: no sensor frames for {silent_s:.0f} s at {v.sample.altitude_m:.0f} m; stopping")
+        from mavlink_dialect import mavlink
+
+        for g in self.ground:
+            g.service(self.clock.now_us)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+            g.streams.send_once(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 
     def _result(self) -> RunResult:
         wall_s = self.wall.elapsed_s()

@@ -110,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
 
     with stop_on_signals() as signals:
         try:
-            signals.target = sitl = Sitl(cfg)
+            signals.target = sitl = Sitl(cfg)  # validates the scenario and opens the links: bad input stays a single line
+            print(banner(cfg), file=sys.stderr, flush=True)
             if cfg.manual and not gcs:
                 log.warning("no ground link (--gcs none) and no --auto: the vehicle waits on the ground")
             result = sitl.run()
@@ -122,6 +123,16 @@ def main(argv: list[str] | None = None) -> int:
     if signals.caught:
         return 128 + signals.caught[0]
     return 1 if getattr(result, "plant_lost", False) else 0
+
+
+def banner(cfg) -> str:
+    """One start-up line, as ArduPilot's SITL prints: scenario, links, pacing, who starts the mission."""
+    scenario = Path(cfg.scenario).name if cfg.scenario else "default"
+    plant = f"HIL {cfg.hil_url}" if cfg.hil_url else "plant in-process"
+    gcs = ", ".join(cfg.gcs_urls) if cfg.gcs_urls else "none"
+    pace = "lockstep" if cfg.lockstep else f"x{cfg.speedup:g} real time"
+    start = "waiting for a ground station to arm" if cfg.manual else "mission starts at t = 0"
+    return f"airship-sitl: scenario {scenario}; {plant}; GCS {gcs}; {pace}; {start}"
 
 
 def _print_human(r) -> None:

@@ -1,4 +1,4 @@
-"""Vehicle client over a ``mavlink_dialect.transport`` link (issue #5 §1).
+"""Vehicle client over a ``mavlink_dialect.transport`` link.
 
 One object owns the link: it pumps incoming messages (sequence-gap counting,
 latest-telemetry state, listeners such as the tlog and Rerun loggers), sends the
@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 from gcs.linkstats import SequenceTracker, TimeGapTracker
+from gcs.statustext import StatusTextAssembler
 from gcs.telemetry import TelemetryState
 from mavlink_dialect import mavlink, signing_key
 
@@ -93,6 +94,9 @@ class VehicleClient:
         self.envelope_gaps = TimeGapTracker()
         self.telemetry = TelemetryState()
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
+        self._texts = StatusTextAssembler()
+        #: fn(StatusText) for every whole STATUSTEXT (chunks joined).
+        self.statustext_listeners: list[Callable] = []
         #: fn(msg) for every received message (tlog/Rerun/console printing).
         self.listeners: list[Callable] = []
         #: fn(now_s) once per pump (periodic flushes).
@@ -109,7 +113,7 @@ class VehicleClient:
         seq_update, tel_update, listeners = self.seq.update, self.telemetry.update, self.listeners
         for m in msgs:
             hdr = m._header
-            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq)
+            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq, m.__dict__.get("time_boot_ms"))
             tel_update(m)
             t = m.get_type()
             if t == "ENVELOPE_STATUS":
@@ -117,7 +121,10 @@ class VehicleClient:
             elif t == "HEARTBEAT":
                 self._on_heartbeat(m)
             elif t == "STATUSTEXT":
-                self.statustexts.append((m.severity, m.text))
+                for st in self._texts.feed(m):  # chunked texts joined
+                    self.statustexts.append((st.severity, st.text))
+                    for fn in self.statustext_listeners:
+                        fn(st)
             elif t == "PARAM_VALUE":
                 self._on_param_value(m)
             for fn in listeners:
@@ -144,13 +151,7 @@ class VehicleClient:
         self.param_count = m.param_count
 
     def send(self, msg) -> None:
-        mav = self.link.mav
-        before = mav.seq
-        self.link.send(msg)
-        if mav.seq == before:
-            # mavlink_dialect.transport packs with mav.seq but (unlike pymavlink's MAVLink.send) never
-            # advances it; advance it here so the vehicle can count our gaps. Harmless once it does.
-            mav.seq = (before + 1) % 256
+        self.link.send(msg)  # the transport's codec advances the sequence number, as pymavlink's send does
 
     def send_heartbeat(self) -> None:
         self.send(

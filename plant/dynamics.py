@@ -1,8 +1,6 @@
 """Dynamics: vertical motion of the airship, eq 20-23, with Cd(Re) from corrected eq 22."""
 from __future__ import annotations
 
-from typing import Tuple
-
 RE_LOW = 1.0e5
 RE_HIGH = 1.0e6
 CD_LOW = 0.5
@@ -10,7 +8,7 @@ CD_HIGH = 0.1
 
 
 def drag_coefficient(re: float) -> float:
-    """Eq 22 with the ERRATA Re^4 term between 1e5 and 1e6; 0.5 below, 0.1 above (paper 3.3).
+    """Eq 22 with the corrected Re^4 term (docs/model.md#eq-22) between 1e5 and 1e6; 0.5 below, 0.1 above (paper 3.3).
 
     The polynomial gives 0.506 at 1e5 and 0.13 at 1e6, so the piecewise law has
     small steps there (tested); they are the paper's.
@@ -32,7 +30,6 @@ def drag_n(rho_atm_kgm3: float, climb_mps: float, ref_area_m2: float, cd: float)
     return 0.5 * rho_atm_kgm3 * climb_mps * abs(climb_mps) * ref_area_m2 * cd
 
 
-def vertical_rates(climb_mps: float, buoyancy_n: float, drag: float, thrust_n: float,
-                   mass_kg: float, mdot_air_kgps: float) -> Tuple[float, float, float]:
-    """Eq 23: (dh/dt, dv/dt, dM/dt) = (v, (B - D + T)/M, mdot_air)."""
-    return climb_mps, (buoyancy_n - drag + thrust_n) / mass_kg, mdot_air_kgps
+def vertical_acceleration_mps2(buoyancy_n: float, drag: float, thrust_n: float, mass_kg: float) -> float:
+    """Eq 23: dv/dt = (B - D + T) / M (dh/dt = v, dM/dt = mdot_air)."""
+    return (buoyancy_n - drag + thrust_n) / mass_kg

@@ -7,7 +7,7 @@ scheduler tick with SIM time; it reads whatever the GCS sent, answers it, and
 sends the streams that are due (rates in sim time, see ``streams``).
 
 Identity: HEARTBEAT (MAV_TYPE_AIRSHIP, MAV_AUTOPILOT_GENERIC, custom_mode =
-AIRSHIP_PHASE), AUTOPILOT_VERSION on request (MAVLINK2, PARAM_FLOAT,
+the phase in PX4's layout, mavlink_dialect/modes.py), AUTOPILOT_VERSION on request (MAVLINK2, PARAM_FLOAT,
 PARAM_ENCODE_C_CAST, COMMAND_INT, MISSION_INT), TIMESYNC answers (tc1 = sim time
 in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
@@ -62,7 +62,10 @@ RX_DISCARD_BUDGET = 4096
 RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
-REACHED_POLL_US = 100_000
+#: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
+#: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
+#: check too, and frames between them build none.
+REACHED_POLL_US = 500_000
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -115,9 +118,11 @@ class GroundLink:
         self._gcs_seen_sim_us: int | None = None
         self._gcs_seen_wall_s: float | None = None
         self._next_reached_poll_us = 0
+        self._vehicle_event = False  # the vehicle reported something since the last service()
         self._statustext_id = 0
         self._tel = None
         self._closed = False
+        self._batch: list | None = None  # messages of the current service() call, sent at its end
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -132,6 +137,7 @@ class GroundLink:
             "TIMESYNC": self._on_timesync,
             "FILE_TRANSFER_PROTOCOL": self._on_ftp,
             "SETUP_SIGNING": self._on_setup_signing,
+            "SET_MODE": self.commands.handle_set_mode,
         }
         for t in ("MISSION_COUNT", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST",
                   "MISSION_REQUEST_INT", "MISSION_CLEAR_ALL", "MISSION_ACK", "MISSION_SET_CURRENT"):
@@ -145,11 +151,27 @@ class GroundLink:
             return True
         return self._gcs_seen_wall_s is not None and self.clock.monotonic_s() - self._gcs_seen_wall_s <= LINK_WALL_S
 
+    def gcs_last_seen(self) -> tuple[int | None, float | None]:
+        """(sim µs, monotonic s) of the last GCS heartbeat, None before the first (failsafe input)."""
+        return self._gcs_seen_sim_us, self._gcs_seen_wall_s
+
     @property
     def time_boot_ms(self) -> int:
         return (self.time_us // 1000) & 0xFFFFFFFF
 
     def service(self, time_us: int) -> None:
+        # What this tick sends leaves in one write (one datagram on UDP): one wake-up of the ground station
+        # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
+        # duplication and reordering act on messages.
+        self._batch = [] if getattr(self.link, "impairment", None) is None else None
+        try:
+            self._service(time_us)
+        finally:
+            batch, self._batch = self._batch, None
+            if batch:
+                self._write(batch)
+
+    def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
         self._tel = None
         if self.signing is not None:
@@ -160,8 +182,9 @@ class GroundLink:
         self.params.service()
         self.streams.service(self.time_us)
         tel = None
-        if self.time_us >= self._next_reached_poll_us:
-            self._next_reached_poll_us = self.time_us + REACHED_POLL_US
+        if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
+            self._next_reached_poll_us = (self.time_us // REACHED_POLL_US + 1) * REACHED_POLL_US
+            self._vehicle_event = False
             tel = self.telemetry()
         self.missions.service(tel)
         self._tel = None
@@ -214,8 +237,19 @@ class GroundLink:
         if self._closed:
             return
         self.stats["tx_msgs"] += 1
+        if self._batch is not None:
+            self._batch.append(msg)
+        else:
+            self._write([msg])
+
+    def _write(self, msgs: list) -> None:
+        if self._closed:
+            return
         try:
-            self.link.send(msg)
+            if len(msgs) == 1:
+                self.link.send(msgs[0])
+            else:
+                self.link.send_many(msgs)
         except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
             self.stats["tx_errors"] += 1
             log.debug("send failed: %s", exc)
@@ -247,6 +281,7 @@ class GroundLink:
 
     # --- handlers ---------------------------------------------------------------------
     def _on_vehicle_event(self, severity: int, text: str) -> None:
+        self._vehicle_event = True
         self.statustext(severity, text)
 
     def note_peer(self) -> None:

@@ -1,4 +1,4 @@
-"""Issue #3 section 1: the airship dialect regenerates from its XML and its bindings work.
+"""The airship dialect regenerates from its XML and its bindings work.
 
 Regenerates the bindings into a temporary folder with mavlink_dialect.bindings.generate,
 imports that copy, and checks ids, round-trip pack/parse of every dialect message,
@@ -15,8 +15,8 @@ import pytest
 
 from mavlink_dialect import bindings
 
-OUR_MESSAGES = {"ENVELOPE_SENSORS": 52500, "ENVELOPE_STATUS": 52501, "FILM_TEMPERATURE_MAP": 52502}
-OUR_COMMANDS = {"MAV_CMD_AIRSHIP_SET_DP_TARGET": 52500, "MAV_CMD_AIRSHIP_ABORT": 52501}
+OUR_MESSAGES = {"ENVELOPE_SENSORS": 52500, "ENVELOPE_STATUS": 52501, "FILM_TEMPERATURE_MAP": 52502, "AIRSHIP_FAULT": 52503}
+OUR_COMMANDS = {"MAV_CMD_AIRSHIP_SET_DP_TARGET": 52500, "MAV_CMD_AIRSHIP_ABORT": 52501, "MAV_CMD_AIRSHIP_FAULT": 52502}
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Issue #3 sections 4-6: the SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
+"""The SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
 
 The default scenario must be feasible: 20 km within 8 h; ΔP in 340-420 Pa after
 the first 10 min and in 300-600 Pa before; |v - r_v| <= 0.1 m/s after 10 min; no alarm.
@@ -109,7 +109,7 @@ def test_paper_scenario_runs_briefly():
 @pytest.mark.slow
 def test_paper_scenario_full_flight_reports_its_outcome():
     r = run_sitl(SitlConfig(scenario=PAPER, until_done=True, max_sim_s=10 * 3600.0))
-    # Corrected physics (ERRATA): either the mission completes, or alarms say why not.
+    # Corrected physics (docs/model.md): either the mission completes, or alarms say why not.
     assert r.mission_done or r.alarms_ever
     if r.phase == ABORT:
         assert r.alarms_ever

@@ -1,4 +1,4 @@
-"""issue #5 §2, §4, §5: scripts over the shared command table, tlogs, Rerun .rrd (values + blueprint), report."""
+"""Scripts over the shared command table, tlogs, Rerun .rrd (values + blueprint), report."""
 
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def blueprint_names(path):
 def session(client, tmp_path):
     s = Session(client, out=lambda text: None)
     s.start_tlog(tmp_path / "t.tlog")
-    s.attach_rerun(TelemetryLogger(open_recording("save", str(tmp_path / "t.rrd"))))
+    s.attach_rerun(TelemetryLogger(open_recording("save", str(tmp_path / "t.rrd")), envelope_rate_hz=0))  # every row
     yield s
     s.close()
 
@@ -70,12 +70,12 @@ def test_script_flight_logs_tlog_rrd_and_report(session, make_vehicle, tmp_path)
         f"mission upload {prof}",
         "param set DP_BAND_MIN 310",
         "arm", "ascend 1500",
-        "wait altitude>=500 timeout=20",
-        "wait phase==HOLD timeout=30",
+        "wait altitude>=500 sim_timeout=1000 timeout=300",
+        "wait phase==HOLD sim_timeout=1000 timeout=300",
         "status",
     ]
     assert run_lines(session, script) == 0
-    assert execute(session, "wait altitude>=99999 timeout=0.3").ok is False
+    assert execute(session, "wait altitude>=99999 sim_timeout=20 timeout=300").ok is False
     assert execute(session, "bogus").ok is False
     session.close()
 
@@ -110,7 +110,7 @@ def test_script_flight_logs_tlog_rrd_and_report(session, make_vehicle, tmp_path)
     # report: 11 PNGs + summary with the headline numbers.
     s = write_report(tmp_path / "t.tlog", tmp_path / "rep", ceiling_m=1500)
     pngs = sorted(p.name for p in (tmp_path / "rep").glob("*.png"))
-    assert pngs == [f"fig{n:02d}.png" for n in range(6, 17)]
+    assert pngs == sorted([f"fig{n:02d}.png" for n in range(6, 19)] + ["fig09b.png"])  # no params: no fig19
     j = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert j["time_to_ceiling_s"] > 0 and j["thermal_regime"] in ("supercool", "superheat", "mixed")
     assert "Time to ceiling" in (tmp_path / "rep" / "summary.md").read_text()

@@ -1,11 +1,11 @@
-"""Shared helpers for the plant tests (issue #2)."""
+"""Shared helpers for the plant tests."""
 from __future__ import annotations
 
 import dataclasses
 import math
 
 from plant import ActuatorInput, Plant, load_scenario
-from plant.scenario import Scenario, air_mass_eq10_kg
+from plant.scenario import Scenario
 
 
 def coarse(sc: Scenario, rows: int = 8, cols: int = 12, **membrane) -> Scenario:
@@ -14,10 +14,8 @@ def coarse(sc: Scenario, rows: int = 8, cols: int = 12, **membrane) -> Scenario:
 
 
 def with_helium(sc: Scenario, helium_kg: float) -> Scenario:
-    a0 = air_mass_eq10_kg(helium_kg, sc.volume_m3, sc.initial.p_atm_pa, sc.initial.dp_pa,
-                          sc.initial.t_atm_k + sc.initial.gas_superheat_k, sc.gas)
-    masses = dataclasses.replace(sc.masses, helium_kg=helium_kg, air_initial_kg=a0)
-    return dataclasses.replace(sc, helium_kg=helium_kg, air_initial_kg=a0, masses=masses)
+    """Same scenario with another m_He; m_air(0) (eq 10) follows, as a derived property."""
+    return dataclasses.replace(sc, masses=dataclasses.replace(sc.masses, helium_kg=helium_kg))
 
 
 def scripted_actuators(t_s: float) -> ActuatorInput:
@@ -49,7 +47,7 @@ H_D_M = 2 * V_R_MPS * (2 / 0.01 - 1 / 0.02)  # deceleration displacement of eq 3
 
 class ReferenceController:
     """Ideal true-state stand-in for the firmware (not the firmware): eq 34-37 references,
-    eq 51 thrust with the ERRATA saturation (the plant clips), a proportional valve law."""
+    eq 51 thrust with the corrected saturation (docs/model.md#eq-51) (the plant clips), a proportional valve law."""
 
     def __init__(self, k1: float = 0.05, k_valve: float = 0.02, period_s: float = 0.5):
         self.k1, self.k_valve, self.period_s = k1, k_valve, period_s
