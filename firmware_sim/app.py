@@ -1,7 +1,7 @@
 """The SITL application: vehicle + HIL link + scheduler + ground links, one run.
 
 Per plant frame (lockstep): the frame's time_usec sets the :class:`LockstepClock`;
-in real-time mode (or ``--lockstep --manual`` while IDLE/ARMED) the loop first
+in real-time mode (or in lockstep while a waiting vehicle is IDLE/ARMED) the loop first
 waits until the :class:`WallClock` reaches that time × speedup; the scheduler
 runs the due tasks (control at CTRL_RATE_HZ, optional recording); every ground
 link is serviced with the sim time; the actuator answer goes back to the plant.

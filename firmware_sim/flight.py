@@ -3,7 +3,7 @@
 For programs (a campaign, a test, a notebook): the in-process plant in lockstep,
 no ground link, no parameter file, nothing written to disk. The mission starts
 by itself at t = 0 (arm + takeoff on the first control tick, as ``airship-sitl``
-does without ``--manual``). The scenario may be a path, None (default scenario)
+does with ``--auto``). The scenario may be a path, None (default scenario)
 or a :class:`plant.Scenario` object; ``overrides`` replaces scenario keys by
 dotted name first (:func:`firmware_sim.inproc_plant.apply_overrides`).
 

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture
 def session(tmp_path):
     link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
-    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--max-sim-s", "300",
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "300",
            "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", "none"]
     log = open(tmp_path / "sitl.log", "wb")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
