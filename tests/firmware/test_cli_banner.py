@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_banner_and_summary_without_verbose(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "2", "--gcs", "none",
+    r = subprocess.run([sys.executable, "-m", "firmware_sim", "--lockstep", "--auto", "--max-sim-s", "2", "--gcs", "none",
                         "--param-file", "none"], cwd=tmp_path, capture_output=True, text=True, timeout=120,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert r.returncode == 0, r.stderr
