@@ -51,6 +51,7 @@ def vehicle_config(source: "Path | str | Scenario | None") -> dict[str, float]:
         "M_HE_KG": s.helium_kg,
         "M_S_KG": s.masses.structure_kg,
         "HULL_VOL_M3": s.volume_m3,
+        "R_AIR_JKGK": s.gas.r_air_jkgk,
     }
 
 

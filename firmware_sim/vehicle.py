@@ -82,6 +82,9 @@ class VehicleTelemetry:
     loop_overruns: int
 
 
+_new_object = object.__new__
+
+
 class Vehicle:
     def __init__(self, params: ParamTable | None = None, profile: AscentProfile | None = None):
         self.params = params if params is not None else default_table()
@@ -302,9 +305,8 @@ class Vehicle:
         self.sample = sample
         t = now_us * 1e-6
         est, fcs, machine = self.est, self.fcs, self.machine
-        alt, climb_mps = sample.altitude_m, sample.climb_mps
-        est.update(self.ecs.period_s, sample.p_in_pa, sample.ballonet_volume_m3, sample.t_air_k,
-                   sample.accel_up_mps2, self.thrust_n)
+        alt, climb_mps, p_in, t_air = sample.altitude_m, sample.climb_mps, sample.p_in_pa, sample.t_air_k
+        est.update(self.ecs.period_s, p_in, sample.ballonet_volume_m3, t_air, sample.accel_up_mps2, self.thrust_n)
         ph = machine.phase
         if ph == ASCENT or ph == DECELERATION:
             climb = self.climb
@@ -330,19 +332,21 @@ class Vehicle:
             self.r_v = self.rdot_v = 0.0
         self.r_dp = self.dpref.update(t - self.t_takeoff_s if self.t_takeoff_s is not None else 0.0)
         # The ECS runs in every phase: the valve protects the envelope also while disarmed.
-        self.valve_opening = self.ecs.step(sample.dp_pa, self.r_dp, sample.p_in_pa, sample.t_air_k)
+        self.valve_opening = self.ecs.step(sample.dp_pa, self.r_dp, p_in, t_air)
         if ph == ASCENT or ph == DECELERATION or ph == HOLD:  # phases.THRUST_ACTIVE
             self.thrust_n = fcs.step(climb_mps, self.r_v, self.rdot_v, est.mass_kg, est.bd_n)
         else:
             self.thrust_n = fcs.idle()
         status = self._status()
-        flags = self.alarms.update(t, sample, status)
-        if self.alarms.ballonet_empty and self.abort_on_ballonet and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
+        alarms = self.alarms
+        flags0, done0 = alarms.flags, self.mission_done
+        alarms.update(t, sample, status)
+        if alarms.ballonet_empty and self.abort_on_ballonet and (ph == ASCENT or ph == DECELERATION or ph == HOLD):
             machine.go(ABORT, f"ballonet empty at {alt:.0f} m: dP can no longer be held")
         if machine.phase == ABORT:
             self.mission_done = True
-        if flags != status.alarms or machine.phase != status.phase or self.mission_done != status.mission_done:
-            status = self._status()
+        if alarms.flags != flags0 or machine.phase != ph or self.mission_done != done0:
+            status = self._status()  # what the alarms changed
         self.status = status
         self.command = cmd = self._command()
         return cmd, status
@@ -394,7 +398,10 @@ class Vehicle:
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
         healthy, _ = self.sensors_healthy()
-        return VehicleTelemetry(
+        # Built once per due stream tick: filling the frozen dataclass's __dict__ in one update costs a
+        # tenth of its __init__ (32 object.__setattr__ calls); the result is the same dataclass.
+        tel = _new_object(VehicleTelemetry)
+        tel.__dict__.update(
             time_us=max(st.time_us, 0), phase=st.phase, armed=st.armed, alarms=st.alarms,
             altitude_m=smp.altitude_m, climb_mps=smp.climb_mps, climb_ref_mps=st.climb_ref_mps, dp_pa=smp.dp_pa,
             dp_ref_pa=st.dp_ref_pa, p_in_pa=smp.p_in_pa, p_atm_pa=smp.p_atm_pa, t_air_k=smp.t_air_k,
@@ -405,3 +412,4 @@ class Vehicle:
             accel_up_mps2=smp.accel_up_mps2, sensors_healthy=healthy,
             mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
             film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=st.loop_overruns)
+        return tel

@@ -1,4 +1,4 @@
-"""Interactive console (prompt_toolkit): history, completion, live status toolbar (issue #5 §1).
+"""Interactive console (prompt_toolkit): history, completion, live status toolbar.
 
 Single-threaded: an asyncio task pumps the link between keystrokes, and a
 command that waits pumps the link itself, so telemetry and the loggers never stall.
@@ -63,9 +63,7 @@ async def _run(s: Session, history_path: Path | None) -> int:
     pump = asyncio.create_task(_pump_forever(s))
     try:
         with patch_stdout():
-            s.client.listeners.append(
-                lambda m: s.out(f"[{m.severity}] {m.text}") if m.get_type() == "STATUSTEXT" else None
-            )
+            s.client.statustext_listeners.append(lambda st: s.out(str(st)))  # "[WARNING] text", chunks joined
             while not s.quit_requested:
                 try:
                     line = await ps.prompt_async("airship> ")

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.blueprint import BAND_PATHS, FIGURES
 from gcs.flightdata import FlightData, load_flight
+from gcs.linkstats import GAP_DEGRADED_S, gaps_from_times
 from gcs.power import PropellerModel
 from gcs.telemetry import PHASE_NAMES, alarm_text
 from mavlink_dialect import mavlink
@@ -80,7 +80,8 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         i = _first(flying & (alt >= km * 1000))
         temps[f"{km}km"] = None if i is None else {
             "t_air_k": float(es["t_air_k"][i]), "t_he_k": float(es["t_he_k"][i]), "t_atm_k": float(es["t_atm_k"][i])}
-    reached = i_hold is not None and alt[i_hold] >= 0.99 * ceiling
+    # Reached: holding within 1 % (at least 5 m, the vehicle's hold tolerance scale) of the ceiling.
+    reached = i_hold is not None and float(alt[i_hold:].max()) >= ceiling - max(0.01 * ceiling, 5.0)
     ttc = float(t[i_hold] - t0) if reached else None
     failures = []
     if not reached:
@@ -89,20 +90,16 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         failures.append(f"dP outside {TARGET_BAND[0]:g}-{TARGET_BAND[1]:g} Pa for {float(dt[out_set].sum()):.1f} s after the first 10 min")
     if out_early.any():
         failures.append(f"dP outside {SAFE_BAND[0]:g}-{SAFE_BAND[1]:g} Pa for {float(dt[out_early].sum()):.1f} s in the first 10 min")
-    # ENVELOPE_STATUS missing by timestamp, from the first sample at the final rate on.
-    steps = np.diff(es["time_boot_ms"])
-    pos = steps[steps > 0]
-    env_missing = 0
-    if pos.size:
-        period = pos.min()
-        start = int(np.flatnonzero(steps == period)[0])
-        late = steps[start:]
-        big = late[late * 2 > 3 * period]
-        env_missing = int(np.sum(np.round(big / period) - 1))
+    # ENVELOPE_STATUS missing by timestamp; a long gap makes the flight DEGRADED, not OK.
+    gaps = gaps_from_times(t)
+    env_missing = sum(g.missing for g in gaps)
+    long_gaps = [g for g in gaps if g.duration_s > GAP_DEGRADED_S]
     ballonet = _first(flying & ((es["alarms"].astype(int) & mavlink.AIRSHIP_ALARM_BALLONET_EMPTY) != 0))
     return {
-        "ok": not failures,
+        "ok": not failures and not long_gaps,
+        "status": "FAILED" if failures else "DEGRADED" if long_gaps else "OK",
         "failures": failures,
+        "telemetry_gaps": [{**asdict(g), "duration_s": g.duration_s} for g in long_gaps],
         "samples": len(t),
         "ceiling_m": ceiling,
         "max_altitude_m": float(alt.max()),
@@ -128,53 +125,11 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         "ballonet_empty_at_m": None if ballonet is None else float(alt[ballonet]),
         "final_phase": PHASE_NAMES.get(int(phase[-1]), str(phase[-1])),
         "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality,
-                 "envelope_missing": env_missing, "seq_frozen_senders": fd.seq.frozen_senders},
+                 "envelope_missing": env_missing, "envelope_gaps": len(gaps), "restarts": fd.seq.restarts,
+                 "seq_frozen_senders": fd.seq.frozen_senders, "gap_degraded_s": GAP_DEGRADED_S},
         "power_model": {"model": "actuator disk, axial climb: P = T (v + v_i) / FM", **asdict(propeller)},
         "paper_claims": PAPER_CLAIMS,
     }
-
-
-def _plot_figures(fd: FlightData, out: Path, propeller: PropellerModel) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # Plot at most ~20k points per line: a 10 Hz, 8 h flight has ~300k samples per series.
-    step = max(1, len(fd) // 20000)
-    es = {k: v[::step] for k, v in fd.es.items()}
-    th = es["t_s"] / 3600
-    series = {
-        "/flight/altitude": es["altitude_m"], "/flight/climb": es["climb_mps"], "/flight/climb_ref": es["climb_ref_mps"],
-        "/envelope/p_in": es["p_in_pa"], "/envelope/p_atm": es["p_atm_pa"], "/envelope/dp": es["dp_pa"],
-        "/envelope/dp_ref": es["dp_ref_pa"], "/envelope/air_mass": es["m_air_kg"],
-        "/envelope/air_mass_rate": es["m_air_rate_kgps"], "/actuators/valve": es["valve_opening"],
-        "/actuators/thrust": es["thrust_n"],
-        "/actuators/power": propeller.power_w(es["thrust_n"], es["climb_mps"], es["p_atm_pa"], es["t_atm_k"]),
-        "/thermal/t_air": es["t_air_k"], "/thermal/t_he": es["t_he_k"], "/thermal/t_atm": es["t_atm_k"],
-        "/thermal/diff/air_minus_atm": es["t_air_k"] - es["t_atm_k"],
-        "/thermal/diff/he_minus_atm": es["t_he_k"] - es["t_atm_k"],
-        "/thermal/diff/air_minus_he": es["t_air_k"] - es["t_he_k"],
-    }
-    paths = []
-    for key, title, ents in FIGURES:
-        fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-        for e in ents:
-            if e in BAND_PATHS:
-                ax.axhline(BAND_PATHS[e], ls="--", lw=0.8, color="grey" if "safe" in e else "orange", label=e.rsplit("/", 1)[-1])
-            else:
-                ax.plot(th, series[e], lw=1.0, label=e.rsplit("/", 1)[-1])
-        ax.set_title(title)
-        ax.set_xlabel("simulated time (h)")
-        ax.grid(alpha=0.3)
-        if len(ents) > 1:
-            ax.legend(fontsize=8)
-        p = out / f"{key}.png"
-        fig.tight_layout()
-        fig.savefig(p)
-        plt.close(fig)
-        paths.append(p)
-    return paths
 
 
 def _markdown(s: dict) -> str:
@@ -191,18 +146,20 @@ def _markdown(s: dict) -> str:
         ("Thermal regime", f"{s['thermal_regime']} (supercool {100 * s['supercool_fraction']:.0f} % of the flight, "
          f"T_He-T_atm {s['t_he_minus_atm_k'][0]:+.1f}..{s['t_he_minus_atm_k'][1]:+.1f} K)", PAPER_CLAIMS["thermal"]),
         ("Climb error after 10 min", f"rms {f(s['v_error_rms_mps'], '{:.3f}')} m/s, max {f(s['v_error_max_mps'], '{:.3f}')} m/s", ""),
-        ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10"),
+        ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10 plots the air left in the ballonet"),
         ("Alarms", s["alarms_seen"], ""),
         ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
                  f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
     ]
-    out = ["# Flight report", "", f"Result: **{'OK' if s['ok'] else 'FAILED'}**", ""]
+    out = ["# Flight report", "", f"Result: **{s['status']}**", ""]
     out += [f"- {x}" for x in s["failures"]]
+    out += [f"- telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s ({g['duration_s']:.1f} s, {g['missing']} "
+            f"ENVELOPE_STATUS missing)" for g in s["telemetry_gaps"]]
     out += ["", "| quantity | this flight | paper |", "|---|---|---|"]
     out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     pm = s["power_model"]
     out += ["", f"Power model: {pm['model']}, {pm['n_rotors']} rotors of {pm['diameter_m']} m, FM {pm['figure_of_merit']}.", ""]
-    out += [f"![{k}]({k}.png)" for k, _, _ in FIGURES]
+    out += [f"![{k}]({k}.png)" for k in s.get("figures", [])]
     return "\n".join(out) + "\n"
 
 
@@ -213,7 +170,9 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
     fd = flight if flight is not None else load_flight(tlog_path)
     s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)
     if len(fd):
-        _plot_figures(fd, out, propeller)
+        from gcs.figures import plot_figures
+
+        s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"])]
         (out / "summary.md").write_text(_markdown(s))
     (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
     return s

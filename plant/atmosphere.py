@@ -33,11 +33,16 @@ US76_TOP_GEOMETRIC_M = 86_000.0
 
 
 def _build_us76_bases() -> tuple:
-    """Chain base temperature and pressure layer by layer (hydrostatic, eq 1.6/1.7 of US76)."""
+    """Chain base temperature and pressure layer by layer (hydrostatic, eq 1.6/1.7 of US76).
+
+    Each layer: (base h', lapse, T_b, P_b, g0 / (R lapse) or 0, R T_b), the last two
+    precomputed for :func:`isa1976` (the same floating-point values as computing them per call).
+    """
     bases = []
     t_b, p_b = T0_K, P0_PA
     for i, (h_b, lapse) in enumerate(_US76_LAYERS):
-        bases.append((h_b, lapse, t_b, p_b))
+        expo = G0_MPS2 / (R_AIR_US76_JKGK * lapse) if lapse != 0.0 else 0.0
+        bases.append((h_b, lapse, t_b, p_b, expo, R_AIR_US76_JKGK * t_b))
         if i + 1 == len(_US76_LAYERS):
             break
         dh = _US76_LAYERS[i + 1][0] - h_b
@@ -51,11 +56,8 @@ def _build_us76_bases() -> tuple:
 
 
 _US76_BASES = _build_us76_bases()
-
-
-def geopotential_m(altitude_m: float) -> float:
-    """Geometric -> geopotential height (US76 eq 18)."""
-    return EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)
+_US76_UPPER = _US76_BASES[1:]
+_US76_TROPOPAUSE_M = _US76_BASES[1][0]
 
 
 def isa1976(altitude_m: float) -> Tuple[float, float, float]:
@@ -63,26 +65,27 @@ def isa1976(altitude_m: float) -> Tuple[float, float, float]:
 
     Valid from -2 km to 86 km; below, the first layer is extrapolated, above, T is held.
     """
-    h = EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)
+    h = EARTH_RADIUS_US76_M * altitude_m / (EARTH_RADIUS_US76_M + altitude_m)  # geopotential, US76 eq 18
     layer = _US76_BASES[0]
-    for base in _US76_BASES:
-        if h >= base[0]:
-            layer = base
-        else:
-            break
-    h_b, lapse, t_b, p_b = layer
+    if h >= _US76_TROPOPAUSE_M:
+        for base in _US76_UPPER:
+            if h >= base[0]:
+                layer = base
+            else:
+                break
+    h_b, lapse, t_b, p_b, expo, rt_b = layer
     if lapse == 0.0:
         t = t_b
-        p = p_b * math.exp(-G0_MPS2 * (h - h_b) / (R_AIR_US76_JKGK * t_b))
+        p = p_b * math.exp(-G0_MPS2 * (h - h_b) / rt_b)
     else:
         t = t_b + lapse * (h - h_b)
-        p = p_b * (t_b / t) ** (G0_MPS2 / (R_AIR_US76_JKGK * lapse))
+        p = p_b * (t_b / t) ** expo
     return p, t, p / (R_AIR_US76_JKGK * t)
 
 
 @dataclass(frozen=True)
 class PaperAtmosphereParams:
-    """Constants of eq 11 (paper section 3.1), with dT in K/m (ERRATA eq 11)."""
+    """Constants of eq 11 (paper section 3.1), with dT in K/m (corrected, docs/model.md#eq-11)."""
 
     n1: float = 4.256
     n2_per_m: float = -1.578e-4
@@ -114,7 +117,7 @@ def paper(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -
 
 
 def paper_a0_per_m(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -> float:
-    """a0 of eq 13 as corrected by ERRATA eq 14: a0(h) = -n1 dT / T_atm(h) below h_m."""
+    """a0 of eq 13 as corrected in docs/model.md#eq-14: a0(h) = -n1 dT / T_atm(h) below h_m."""
     if altitude_m <= params.hm_m:
         return -params.n1 * params.dt_k_per_m / (params.t0_k + params.dt_k_per_m * altitude_m)
     return -params.n2_per_m
@@ -122,7 +125,7 @@ def paper_a0_per_m(altitude_m: float, params: PaperAtmosphereParams = PAPER_ATMO
 
 def paper_pressure_rate_pa_s(altitude_m: float, climb_mps: float,
                              params: PaperAtmosphereParams = PAPER_ATMOSPHERE) -> float:
-    """Eq 15 with the corrected a0(h) of ERRATA eq 14 (exact derivative of eq 11-12)."""
+    """Eq 15 with the corrected a0(h) of eq 14 (docs/model.md#eq-14; exact derivative of eq 11-12)."""
     _, t, rho = paper(altitude_m, params)
     a0 = paper_a0_per_m(altitude_m, params)
     if altitude_m <= params.hm_m:
@@ -131,7 +134,7 @@ def paper_pressure_rate_pa_s(altitude_m: float, climb_mps: float,
 
 
 def hydrostatic_pressure_rate_pa_s(rho_kgm3: float, climb_mps: float, g_mps2: float = G0_MPS2) -> float:
-    """ERRATA eq 14 simplest form: dP_atm/dt = -rho g v."""
+    """Corrected eq 14, simplest form (docs/model.md#eq-14): dP_atm/dt = -rho g v."""
     return -rho_kgm3 * g_mps2 * climb_mps
 
 

@@ -7,23 +7,36 @@ from now. HEARTBEAT additionally goes out after one wall second without one, so
 a GCS keeps the link while the simulation is stalled (for example waiting for a
 plant frame in lockstep).
 
-Message contents (issue #4 section 2):
+Message contents:
 SYS_STATUS (sensor health), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
 vz = -climb), VFR_HUD (climb, throttle = thrust / THR_MAX), SCALED_PRESSURE
 (press_abs = P_atm, press_diff = dP, hPa), ALTITUDE, ENVELOPE_STATUS,
-FILM_TEMPERATURE_MAP, MISSION_CURRENT; SYSTEM_TIME on request or by interval.
+FILM_TEMPERATURE_MAP, MISSION_CURRENT, EXTENDED_SYS_STATE (landed state), HOME_POSITION
+(the launch site, fixed at arming); SYSTEM_TIME on request or by interval.
+
+Conventions clients build on: HEARTBEAT.custom_mode is the phase in the layout of
+``mavlink_dialect.modes`` (so MAVSDK and QGC name it); SYS_STATUS reports only the
+sensors the vehicle has, plus PREARM_CHECK (healthy when arming would pass) and, as
+ArduPilot does, a healthy-but-absent GEOFENCE bit (no fence means no breach); the
+battery fields say "not measured" (voltage UINT16_MAX, current -1, remaining -1).
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import struct
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.modes import custom_mode
+from mavlink_dialect.fastcodec import factory
+
+log = logging.getLogger(__name__)
 
 M = mavlink
 HZ = 1_000_000
-#: Sim-time default intervals (µs) from CONTRACTS.md; -1 = off until a GCS asks.
+#: Sim-time default intervals (µs) (docs/contracts.md#streams); -1 = off until a GCS asks.
 DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_HEARTBEAT: HZ,
     M.MAVLINK_MSG_ID_SYS_STATUS: HZ,
@@ -34,11 +47,17 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_ENVELOPE_STATUS: HZ // 2,
     M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: 10 * HZ,
     M.MAVLINK_MSG_ID_MISSION_CURRENT: HZ,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: HZ,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 5 * HZ,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
+#: ENVELOPE_STATUS, the stream a GCS asks at 10 Hz, built as its class builds it at half the cost.
+_ENVELOPE_STATUS = factory(M.MAVLink_envelope_status_message)
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
+ON_GROUND_M = 2.0  # above the launch altitude, as the vehicle counts it
 
 _SYS_SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
@@ -46,6 +65,10 @@ _SYS_SENSORS = (
     | M.MAV_SYS_STATUS_SENSOR_GPS
     | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
 )
+_SYS_PRESENT = _SYS_SENSORS | M.MAV_SYS_STATUS_PREARM_CHECK
+#: Not present, never breached: without the health bit MAVProxy reports "fence breach".
+_SYS_HEALTH_ALWAYS = M.MAV_SYS_STATUS_GEOFENCE
+UINT16_UNKNOWN = 0xFFFF
 _FLYING = (M.AIRSHIP_PHASE_ASCENT, M.AIRSHIP_PHASE_DECELERATION, M.AIRSHIP_PHASE_HOLD)
 
 
@@ -75,11 +98,20 @@ def sensor_health(tel) -> int:
     if not tel.sensors_healthy:
         return 0
     alarms = int(tel.alarms)
-    health = _SYS_SENSORS
+    health = _SYS_PRESENT
     for bit, sensors in _ALARM_UNHEALTHY:
         if alarms & bit:
             health &= ~sensors
     return health
+
+
+def landed_state(phase: int, altitude_agl_m: float) -> int:
+    """MAV_LANDED_STATE: in the air whenever a flying phase runs or the hull is off the ground."""
+    if phase in _FLYING:
+        return M.MAV_LANDED_STATE_IN_AIR
+    if phase == M.AIRSHIP_PHASE_ABORT and not altitude_agl_m <= ON_GROUND_M:
+        return M.MAV_LANDED_STATE_IN_AIR  # NaN altitude: assume the worst
+    return M.MAV_LANDED_STATE_ON_GROUND
 
 
 def _f(x) -> float:
@@ -95,6 +127,8 @@ class Streams:
         self._next_due_us: dict[int, int] = {}
         self._earliest_due_us = 0  # skip the scan until the first stream is due
         self._last_heartbeat_wall_s: float | None = None
+        self._home: tuple[float, float, float] | None = None  # lat, lon (deg), altitude (m), set at arming
+        self._was_armed = False
         self._builders: dict[int, Callable] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
@@ -105,12 +139,20 @@ class Streams:
             M.MAVLINK_MSG_ID_ENVELOPE_STATUS: self._envelope_status,
             M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP: self._film_map,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
+            M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda tel: self.gl.autopilot_version(),
         }
 
     # --- scheduling -------------------------------------------------------------------
     def service(self, time_us: int) -> None:
+        armed = bool(self.gl.vehicle.armed)
+        if armed != self._was_armed:  # home is where the vehicle armed (ArduPilot, PX4)
+            self._was_armed, self._home = armed, None
+            if armed:
+                self.home(self.gl.telemetry())
         if time_us >= self._earliest_due_us:
             tel = None
             earliest = None
@@ -130,7 +172,13 @@ class Streams:
             self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, self.gl.telemetry())
 
     def _emit(self, msg_id: int, tel) -> bool:
-        msg = self._builders[msg_id](tel)
+        try:
+            msg = self._builders[msg_id](tel)
+        except (ArithmeticError, ValueError, TypeError, struct.error) as exc:  # e.g. int(round(nan))
+            # one bad value drops that one message, never the link or the process
+            self.gl.stats["tx_build_failed"] = self.gl.stats.get("tx_build_failed", 0) + 1
+            log.warning("message %d not built: %s", msg_id, exc)
+            return False
         if msg is None:
             return False
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
@@ -177,15 +225,44 @@ class Streams:
     def _heartbeat(self, tel):
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if tel.armed else 0)
         return self.gl.mav.heartbeat_encode(
-            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, int(tel.phase), system_status(tel.phase, tel.alarms)
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, custom_mode(int(tel.phase)), system_status(tel.phase, tel.alarms)
         )
 
     def _sys_status(self, tel):
         health = sensor_health(tel)
         load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
         return self.gl.mav.sys_status_encode(
-            _SYS_SENSORS, _SYS_SENSORS, health, load, 0xFFFF, -1, -1, 0,
+            _SYS_PRESENT, _SYS_PRESENT, health | _SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
             self.gl.stats.get("rx_bad_frames", 0) & 0xFFFF, 0, 0, 0, 0,
+        )
+
+    def home(self, tel) -> tuple[float, float, float] | None:
+        """Launch site: fixed when the vehicle arms, the current position before that."""
+        if self._home is not None and tel.armed:
+            return self._home
+        pos = (_f(tel.lat_deg), _f(tel.lon_deg), _f(tel.altitude_m))
+        if not all(math.isfinite(v) for v in pos):
+            return self._home
+        self._home = pos if tel.armed else None
+        return pos
+
+    def _extended_sys_state(self, tel):
+        home = self.home(tel)
+        agl = _f(tel.altitude_m) - home[2] if home is not None else float("nan")
+        return self.gl.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
+
+    def _battery_status(self, tel):
+        return self.gl.mav.battery_status_encode(
+            0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 0x7FFF, [UINT16_UNKNOWN] * 10, -1, -1, -1, -1)
+
+    def _home_position(self, tel):
+        home = self.home(tel)
+        if home is None:
+            return None
+        lat, lon, alt = home
+        return self.gl.mav.home_position_encode(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)), 0.0, 0.0, 0.0,
+            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.gl.time_us,
         )
 
     def _global_position_int(self, tel):
@@ -215,7 +292,7 @@ class Streams:
         return self.gl.mav.altitude_encode(self.gl.time_us, h, h, h, h, nan, nan)
 
     def _envelope_status(self, tel):
-        return self.gl.mav.envelope_status_encode(
+        return _ENVELOPE_STATUS(
             self.gl.time_boot_ms, _f(tel.dp_pa), _f(tel.dp_ref_pa), _f(tel.p_in_pa), _f(tel.p_atm_pa),
             _f(tel.t_air_k), _f(tel.t_he_k), _f(tel.t_atm_k), _f(tel.film_t_min_k), _f(tel.film_t_mean_k),
             _f(tel.film_t_max_k), _f(tel.m_air_kg), _f(tel.m_air_rate_kgps), _f(tel.valve_opening),

@@ -1,4 +1,4 @@
-"""Issue #3 sections 4-6: the SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
+"""The SITL run — full default ascent in lockstep, determinism, CLI, paper.toml.
 
 The default scenario must be feasible: 20 km within 8 h; ΔP in 340-420 Pa after
 the first 10 min and in 300-600 Pa before; |v - r_v| <= 0.1 m/s after 10 min; no alarm.
@@ -58,7 +58,7 @@ def test_lockstep_is_deterministic():
 
 
 def _cli(tmp_path, *args, timeout=300):
-    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", *args]
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--auto", *args]
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
     import os
 
@@ -86,7 +86,7 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
 
 
 def test_gcs_none_imports_no_services(tmp_path):
-    code = ("import sys; from firmware_sim.cli import main; rc = main(['--gcs', 'none', '--lockstep', "
+    code = ("import sys; from firmware_sim.cli import main; rc = main(['--gcs', 'none', '--auto', '--lockstep', "
             "'--max-sim-s', '2', '--param-file', 'none']); print(rc, 'firmware_sim.services' in sys.modules)")
     import os
 
@@ -109,7 +109,7 @@ def test_paper_scenario_runs_briefly():
 @pytest.mark.slow
 def test_paper_scenario_full_flight_reports_its_outcome():
     r = run_sitl(SitlConfig(scenario=PAPER, until_done=True, max_sim_s=10 * 3600.0))
-    # Corrected physics (ERRATA): either the mission completes, or alarms say why not.
+    # Corrected physics (docs/model.md): either the mission completes, or alarms say why not.
     assert r.mission_done or r.alarms_ever
     if r.phase == ABORT:
         assert r.alarms_ever

@@ -1,4 +1,4 @@
-"""Start/stop helpers for the interoperability tests (issue #4 section 7): the real
+"""Start/stop helpers for the interoperability tests: the real
 ``airship-sitl`` process and a ground-station console driven through its stdin."""
 
 from __future__ import annotations
@@ -24,11 +24,35 @@ MAVPROXY_LAUNCHER = (
 )
 
 
-def env() -> dict:
+def env(*front: Path) -> dict:
     e = dict(os.environ)
-    e["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), e.get("PYTHONPATH")]))
+    e["PYTHONPATH"] = os.pathsep.join(filter(None, [*map(str, front), str(REPO), e.get("PYTHONPATH")]))
     e.setdefault("MAVLINK20", "1")
     return e
+
+
+def shadow_pymavlink(root: Path) -> Path:
+    """A pymavlink under ``root`` made of symlinks to the installed one, with the airship dialect
+    installed (``python -m mavlink_dialect install``) in its own dialects/v20: the real set-up, without
+    writing into the shared site-packages. Put ``root`` first on PYTHONPATH."""
+    import pymavlink
+
+    from mavlink_dialect.install import install
+
+    src = Path(pymavlink.__file__).parent
+
+    def mirror(s: Path, d: Path, real: tuple[str, ...]) -> None:
+        d.mkdir(parents=True)
+        for entry in s.iterdir():
+            if entry.name not in real and entry.name != "__pycache__":
+                (d / entry.name).symlink_to(entry)
+
+    mirror(src, root / "pymavlink", ("dialects",))
+    mirror(src / "dialects", root / "pymavlink" / "dialects", ("v10", "v20"))
+    for v in ("v10", "v20"):
+        mirror(src / "dialects" / v, root / "pymavlink" / "dialects" / v, ())
+    install(root / "pymavlink" / "dialects" / "v20")
+    return root
 
 
 def free_udp_port() -> int:
@@ -50,10 +74,10 @@ def stop(proc: subprocess.Popen, grace_s: float = 3.0) -> None:
 
 @contextlib.contextmanager
 def sitl(tmp_path: Path, gcs_port: int, *extra: str):
-    """``python -m firmware_sim --lockstep --manual --gcs udpout:127.0.0.1:PORT`` (paced while on the ground)."""
+    """``python -m firmware_sim --lockstep --gcs udpout:127.0.0.1:PORT`` (paced while on the ground)."""
     log = open(tmp_path / "sitl.log", "w")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+        [sys.executable, "-m", "firmware_sim", "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
          "--param-file", str(tmp_path / "airship-sitl.parm"), *extra],
         cwd=tmp_path, env=env(), stdout=log, stderr=subprocess.STDOUT)
     try:
@@ -66,8 +90,8 @@ def sitl(tmp_path: Path, gcs_port: int, *extra: str):
 class Console:
     """A line-oriented subprocess (MAVProxy) fed through stdin, read by a thread."""
 
-    def __init__(self, argv: list[str], cwd: Path):
-        self.proc = subprocess.Popen(argv, cwd=cwd, env=env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+    def __init__(self, argv: list[str], cwd: Path, environ: dict | None = None):
+        self.proc = subprocess.Popen(argv, cwd=cwd, env=environ or env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.lines: queue.Queue = queue.Queue()
         self.transcript: list[str] = []

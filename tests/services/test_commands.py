@@ -1,4 +1,4 @@
-"""Issue #4 section 4: COMMAND_LONG/INT, one ACK per request, duplicates and retransmissions."""
+"""COMMAND_LONG/INT, one ACK per request, duplicates and retransmissions."""
 
 from svc_kit import ARMED, ABORT, ASCENT, HOLD, M, make_harness
 
@@ -8,13 +8,25 @@ def _acks(h, cmd, ticks=5):
     return [m for m in h.gcs.take("COMMAND_ACK") if m.command == cmd]
 
 
-def test_arm_needs_link_and_healthy_sensors():
+def test_arm_without_gcs_heartbeat_is_accepted_and_brings_the_link_up():
+    """MAVSDK arms right after it connects, before its first HEARTBEAT: the command proves the link."""
     h = make_harness()
     try:
         h.wait_for("HEARTBEAT")
-        h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # no GCS heartbeat yet: link down
-        assert h.ack(M.MAV_CMD_COMPONENT_ARM_DISARM).result == M.MAV_RESULT_DENIED
-        assert "link down" in h.wait_for("STATUSTEXT", 5).text
+        assert not h.link.link_up
+        h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert h.ack(M.MAV_CMD_COMPONENT_ARM_DISARM).result == M.MAV_RESULT_ACCEPTED
+        assert h.link.link_up and h.vehicle.phase == ARMED
+        assert not [m for m in h.gcs.take("COMMAND_ACK") if m.command == M.MAV_CMD_COMPONENT_ARM_DISARM]
+    finally:
+        h.link.close()
+        h.gcs.close()
+
+
+def test_arm_needs_healthy_sensors():
+    h = make_harness()
+    try:
+        h.wait_for("HEARTBEAT")
         h.gcs.heartbeat()
         h.vehicle.sensors_ok = False
         h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
@@ -70,9 +82,11 @@ def test_flight_commands(harness):
     assert h.vehicle.phase == ASCENT and h.vehicle.ceiling_m == 12000.0
     h.command(M.MAV_CMD_DO_CHANGE_SPEED, 2, 0.8, -1)
     assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_ACCEPTED and h.vehicle.climb_ref == 0.8
-    for bad in ((2, 9.0), (1, 0.8)):  # above ASC_VMAX_MPS; ground speed
+    for bad in ((2, 9.0), (3, 0.8), (1, -2)):  # above ASC_VMAX_MPS; descent speed; "default" (none)
         h.command(M.MAV_CMD_DO_CHANGE_SPEED, *bad)
         assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_DENIED
+    h.command(M.MAV_CMD_DO_CHANGE_SPEED, 1, 0.9, -1)  # MAVSDK set_current_speed: the path speed is the climb
+    assert h.ack(M.MAV_CMD_DO_CHANGE_SPEED).result == M.MAV_RESULT_ACCEPTED and h.vehicle.climb_ref == 0.9
     h.command(M.MAV_CMD_AIRSHIP_SET_DP_TARGET, 450, 30)
     assert h.ack(M.MAV_CMD_AIRSHIP_SET_DP_TARGET).result == M.MAV_RESULT_ACCEPTED
     assert h.vehicle.dp_target == (450.0, 30.0)
@@ -96,8 +110,8 @@ def test_lost_first_transmission_then_retry_executes(harness):
 
 def test_unknown_and_foreign_commands(harness):
     h = harness
-    h.command(M.MAV_CMD_DO_SET_MODE, 1, 4)
-    assert h.ack(M.MAV_CMD_DO_SET_MODE).result == M.MAV_RESULT_UNSUPPORTED
+    h.command(M.MAV_CMD_DO_FLIGHTTERMINATION, 1)
+    assert h.ack(M.MAV_CMD_DO_FLIGHTTERMINATION).result == M.MAV_RESULT_UNSUPPORTED
     h.gcs.send(h.gcs.mav.command_long_encode(9, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     h.gcs.send(h.gcs.mav.command_long_encode(1, 77, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     assert _acks(h, M.MAV_CMD_COMPONENT_ARM_DISARM) == []
