@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 from gcs.linkstats import SequenceTracker, TimeGapTracker
+from gcs.statustext import StatusTextAssembler
 from gcs.telemetry import TelemetryState
 from mavlink_dialect import mavlink, signing_key
 
@@ -76,7 +77,8 @@ class VehicleClient:
         target_component: int = 0,
         heartbeat_period_s: float = 1.0,
         command_timeout_s: float = 1.0,
-        retries: int = 3,
+        retries: int = 5,
+        backoff: float = 1.5,
     ):
         self.link = link
         self.clock = clock
@@ -85,11 +87,16 @@ class VehicleClient:
         self.heartbeat_period_s = heartbeat_period_s
         self.command_timeout_s = command_timeout_s
         self.retries = retries
+        #: Each retry waits ``backoff`` times longer than the one before, at most 4 x the timeout.
+        self.backoff = backoff
         self.seq = SequenceTracker()
         #: Missing ENVELOPE_STATUS by timestamp (catches bursts that 8-bit sequence gaps undercount).
         self.envelope_gaps = TimeGapTracker()
         self.telemetry = TelemetryState()
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
+        self._texts = StatusTextAssembler()
+        #: fn(StatusText) for every whole STATUSTEXT (chunks joined).
+        self.statustext_listeners: list[Callable] = []
         #: fn(msg) for every received message (tlog/Rerun/console printing).
         self.listeners: list[Callable] = []
         #: fn(now_s) once per pump (periodic flushes).
@@ -97,6 +104,8 @@ class VehicleClient:
         self.params: dict[str, ParamValue] = {}
         self.param_count = -1
         self._next_heartbeat_s = 0.0
+        #: Clock time of the last pump that received something (-inf before the first).
+        self.last_rx_s = -math.inf
 
     # ------------------------------------------------------------------ pumping
     def pump(self, timeout_s: float = 0.0) -> list:
@@ -104,7 +113,7 @@ class VehicleClient:
         seq_update, tel_update, listeners = self.seq.update, self.telemetry.update, self.listeners
         for m in msgs:
             hdr = m._header
-            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq)
+            seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq, m.__dict__.get("time_boot_ms"))
             tel_update(m)
             t = m.get_type()
             if t == "ENVELOPE_STATUS":
@@ -112,12 +121,17 @@ class VehicleClient:
             elif t == "HEARTBEAT":
                 self._on_heartbeat(m)
             elif t == "STATUSTEXT":
-                self.statustexts.append((m.severity, m.text))
+                for st in self._texts.feed(m):  # chunked texts joined
+                    self.statustexts.append((st.severity, st.text))
+                    for fn in self.statustext_listeners:
+                        fn(st)
             elif t == "PARAM_VALUE":
                 self._on_param_value(m)
             for fn in listeners:
                 fn(m)
         now = self.clock.monotonic_s()
+        if msgs:
+            self.last_rx_s = now
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self.send_heartbeat()
@@ -137,13 +151,7 @@ class VehicleClient:
         self.param_count = m.param_count
 
     def send(self, msg) -> None:
-        mav = self.link.mav
-        before = mav.seq
-        self.link.send(msg)
-        if mav.seq == before:
-            # mavlink_dialect.transport packs with mav.seq but (unlike pymavlink's MAVLink.send) never
-            # advances it; advance it here so the vehicle can count our gaps. Harmless once it does.
-            mav.seq = (before + 1) % 256
+        self.link.send(msg)  # the transport's codec advances the sequence number, as pymavlink's send does
 
     def send_heartbeat(self) -> None:
         self.send(
@@ -180,10 +188,12 @@ class VehicleClient:
 
     # ------------------------------------------------------------------ commands
     def command_long(self, command: int, *params: float, timeout_s: float | None = None) -> CommandResult:
-        """Send COMMAND_LONG, retransmitting (confirmation += 1) until its COMMAND_ACK arrives."""
+        """Send COMMAND_LONG, retransmitting (confirmation += 1) with growing waits until its COMMAND_ACK
+        arrives. The vehicle runs a retransmission once and repeats its result, so a lost ACK is harmless."""
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
-        timeout_s = self.command_timeout_s if timeout_s is None else timeout_s
+        base_s = self.command_timeout_s if timeout_s is None else timeout_s
         for attempt in range(self.retries + 1):
+            timeout_s = min(base_s * self.backoff ** attempt, 4 * base_s)
             self.send(
                 mavlink.MAVLink_command_long_message(
                     self.target_system, self.target_component, command, attempt, *p
@@ -227,7 +237,7 @@ class VehicleClient:
         return self.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id)
 
     # ------------------------------------------------------------------ parameters
-    def param_list(self, timeout_s: float = 10.0, idle_s: float = 1.0) -> dict[str, ParamValue]:
+    def param_list(self, timeout_s: float = 30.0, idle_s: float = 1.0) -> dict[str, ParamValue]:
         """PARAM_REQUEST_LIST, then re-request missing indices by PARAM_REQUEST_READ."""
         self.params.clear()
         self.param_count = -1

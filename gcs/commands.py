@@ -1,4 +1,4 @@
-"""The one command table shared by the interactive console and scripts (issue #5 §1-2).
+"""The one command table shared by the interactive console and scripts.
 
 Each command takes the Session and its arguments and returns an Outcome; it
 waits for the vehicle's acknowledgement itself. ``wait FIELD OP VALUE`` pumps
@@ -21,8 +21,8 @@ from typing import Callable
 from gcs import mission, trajectory
 from gcs.client import ClientError
 from gcs.session import Session
-from gcs.telemetry import FIELD_NAMES, PHASE_VALUES, alarm_text
-from mavlink_dialect import mavlink
+from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, PHASE_VALUES, alarm_text
+from mavlink_dialect import mavlink, modes
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,15 @@ def _ascend(s, a):
 
 def _hold(s, a):
     return _cmd_result(s.client.hold())
+
+
+def _mode(s, a):
+    if len(a) != 1 or modes.phase_by_name(a[0]) is None:
+        return Outcome(False, f"usage: mode {'|'.join(modes.PHASE_NAMES)}")
+    phase = modes.phase_by_name(a[0])
+    r = s.client.command_long(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                              modes.custom_mode(phase))
+    return _cmd_result(r)
 
 
 def _abort(s, a):
@@ -280,6 +289,15 @@ def field_value(s: Session, name: str) -> float:
     return c.telemetry.get(name)
 
 
+def _shown(name: str, value: float) -> str:
+    """A field value as people read it: phases and alarms by name."""
+    if name == "phase" and not math.isnan(value):
+        return PHASE_NAMES.get(int(value), f"{value:g}")
+    if name == "alarms" and not math.isnan(value):
+        return alarm_text(int(value))
+    return f"{value:g}"
+
+
 def _wait(s, a):
     opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a if x.startswith(("timeout=", "sim_timeout=")))}
     expr = " ".join(x for x in a if not x.startswith(("timeout=", "sim_timeout=")))
@@ -292,7 +310,7 @@ def _wait(s, a):
     while True:
         value = field_value(s, name)
         if not math.isnan(value) and op(value, target):
-            return Outcome(True, f"{expr}: {name} = {value:g}")
+            return Outcome(True, f"{expr}: {name} = {_shown(name, value)}")
         now = clock.monotonic_s()
         if now >= next_check:  # the slower checks, a few times a second
             next_check = now + 0.2
@@ -300,10 +318,10 @@ def _wait(s, a):
             if err:
                 return Outcome(False, f"{expr}: {err}")
             if now > deadline:
-                return Outcome(False, f"{expr}: timed out ({name} = {value:g})")
+                return Outcome(False, f"{expr}: timed out ({name} = {_shown(name, value)})")
             t = s.client.telemetry.get("time")
             if not math.isnan(t) and not math.isnan(t0) and t - t0 > sim_limit:
-                return Outcome(False, f"{expr}: simulated timeout ({name} = {value:g})")
+                return Outcome(False, f"{expr}: simulated timeout ({name} = {_shown(name, value)})")
             if math.isnan(t0):
                 t0 = t
         if len(s.client.pump(0.02)) < BATCH_MIN:
@@ -332,6 +350,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("disarm", "disarm", "disarm (denied in flight)", _disarm),
     Command("ascend", "ascend [CEILING_M]", "start the ascent (NAV_TAKEOFF)", _ascend),
     Command("hold", "hold", "hold altitude (NAV_LOITER_UNLIM)", _hold),
+    Command("mode", "mode PHASE", "go to a phase by its mode name (DO_SET_MODE)", _mode, modes.PHASE_NAMES),
     Command("speed", "speed V", "set the climb speed v_r (m/s)", _speed),
     Command("dp-target", "dp-target PA [TAU_S]", "set the dP target (0 = eq 34 reference)", _dp_target),
     Command("abort", "abort", "abort: thrust off, ECS keeps dP", _abort),

@@ -15,16 +15,18 @@ import threading
 import time
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.contract import Phase
+from mavlink_dialect.modes import custom_mode
 from mavlink_dialect.transport import open_link
 
-IDLE, ARMED, ASCENT, DECEL, HOLD = 0, 1, 2, 3, 4
+IDLE, ARMED, ASCENT, DECEL, HOLD = (int(Phase[n]) for n in ("IDLE", "ARMED", "ASCENT", "DECELERATION", "HOLD"))
 
 PARAMS = {  # name: (value, type, min, max)
     "ASC_CEIL_M": (20000.0, mavlink.MAV_PARAM_TYPE_REAL32, 100.0, 25000.0),
     "ASC_VMAX_MPS": (2.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.1, 5.0),
     "DP_BAND_MIN": (300.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.0, 1000.0),
     "DP_BAND_MAX": (600.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.0, 1000.0),
-    "CTL_RATE_HZ": (10.0, mavlink.MAV_PARAM_TYPE_INT32, 1.0, 100.0),
+    "CTRL_RATE_HZ": (10.0, mavlink.MAV_PARAM_TYPE_REAL32, 0.5, 100.0),
 }
 
 
@@ -140,7 +142,7 @@ class FakeVehicle:
                 armed = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.phase != IDLE else 0
                 self._send(mavlink.MAVLink_heartbeat_message(
                     mavlink.MAV_TYPE_AIRSHIP, mavlink.MAV_AUTOPILOT_GENERIC,
-                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, self.phase, mavlink.MAV_STATE_ACTIVE, 3))
+                    mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | armed, custom_mode(self.phase), mavlink.MAV_STATE_ACTIVE, 3))
             elif name == "ENVELOPE_STATUS":
                 self._send(self._envelope())
             elif name == "GLOBAL_POSITION_INT":

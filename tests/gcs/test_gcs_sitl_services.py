@@ -27,7 +27,7 @@ def sitl_client(tmp_path):
     link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     key = tmp_path / "key"
     key.write_bytes(bytes(range(1, 33)))
-    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--manual", "--max-sim-s", "300",
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "300",
            "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", str(tmp_path / "p.parm"),
            "--signing-key", str(key), "--allow-unsigned-heartbeat"]
     log = open(tmp_path / "sitl.log", "wb")
@@ -66,9 +66,18 @@ def test_services_against_real_sitl(sitl_client, tmp_path):
     mission.upload(client, trajectory.to_mission(prof))
     assert trajectory.from_mission(mission.download(client)).segments == prof.segments
     assert client.set_message_interval(mavlink.MAVLINK_MSG_ID_ENVELOPE_STATUS, 10).ok
-    r = execute(s, "wait dp>0 timeout=20")
+    r = execute(s, "wait dp>0 sim_timeout=60 timeout=300")
     assert r.ok, r.text
     assert client.command_long(42424).name == "UNSUPPORTED"
     assert client.takeoff(20000).name == "DENIED"  # not armed
+    # phases as modes, by name, through DO_SET_MODE
+    assert execute(s, "mode ARMED").ok and execute(s, "wait phase==ARMED timeout=10").ok
+    assert execute(s, "mode ASCENT").ok and execute(s, "wait phase==ASCENT timeout=10").ok
+    assert execute(s, "mode HOLD").ok
+    r = execute(s, "wait phase==HOLD timeout=10")
+    assert r.ok and r.text.endswith("phase = HOLD"), r.text
+    r = execute(s, "mode DECELERATION")
+    assert not r.ok, (r.text, client.statustexts)
+    assert not execute(s, "mode NOSUCH").ok
     assert proc.poll() is None
     assert client.seq.lost == 0
