@@ -43,11 +43,13 @@ import sys
 from pathlib import Path
 
 from collections import deque
+from typing import Dict, List
 
 import numpy as np
 
 from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
-from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS
+from mavlink_dialect import mavlink as _mav
+from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS, FaultError, check_fault
 
 log = logging.getLogger(__name__)
 
@@ -205,9 +207,7 @@ class HilBridge:
         self._send_frame(frame)
 
     def _on_fault_request(self, m) -> None:
-        from plant.faults_link import answer_request
-
-        for text in answer_request(self.faults, m, self.time_us * 1e-6):
+        for text in answer_fault_request(self.faults, m, self.time_us * 1e-6):
             self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE,
                                                                text.encode()[:50]))
 
@@ -266,6 +266,43 @@ def _int_field(x: float, limit: int) -> int:
     if x != x or x >= limit:
         return limit
     return -limit if x <= -limit else int(round(x))
+
+
+# -- run-time fault requests: dialect AIRSHIP_FAULT <-> plant.faults --------------------------------------
+# Target and kind travel as the dialect's AIRSHIP_FAULT_TARGET / AIRSHIP_FAULT_KIND enums, whose entry
+# names are the plant's target and kind names in upper case.
+FAULT_TARGET_BY_VALUE: Dict[int, str] = {
+    v: e.name[len("AIRSHIP_FAULT_TARGET_"):].lower() for v, e in _mav.enums["AIRSHIP_FAULT_TARGET"].items()
+    if e.name.startswith("AIRSHIP_FAULT_TARGET_") and not e.name.endswith("_ENUM_END")}
+FAULT_KIND_BY_VALUE: Dict[int, str] = {
+    v: e.name[len("AIRSHIP_FAULT_KIND_"):].lower() for v, e in _mav.enums["AIRSHIP_FAULT_KIND"].items()
+    if e.name.startswith("AIRSHIP_FAULT_KIND_") and not e.name.endswith("_ENUM_END")}
+
+
+def answer_fault_request(faults, m, now_s: float) -> List[str]:
+    """Apply one AIRSHIP_FAULT message; returns the STATUSTEXT lines for the answer (each <= 50 bytes)."""
+    if m.action == _mav.AIRSHIP_FAULT_ACTION_LIST:
+        lines = faults.describe()
+        return [f"faults: {len(lines)}"] + [line[:50] for line in lines]
+    if m.action == _mav.AIRSHIP_FAULT_ACTION_CLEAR:
+        n = faults.clear(m.fault_id or None, now_s)
+        return [f"cleared {n} fault(s)" if n else f"no fault #{m.fault_id} to clear"]
+    if m.action != _mav.AIRSHIP_FAULT_ACTION_INJECT:
+        return [f"fault request: action {m.action} unknown"]
+    target, kind = FAULT_TARGET_BY_VALUE.get(m.target), FAULT_KIND_BY_VALUE.get(m.kind)
+    if target is None or kind is None:
+        return [f"fault rejected: target {m.target} kind {m.kind} unknown"]
+    raw = {"target": target, "kind": kind, "magnitude": m.magnitude, "duration_s": m.duration_s}
+    if math.isfinite(m.at_altitude_m):
+        raw["at_altitude_m"] = m.at_altitude_m
+    elif m.start_delay_s > 0:
+        raw["at_s"] = now_s + m.start_delay_s
+    try:
+        spec = check_fault(raw, "fault")
+    except FaultError as exc:
+        return [f"rejected: {str(exc).replace('fault.', '')}"[:50]]
+    fid = faults.add(spec, now_s)
+    return [f"fault #{fid} {spec.describe()}"[:50]]
 
 
 def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0) -> HilBridge:

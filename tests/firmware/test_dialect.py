@@ -97,6 +97,8 @@ def test_ids_unused_by_bundled_dialects():
     xmls = sorted((Path(pymavlink.__file__).parent / "dialects").glob("v*/*.xml"))
     assert xmls
     for path in xmls:
+        if path.name == bindings.XML_PATH.name:
+            continue  # our own dialect, once ``python -m mavlink_dialect install`` has put it there
         root = ET.parse(path).getroot()
         msgs = root.find("messages")
         for m in (msgs if msgs is not None else []):

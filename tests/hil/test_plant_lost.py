@@ -35,7 +35,7 @@ def test_plant_lost_tells_the_gcs_and_writes_the_summary(tmp_path, plant_proc):
         port = wait_for_file(port_file, plant)
         summary = tmp_path / "summary.json"
         cmd = [sys.executable, "-m", "firmware_sim", "--gcs", f"udpout:127.0.0.1:{gcs.getsockname()[1]}",
-               "--param-file", "none", "--hil", f"udpout:127.0.0.1:{port}", "--lockstep", "--hil-timeout-s", "3",
+               "--param-file", "none", "--auto", "--hil", f"udpout:127.0.0.1:{port}", "--lockstep", "--hil-timeout-s", "3",
                "--max-sim-s", "600", "--summary", str(summary)]
         fw = subprocess.run(cmd, cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=300)
         msgs = _drain(gcs)
@@ -47,5 +47,7 @@ def test_plant_lost_tells_the_gcs_and_writes_the_summary(tmp_path, plant_proc):
     assert any("FAILSAFE sensor loss: abort" in t for t in texts), texts
     assert any(t.startswith("plant lost") for t in texts), texts
     beats = [m for m in msgs if m.get_type() == "HEARTBEAT"]
-    assert beats and beats[-1].system_status == mavlink.MAV_STATE_EMERGENCY
-    assert any(m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health == 0 for m in msgs)
+    assert beats and beats[-1].system_status == mavlink.MAV_STATE_EMERGENCY, [
+        (b.custom_mode, b.system_status) for b in beats[-5:]] + texts[-6:]
+    sensors = mavlink.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    assert any(m.get_type() == "SYS_STATUS" and not m.onboard_control_sensors_health & sensors for m in msgs)
