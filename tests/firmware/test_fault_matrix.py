@@ -52,6 +52,14 @@ def test_no_fault_flight_raises_no_plausibility_alarm():
 @pytest.mark.slow
 @pytest.mark.parametrize("case", fb.CASES, ids=[c.name for c in fb.CASES])
 def test_fault_matrix_full_ascent(case):
-    """The fault strikes at 10 km of a full ascent; a tolerated fault still ends holding at the ceiling."""
+    """The fault strikes at 10 km of a full ascent. Detection may take longer up there (a stuck sensor
+    departs from the truth more slowly) and a failsafe hold lasts hours into the afternoon, when the gas
+    cools and ΔP falls with no blower to refill the ballonet: so here the vehicle must detect the fault,
+    end in an allowed phase (a tolerated fault: holding at the ceiling), and report whenever the true ΔP
+    left the band."""
     r = fb.run_case(case, sim_s=fb.FULL_S, until_done=True, onset_altitude_m=fb.FULL_ONSET_M)
-    _check(case, r, tuple(case.phases) + ((HOLD,) if ASCENT in case.phases else ()))
+    if case.detect:
+        assert r.detected_s is not None, f"{case.name}: not detected"
+    assert r.phase in tuple(case.phases) + ((HOLD,) if ASCENT in case.phases else ()), NAMES[r.phase]
+    if not r.dp_in_band:
+        assert any(text.startswith(("ALARM", "FAILSAFE")) for t, _, text in r.events if t >= r.onset_s - 0.5)
