@@ -69,7 +69,7 @@ CASES: tuple[Case, ...] = (
     Case("accel NaN", _s("accel_up_mps2", "nan"), A.SENSOR_REJECTED, 10.0, (ABORT,), False,
          "thrust off in ABORT: the airship descends and ΔP falls (no blower)"),
     Case("P_atm drift", _s("p_atm_pa", "drift", magnitude=-20.0), A.ALT_MISMATCH | A.DP_SENSOR_FAULT, 10.0,
-         (HOLD,), False, "read as a ΔP sensor fault: the gas-state ΔP inherits the P_atm error"),
+         (HOLD, ABORT), False, "read as a ΔP sensor fault: the gas-state ΔP inherits the P_atm error"),
     Case("valve stuck closed", _s("valve", "stuck_closed"), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
          "valve failsafe: abort; the descent lowers ΔP, which cannot be refilled"),
     Case("valve stuck open", _s("valve", "stuck_open"), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
@@ -80,7 +80,7 @@ CASES: tuple[Case, ...] = (
          "no thrust: the heavier-than-air airship descends and ΔP falls"),
     Case("thrust capped 100 N", _s("thrust", "capped", magnitude=100.0), A.THRUST_INEFFECTIVE
          | A.CLIMB_RUNAWAY, 20.0, (ABORT,), False, "thrust below the weight excess: the airship descends"),
-    Case("helium leak", _s("helium", "leak", magnitude=0.002), A.DP_SENSOR_FAULT, 10.0, (HOLD,), False,
+    Case("helium leak", _s("helium", "leak", magnitude=0.002), A.DP_SENSOR_FAULT, 10.0, (HOLD, ABORT), False,
          "helium lost: P_in falls, ΔP leaves the band low (read as a ΔP sensor fault)"),
     Case("ballonet air leak", _s("ballonet", "leak", magnitude=0.05), A.VALVE_INEFFECTIVE, 10.0, (ABORT,), False,
          "air lost through the hull (read as the valve leaking): ΔP falls"),

@@ -245,6 +245,8 @@ class Sitl:
             dp = pls.dp_gas_pa
             dp = dp if dp == dp and abs(dp) < 1e5 else 0.0
             sample = sample._replace(dp_pa=dp, p_in_pa=sample.p_atm_pa + dp)
+        if pls.alt_substitute_m is not None:  # a GPS altitude spike: the mission must not jump on it
+            sample = sample._replace(altitude_m=pls.alt_substitute_m)
         self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
         return sample
 

@@ -13,7 +13,7 @@ the plant's thermal model):
   on ΔP_gas (the vehicle's ΔP becomes ΔP_gas); if ΔP_gas is not finite, the valve's
   safe state applies (closed).
 * ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
-  atmosphere)| above PLS_ALT_ERR_M, immediately. The margin covers a real atmosphere
+  atmosphere)| above PLS_ALT_ERR_M, or frame validation rejecting either, immediately. The margin covers a real atmosphere
   that differs from the standard one.
 * TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K]
   or not finite, immediately.
@@ -51,9 +51,12 @@ R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
 EVAL_US = 500_000  # full evaluation period (sim time)
+ALT_STEP_M = 50.0  # an altitude step no airship makes in one frame: evaluate at once (a GPS spike)
+ALT_HOLD_US = 5_000_000
 # plain ints: IntFlag arithmetic costs ~10 µs per frame here
 _TIME_CHANNELS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ)
 _DP_CHANNELS = int(SensorChannel.DP | SensorChannel.P_IN)
+_ALT_CHANNELS = int(SensorChannel.ALTITUDE | SensorChannel.P_ATM)  # validation found one implausible
 _TEMP_CHANNELS = int(SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN
                      | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX)
 MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
@@ -114,6 +117,10 @@ class PlausibilityMonitor:
         self._next_eval_us = -1
         self._flow_kg = 0.0  # commanded exhaust integrated since the last evaluation (kg, <= 0)
         self._flow_t_us: int | None = None
+        self._last_alt_m = 0.0
+        self.good_alt_m: float | None = None  # last GPS altitude without an implausible step
+        self._good_alt_t_us = 0
+        self.alt_substitute_m: float | None = None  # set while a GPS altitude step is held off
         self._last_t_us: int | None = None
         self._last_seq: int | None = None
         self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
@@ -146,6 +153,7 @@ class PlausibilityMonitor:
         self._next_eval_us = -1
         self._flow_kg = 0.0
         self._flow_t_us = None
+        self.good_alt_m = self.alt_substitute_m = None
         self.frame_us = None
         self.valve_residual_pa = 0.0
 
@@ -154,8 +162,8 @@ class PlausibilityMonitor:
         """Called on every frame; returns the alarm bits.
 
         Per frame only the time/sequence check runs and the commanded exhaust is integrated;
-        the other checks run every EVAL_S of sim time, at once on a time jump or a rejected
-        value (a full evaluation per frame cost a third of the flight loop).
+        the other checks run every EVAL_US of sim time, at once on a time jump, a rejected
+        value or an altitude step (a full evaluation per frame cost a third of the flight loop).
         """
         t_us = smp.time_us
         jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
@@ -163,7 +171,19 @@ class PlausibilityMonitor:
         if fu is not None and 0 < t_us - fu <= 1_000_000:
             self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
         self._flow_t_us = t_us
-        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP):
+        alt_step = smp.altitude_m - self._last_alt_m
+        self._last_alt_m = smp.altitude_m
+        # A GPS altitude step no airship makes in one frame is held off (the last good altitude is used)
+        # for up to ALT_HOLD_US; a lasting offset is accepted after that (ALT_MISMATCH stays raised).
+        good = self.good_alt_m
+        if good is not None and not -ALT_STEP_M < smp.altitude_m - good < ALT_STEP_M \
+                and t_us - self._good_alt_t_us <= ALT_HOLD_US:
+            self.alt_substitute_m = good
+        else:
+            self.alt_substitute_m = None
+            self.good_alt_m, self._good_alt_t_us = smp.altitude_m, t_us
+        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP) \
+                and -ALT_STEP_M < alt_step < ALT_STEP_M:
             if self.flags & DP_SENSOR_FAULT:
                 v_he = self.volume - smp.ballonet_volume_m3
                 self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
@@ -192,7 +212,7 @@ class PlausibilityMonitor:
                 flags |= DP_SENSOR_FAULT
         deb = d[ALT_MISMATCH]
         err = smp.altitude_m - pressure_altitude_m(smp.p_atm_pa)
-        bad = not -self.alt_err <= err <= self.alt_err
+        bad = not -self.alt_err <= err <= self.alt_err or bool(smp.rejected & _ALT_CHANNELS)
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= ALT_MISMATCH
         lo, hi = self.t_min, self.t_max
