@@ -243,8 +243,10 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("FS_SENS_REJ_S", "s", 0, 600, 2.0, "A sensor channel whose values keep failing validation (not finite, out of physical range, time or frame sequence broken) for this long raises SENSOR_REJECTED; meanwhile its last good value is used.", bind=[("hil.reject_alarm_us", _us)]),
     P("SENS_TJUMP_S", "s", 0.1, 3600, 60.0, "A frame whose time_usec jumps ahead of the last good frame by more than this (per frame sequence step) is taken as a time fault: its time is rejected and extrapolated.", bind=[("hil.time_jump_us", _us)]),
     # --- plausibility checks (firmware_sim.plausibility)
-    P("PLS_DP_RES_PA", "Pa", 1, 5000, 20, "DP_SENSOR_FAULT: largest difference between the measured dP and the dP from the gas state (M_HE_KG, T_He, ballonet volume, P_atm); nominal flights stay below 1e-6 Pa with ideal sensors, so this covers sensor noise."),
+    P("PLS_DP_RES_PA", "Pa", 1, 5000, 20, "DP_SENSOR_FAULT: largest difference between the measured dP and the dP from the calibrated gas state (k M_HE_KG, T_He, ballonet volume, P_atm); nominal flights stay below 1e-6 Pa with ideal sensors, so this covers sensor noise."),
     P("PLS_DP_RES_S", "s", 0, 600, 2, "DP_SENSOR_FAULT: the residual must persist this long."),
+    P("PLS_DP_CAL_S", "s", 1, 3600, 60, "DP_SENSOR_FAULT: calibration window from the first trusted frame of a flight; the gas-state model's scale k (effective helium amount, sensor calibration) is the mean of P_in measured / P_in of the gas state over it."),
+    P("PLS_DP_TRK_S", "s", 60, 1e6, 600, "DP_SENSOR_FAULT: time constant with which k follows slowly changing calibration errors after PLS_DP_CAL_S, only while the residual stays within a quarter of PLS_DP_RES_PA."),
     P("PLS_ALT_ERR_M", "m", 10, 50000, 1500, "ALT_MISMATCH: largest difference between the GPS altitude and the pressure altitude of P_atm (US 1976); covers a non-standard atmosphere (the paper's model differs by up to ~1 km)."),
     P("PLS_T_MIN_K", "K", 0, 300, 150, "TEMP_IMPLAUSIBLE: lowest plausible gas, air or film temperature."),
     P("PLS_T_MAX_K", "K", 250, 1000, 400, "TEMP_IMPLAUSIBLE: highest plausible gas, air or film temperature."),

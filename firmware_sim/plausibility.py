@@ -4,14 +4,25 @@ They run once per sensor frame, from measured values and configuration only (nev
 the plant's thermal model):
 
 * DP_SENSOR_FAULT: the helium fills the hull volume the ballonet leaves, so
-  P_in = M_HE_KG R_He T_He / (HULL_VOL_M3 - V_ballonet) (eq 31 solved for the helium
-  side) and ΔP_gas = P_in - P_atm, independent of the ΔP sensor. |ΔP_meas - ΔP_gas|
-  above PLS_DP_RES_PA for PLS_DP_RES_S raises it (a stuck or drifting ΔP sensor, a
-  faulty T_He / ballonet sensor, or a helium leak). It is latched for the flight (a
-  stuck sensor may read right again by chance while the truth moves on). It is raised at once
-  when frame validation has given up on the ΔP (or P_in) channel. While it is raised the ECS flies
-  on ΔP_gas (the vehicle's ΔP becomes ΔP_gas); if ΔP_gas is not finite, the valve's
-  safe state applies (closed).
+  P_gas = M_HE_KG R_He T_He / (HULL_VOL_M3 - V_ballonet) (eq 31 solved for the helium
+  side) and ΔP_gas = k P_gas - P_atm, independent of the ΔP sensor. P_in is ~100 kPa at
+  launch, so an absolute model would turn a fill 0.3 % off M_HE_KG into a 300 Pa residual;
+  as ArduPilot calibrates its sensors at start and then watches for change, k = (P_atm +
+  ΔP_meas) / P_gas (effective helium amount, T_He / ballonet calibration) is the mean over
+  the first PLS_DP_CAL_S of trusted evaluations after boot or reset (k within [K_MIN,
+  K_MAX]: beyond that the data, not the fill, are wrong). After that, k follows with the
+  time constant PLS_DP_TRK_S, only while no DP_SENSOR_FAULT is up, the frame is not
+  rejected and the residual is within a quarter of PLS_DP_RES_PA: a constant T_He bias
+  is additive, so its share of P_gas changes as the gas cools on the way up (+2 K: 27 Pa
+  by the ceiling with k frozen, 6 Pa followed); a fault leaves that quarter band within
+  seconds (a drift faster than PLS_DP_RES_PA / 4 / PLS_DP_TRK_S, ~0.01 Pa/s by default,
+  outruns the tracker) and then freezes k, so its residual grows on to the threshold.
+  |ΔP_meas - ΔP_gas| above PLS_DP_RES_PA for PLS_DP_RES_S raises it (a stuck or drifting
+  ΔP sensor, a faulty T_He / ballonet sensor, or a helium leak after calibration). It is
+  latched for the flight (a stuck sensor may read right again by chance while the truth moves
+  on). It is raised at once when frame validation has given up on the ΔP (or P_in) channel.
+  While it is raised the ECS flies on ΔP_gas with the calibrated k (the vehicle's ΔP becomes
+  ΔP_gas); if ΔP_gas is not finite, the valve's safe state applies (closed).
 * ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
   atmosphere)| above PLS_ALT_ERR_M, or frame validation rejecting either, immediately. The margin covers a real atmosphere
   that differs from the standard one.
@@ -51,6 +62,7 @@ R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
 EVAL_US = 500_000  # full evaluation period (sim time)
+K_MIN, K_MAX = 0.9, 1.1  # gas-state calibration range: a fill or T_He error, not a wrong vehicle
 ALT_STEP_M = 50.0  # an altitude step no airship makes in one frame: evaluate at once (a GPS spike)
 ALT_HOLD_US = 5_000_000
 # plain ints: IntFlag arithmetic costs ~10 µs per frame here
@@ -108,6 +120,10 @@ class PlausibilityMonitor:
         self.dp_gas_pa = math.nan  # the gas-state ΔP of the last frame
         self.dp_raw_pa = math.nan  # the ΔP sensor's last reading
         self.dp_residual_pa = 0.0
+        self.dp_k = 1.0  # gas-state calibration: P_in measured / P_in from M_HE_KG, T_He, ballonet volume
+        self._cal_end_us: int | None = None  # end of the calibration window (set by the first trusted frame)
+        self._cal_n = 0
+        self._cal_t_us = 0
         self.valve_residual_pa = 0.0
         self.frame_us: int | None = None  # learned frame period
         self.reanchor = False  # set on a backward time jump: the app re-anchors its scheduler
@@ -139,6 +155,7 @@ class PlausibilityMonitor:
         self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
         self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
         self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
+        self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
 
     def reset(self) -> None:
         """A new flight (plant reset)."""
@@ -149,6 +166,7 @@ class PlausibilityMonitor:
         self._bd_slow = None
         self._win.clear()
         self._res_env = 0.0
+        self.dp_k, self._cal_end_us, self._cal_n = 1.0, None, 0
         self.loss_share = 0.0
         self._next_eval_us = -1
         self._flow_kg = 0.0
@@ -186,7 +204,8 @@ class PlausibilityMonitor:
                 and -ALT_STEP_M < alt_step < ALT_STEP_M:
             if self.flags & DP_SENSOR_FAULT:
                 v_he = self.volume - smp.ballonet_volume_m3
-                self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
+                self.dp_gas_pa = (self.dp_k * self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) \
+                    - smp.p_atm_pa
             return self.flags
         self._next_eval_us = t_us + EVAL_US
         return self._evaluate(smp, v, t_us, jump)
@@ -196,13 +215,14 @@ class PlausibilityMonitor:
         d = self._deb
         delay = self.delay_s
         flags = 0
-        # ΔP against the gas state (eq 31 on the helium side).
+        # ΔP against the gas state (eq 31 on the helium side), scaled by the calibration k.
         v_he = self.volume - smp.ballonet_volume_m3
-        dp_gas = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
-        self.dp_gas_pa = dp_gas
+        p_gas = self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan
         dp = self.dp_raw_pa = smp.dp_pa
-        res = self.dp_residual_pa = dp - dp_gas
         deb = d[DP_SENSOR_FAULT]
+        self._calibrate(smp, p_gas, t_us, deb.on or jump or bool(smp.rejected))
+        dp_gas = self.dp_gas_pa = self.dp_k * p_gas - smp.p_atm_pa
+        res = self.dp_residual_pa = dp - dp_gas
         if smp.failed & _DP_CHANNELS:
             deb.on = True  # the frame validation gave up on the ΔP sensor: the gas state takes over at once
         if deb.on:
@@ -243,6 +263,28 @@ class PlausibilityMonitor:
             flags |= THRUST_INEFFECTIVE
         self.flags = flags
         return flags
+
+    def _calibrate(self, smp, p_gas: float, t_us: int, doubt: bool) -> None:
+        """k = P_in measured / P_in of the gas state: the mean over the first PLS_DP_CAL_S of trusted
+        evaluations, then a PLS_DP_TRK_S low-pass while the ΔP sensor is trusted and agrees (see the module doc)."""
+        ratio = (smp.p_atm_pa + smp.dp_pa) / p_gas if p_gas > 0.0 else math.nan
+        if doubt or not K_MIN <= ratio <= K_MAX:
+            return  # a ratio no fill error explains is left for the residual to judge
+        end = self._cal_end_us
+        if end is None:
+            end = self._cal_end_us = t_us + int(self.cal_s * 1e6)
+        if t_us <= end:
+            self._cal_n += 1
+            self.dp_k += (ratio - self.dp_k) / self._cal_n
+            self._cal_t_us = t_us
+            return
+        last = self._cal_t_us
+        self._cal_t_us = t_us
+        if not -0.25 * self.dp_res <= smp.dp_pa - (self.dp_k * p_gas - smp.p_atm_pa) <= 0.25 * self.dp_res:
+            return  # departing: a fault, not a calibration error; the residual grows on
+        dt = (t_us - last) * 1e-6
+        if 0.0 < dt <= 2.0:
+            self.dp_k += dt / (self.trk_s + dt) * (ratio - self.dp_k)
 
     def _time_jump(self, t_us: int, seq: int) -> bool:
         last_t, last_seq = self._last_t_us, self._last_seq
