@@ -129,8 +129,14 @@ def _plots(df: pd.DataFrame, tracks: pd.DataFrame, xs: dict, sobol: dict, out: P
     files.append("histograms.png")
     if not tracks.empty:
         fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-        g = tracks.groupby(tracks["time_s"].round(3))
+        # Quantiles only where at least half the flights are still flying: past that, the few long flights
+        # left (a runaway, a slow climb) would pass for the median of the campaign.
+        n_flights = tracks["sample_index"].nunique()
+        t_round = tracks["time_s"].round(3)
+        alive = t_round.map(t_round.value_counts()) * 2 >= n_flights
+        g = tracks[alive].groupby(t_round[alive])
         t_h = np.asarray(g.size().index) / 3600.0
+        axes[0].set_title(f"{n_flights} flights; drawn while at least half of them are still flying")
         for ax, col, label in ((axes[0], "altitude_m", "altitude [m]"), (axes[1], "dp_pa", "ΔP [Pa]")):
             q = g[col].quantile([0.05, 0.5, 0.95]).unstack()
             ax.fill_between(t_h, q[0.05], q[0.95], alpha=0.3, label="5-95 %")
