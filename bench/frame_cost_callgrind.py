@@ -8,7 +8,7 @@ imports and construction cancel out. ``--root`` measures another checkout of the
 
     python bench/frame_cost_callgrind.py --root /tmp/base --root .
 
-``--profile`` keeps the callgrind output of the longer run for ``callgrind_annotate``. Prints figures only.
+``--profile`` keeps the callgrind output of both runs (their difference is the frames) for ``callgrind_annotate``. Prints figures only.
 """
 
 from __future__ import annotations
@@ -85,7 +85,8 @@ def main(argv=None) -> int:
         for k, root in enumerate(roots):
             keep = Path(a.profile or tmp)
             keep.mkdir(parents=True, exist_ok=True)
-            i0, f0 = _instructions(root, a.warmup, Path(tmp) / f"warm{k}.out")
+            _wall_us(root, 1)  # writes the bytecode caches, so that neither measured run compiles
+            i0, f0 = _instructions(root, a.warmup, keep / f"callgrind.{k}.{root.resolve().name}.warm.out")
             i1, f1 = _instructions(root, a.warmup + a.frames, keep / f"callgrind.{k}.{root.resolve().name}.out")
             per = (i1 - i0) / max(f1 - f0, 1)
             first = first or per

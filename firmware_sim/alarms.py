@@ -110,7 +110,8 @@ class AlarmMonitor:
         flags = self.flags & (SENSOR_TIMEOUT | EXTERNAL)
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
-        elif sample.time_us >= 0 and ballonet_reads_empty(sample, self.bal_empty_m3):
+        # ballonet_reads_empty written out (every tick; a call costs as much as the test)
+        elif sample.time_us >= 0 and (sample.flags & _EMPTY_FLAG or sample.ballonet_volume_m3 <= self.bal_empty_m3):
             self.ballonet_empty = True
             self.ballonet_empty_at_m = sample.altitude_m
             flags |= BALLONET_EMPTY

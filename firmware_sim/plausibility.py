@@ -157,17 +157,27 @@ class PlausibilityMonitor:
         the other checks run every EVAL_S of sim time, at once on a time jump or a rejected
         value (a full evaluation per frame cost a third of the flight loop).
         """
-        t_us = smp.time_us
-        jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
+        t_us, seq, rejected = smp.time_us, smp.frame_seq, smp.rejected
+        last_t = self._last_t_us
+        if (not rejected and last_t is not None and seq == self._last_seq + 1 and t_us - last_t == self.frame_us
+                and t_us - last_t <= self.tjump_s * 1e6):
+            # The nominal frame (next seq, one learned period later): what _time_jump finds, without the call.
+            self._last_t_us, self._last_seq = t_us, seq
+            if self.loss_share:  # decays towards 0 (the formula's result when it is 0 already)
+                self.loss_share += min(1.0, self.frame_us * 1e-6 / self.loss_s) * (0.0 - self.loss_share)
+            jump = False
+        else:
+            jump = self._time_jump(t_us, seq) or bool(rejected & _TIME_CHANNELS)
         fu = self._flow_t_us
         if fu is not None and 0 < t_us - fu <= 1_000_000:
             self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
         self._flow_t_us = t_us
-        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP):
-            if self.flags & DP_SENSOR_FAULT:
+        flags = self.flags
+        if t_us < self._next_eval_us and not jump and not rejected and not (flags & TIME_JUMP):
+            if flags & DP_SENSOR_FAULT:
                 v_he = self.volume - smp.ballonet_volume_m3
                 self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
-            return self.flags
+            return flags
         self._next_eval_us = t_us + EVAL_US
         return self._evaluate(smp, v, t_us, jump)
 
