@@ -172,12 +172,11 @@ class PlausibilityMonitor:
         if fu is not None and 0 < t_us - fu <= 1_000_000:
             self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
         self._flow_t_us = t_us
-        flags = self.flags
-        if t_us < self._next_eval_us and not jump and not rejected and not (flags & TIME_JUMP):
-            if flags & DP_SENSOR_FAULT:
+        if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP):
+            if self.flags & DP_SENSOR_FAULT:
                 v_he = self.volume - smp.ballonet_volume_m3
                 self.dp_gas_pa = (self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) - smp.p_atm_pa
-            return flags
+            return self.flags
         self._next_eval_us = t_us + EVAL_US
         return self._evaluate(smp, v, t_us, jump)
 
