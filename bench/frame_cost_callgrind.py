@@ -39,9 +39,16 @@ def _child(frames: int) -> None:
     print(f"frames={r.hil_stats['frames']} wall_s={wall:.6f} code={Path(firmware_sim.__file__).parents[1]}")
 
 
+def _env(root: Path) -> dict:
+    """The child's environment: ``root`` first on the path, fixed hashing, and one BLAS thread (idle BLAS
+    worker threads spin for a time that depends on the machine's load, which callgrind would count)."""
+    return {**os.environ, "PYTHONPATH": str(root), "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1",
+            "OMP_NUM_THREADS": "1"}
+
+
 def _instructions(root: Path, frames: int, out: Path) -> tuple[int, int]:
     """Total instructions (Ir) of one child run under callgrind, and the frames it flew."""
-    env = {**os.environ, "PYTHONPATH": str(root), "PYTHONHASHSEED": "0"}
+    env = _env(root)
     cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, __file__,
            "--child", str(frames)]
     p = subprocess.run(cmd, env=env, cwd=tempfile.gettempdir(), capture_output=True, text=True)
@@ -58,7 +65,7 @@ def _instructions(root: Path, frames: int, out: Path) -> tuple[int, int]:
 
 def _wall_us(root: Path, frames: int) -> float:
     """Wall µs per frame of a plain run (no valgrind): noisy on a busy machine, for orientation only."""
-    env = {**os.environ, "PYTHONPATH": str(root), "PYTHONHASHSEED": "0"}
+    env = _env(root)
     p = subprocess.run([sys.executable, __file__, "--child", str(frames)], env=env, cwd=tempfile.gettempdir(),
                        capture_output=True, text=True, check=True)
     got = re.search(r"frames=(\d+) wall_s=(\S+)", p.stdout)
