@@ -183,8 +183,17 @@ class PlausibilityMonitor:
         the other checks run every EVAL_US of sim time, at once on a time jump, a rejected
         value or an altitude step (a full evaluation per frame cost a third of the flight loop).
         """
-        t_us = smp.time_us
-        jump = self._time_jump(t_us, smp.frame_seq) or bool(smp.rejected & _TIME_CHANNELS)
+        t_us, seq, rejected = smp.time_us, smp.frame_seq, smp.rejected
+        last_t = self._last_t_us
+        if (not rejected and last_t is not None and seq == self._last_seq + 1 and t_us - last_t == self.frame_us
+                and t_us - last_t <= self.tjump_s * 1e6):
+            # The nominal frame (next seq, one learned period later): what _time_jump finds, without the call.
+            self._last_t_us, self._last_seq = t_us, seq
+            if self.loss_share:  # decays towards 0 (the formula's result when it is 0 already)
+                self.loss_share += min(1.0, self.frame_us * 1e-6 / self.loss_s) * (0.0 - self.loss_share)
+            jump = False
+        else:
+            jump = self._time_jump(t_us, seq) or bool(rejected & _TIME_CHANNELS)
         fu = self._flow_t_us
         if fu is not None and 0 < t_us - fu <= 1_000_000:
             self._flow_kg += v.ecs.mdot * ((t_us - fu) * 1e-6)  # the flow the ECS commanded (<= 0: out)
