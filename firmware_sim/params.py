@@ -254,6 +254,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("PLS_LOSS_PCT", "%", 0.1, 100, 5, "FRAME_LOSS: more than this share of the plant's frames lost over PLS_LOSS_S."),
     P("PLS_LOSS_S", "s", 1, 600, 10, "FRAME_LOSS: window of the lost-frame share."),
     P("PLS_VLV_RES_PA", "Pa", 1, 5000, 10, "VALVE_INEFFECTIVE: largest difference between the P_in change and the change predicted from the commanded exhaust and the gas temperatures, summed over PLS_VLV_S (nominal: below 0.02 Pa)."),
+    P("PLS_VLV_REL", "", 0, 10, 0.5, "VALVE_INEFFECTIVE: share of the predicted exhaust effect that the P_in residual may also reach (the valve's true flow coefficient is known only roughly; 0.5 accepts a valve venting 50-150 % of its model)."),
     P("PLS_VLV_MIN_M3", "m^3", 0, 1e5, 20, "VALVE_INEFFECTIVE is not judged with less ballonet air than this (a nearly empty ballonet passes little air)."),
     P("PLS_VLV_S", "s", 0.5, 600, 10, "VALVE_INEFFECTIVE: window (leaky sum) of the P_in residual."),
     P("PLS_THR_RES_N", "N", 1, 1e5, 20, "THRUST_INEFFECTIVE: largest departure of the B-D estimate from its PLS_THR_S low-pass (nominal: below 1.5 N)."),

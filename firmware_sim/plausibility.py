@@ -36,7 +36,8 @@ the plant's thermal model):
   measured gas temperatures predict, from P_in V = m_air R_air T_air + m_He R_He T_He:
   dP_in = (R_air T_air dm_air + m_air R_air dT_air + m_He R_He dT_He) / V with
   dm_air the ECS's commanded flow × dt. The measured minus the predicted change of P_in
-  over the last PLS_VLV_S beyond ±PLS_VLV_RES_PA raises it: ΔP rising although the valve was
+  over the last PLS_VLV_S beyond ±(PLS_VLV_RES_PA + PLS_VLV_REL × the predicted exhaust effect)
+  raises it: ΔP rising although the valve was
   commanded open (stuck closed) or falling faster than commanded (stuck open, air leak).
   Not judged while the ΔP sensor itself is in doubt (DP_SENSOR_FAULT, or its gas-state
   residual above a quarter of PLS_DP_RES_PA: a valve fault leaves the ΔP sensor and the
@@ -152,6 +153,7 @@ class PlausibilityMonitor:
         self.dp_res, self.dp_res_s = g("PLS_DP_RES_PA"), g("PLS_DP_RES_S")
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
         self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
+        self.vlv_rel = g("PLS_VLV_REL")
         self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
         self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
         self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
@@ -333,26 +335,30 @@ class PlausibilityMonitor:
         self._prev = (p_in, t_air, t_he, t_us)
         if prev is None:
             win.clear()
-            win.append((t_us, p_in, 0.0))
+            win.append((t_us, p_in, 0.0, 0.0))
             self._flow_kg = 0.0
             return False
         dt = (t_us - prev[3]) * 1e-6
         dm_air, self._flow_kg = self._flow_kg, 0.0
         if not 0.0 < dt <= 2.0:
             win.clear()
-            win.append((t_us, p_in, 0.0))
+            win.append((t_us, p_in, 0.0, 0.0))
             return False
-        pred = (R_AIR * t_air * dm_air + v.est.m_air_kg * R_AIR * (t_air - prev[1])
-                + self.m_he * R_HE * (t_he - prev[2])) / self.volume
-        cum = win[-1][2] + pred
-        win.append((t_us, p_in, cum))
+        exhaust = R_AIR * t_air * dm_air / self.volume
+        pred = exhaust + (v.est.m_air_kg * R_AIR * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) / self.volume
+        last = win[-1]
+        cum, cum_exhaust = last[2] + pred, last[3] + exhaust
+        win.append((t_us, p_in, cum, cum_exhaust))
         horizon = t_us - self.vlv_s * 1e6
         while len(win) > 2 and win[1][0] <= horizon:
             win.popleft()
-        t0, p0, c0 = win[0]
+        t0, p0, c0, e0 = win[0]
         r = (p_in - p0) - (cum - c0)
         self.valve_residual_pa = r if math.isfinite(r) else 0.0
-        return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > self.vlv_res
+        # The valve's true flow coefficient is known only roughly: a valve that vents within PLS_VLV_REL of
+        # its modelled effect over the window works; stuck shut, stuck open or a leak depart by far more.
+        tolerance = self.vlv_res + self.vlv_rel * abs(cum_exhaust - e0)
+        return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > tolerance
 
     def _thrust_check(self, smp, v, t: float) -> bool:
         if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= ON_GROUND_M or not v.est.initialised \

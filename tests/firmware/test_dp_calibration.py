@@ -64,3 +64,12 @@ def test_gas_state_beyond_the_calibration_range_is_raised():
                    max_sim_s=120.0, until_done=False)
     assert s.alarms_ever & DP_SENSOR_FAULT
     assert s.phase == "HOLD"
+
+
+@pytest.mark.parametrize("cd", [0.45, 0.75], ids=["valve Cd 0.45", "valve Cd 0.75"])
+def test_a_valve_off_its_model_is_no_fault(cd):
+    """The firmware models VALVE_CD = 0.6; a plant valve venting 75-125 % of that is working, not ineffective."""
+    s = run_flight(overrides={"valve.flow_coefficient": cd}, vehicle_scenario=DEFAULT_SCENARIO_PATH,
+                   max_sim_s=FLIGHT_S, until_done=False)
+    assert s.alarms_ever == 0, hex(s.alarms_ever)
+    assert s.phase == "ASCENT" and not s.aborted
