@@ -38,3 +38,4 @@ def make_vehicle(gcs_link):
 @pytest.fixture
 def client(gcs_link):
     return VehicleClient(gcs_link, WallClock(), command_timeout_s=0.3)
+

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from gcs_proc import stop_group
 
 from gcs.client import VehicleClient
 from gcs.clock import WallClock
@@ -32,13 +32,7 @@ def session(tmp_path):
         client.wait_heartbeat(60)
         yield Session(client, out=lambda t: None)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        stop_group(proc)
         log.close()
         link.close()
 

@@ -4,12 +4,12 @@ signing and command paths work with firmware_sim's GroundLink, not only with the
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from gcs_proc import stop_group
 
 from gcs import mission, trajectory
 from gcs.client import VehicleClient
@@ -37,13 +37,7 @@ def sitl_client(tmp_path):
     try:
         yield client, key, proc
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        stop_group(proc)
         log.close()
         link.close()
 

@@ -2,15 +2,10 @@
 
 import pytest
 
-from svc_kit import make_harness
+from svc_kit import connected, make_harness
 
 
 @pytest.fixture
 def harness(tmp_path):
-    h = make_harness(param_file=tmp_path / "airship-sitl.parm")
-    try:
-        h.connect()
+    with connected(make_harness(param_file=tmp_path / "airship-sitl.parm")) as h:
         yield h
-    finally:
-        h.link.close()
-        h.gcs.close()

@@ -4,6 +4,7 @@ the vehicle's GroundLink in sim time with a hand-driven clock."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import socket
@@ -258,3 +259,14 @@ class VehicleThread:
         self._stop.set()
         self._t.join(5)
         self.gl.close()
+
+
+@contextlib.contextmanager
+def connected(h):
+    """The harness connected to its vehicle; both ends closed afterwards."""
+    try:
+        h.connect()
+        yield h
+    finally:
+        h.link.close()
+        h.gcs.close()

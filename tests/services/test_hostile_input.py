@@ -7,7 +7,7 @@ import socket
 
 import pytest
 
-from svc_kit import ARMED, IDLE, M, make_harness
+from svc_kit import ARMED, IDLE, M, connected, make_harness
 from firmware_sim.services import link as link_mod
 from firmware_sim.services import missions
 from firmware_sim.services.signing import signing_timestamp
@@ -21,13 +21,8 @@ def real_vehicle():
     from firmware_sim.params import default_table
     from firmware_sim.vehicle import Vehicle
 
-    h = make_harness(vehicle=Vehicle(default_table()))
-    try:
-        h.connect()
+    with connected(make_harness(vehicle=Vehicle(default_table()))) as h:
         yield h
-    finally:
-        h.link.close()
-        h.gcs.close()
 
 
 def _replies(h, types, ticks=5):
