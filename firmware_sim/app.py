@@ -181,7 +181,7 @@ class Sitl:
         self.hil.on_text = relay.on_plant_text
         self.ground = []
         if cfg.gcs_urls:
-            from firmware_sim.services import GroundLink  # helper-3's services, only when a GCS link is asked for
+            from firmware_sim.services import GroundLink  # the ground services, imported only when a GCS link is asked for
 
             for url in cfg.gcs_urls:
                 try:
