@@ -38,9 +38,11 @@ class RunStats:
     wall_s: float
 
 
-#: worker settings for flights: the statistical profiler samples the task thread's stack every 10 ms,
-#: work a flight does not need (bench/campaign_bench.py measures what it costs)
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: worker settings for flights: the statistical profiler samples the task thread's stack every 10 ms, and the
+#: event-loop tick (20 ms) and system monitor (0.5 s) wake a second thread that takes the GIL from the flight:
+#: work a flight does not need (bench/campaign_bench.py measures what a flight costs on a worker)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s"}
 
 
 @contextmanager
