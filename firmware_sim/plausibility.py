@@ -59,7 +59,6 @@ from firmware_sim.records import SensorChannel
 from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
                                  TIME_JUMP, VALVE_INEFFECTIVE)
 
-R_AIR = 287.0  # J/(kg K), as the ECS and the estimator
 R_HE = 2078.0  # J/(kg K)
 ON_GROUND_M = 2.0
 EVAL_US = 500_000  # full evaluation period (sim time)
@@ -157,6 +156,7 @@ class PlausibilityMonitor:
         self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
         self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
         self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
+        self.r_air = g("R_AIR_JKGK")  # the vehicle's R_air, as the ECS and the estimator use it
         self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
 
     def reset(self) -> None:
@@ -214,12 +214,15 @@ class PlausibilityMonitor:
         if t_us < self._next_eval_us and not jump and not smp.rejected and not (self.flags & TIME_JUMP) \
                 and -ALT_STEP_M < alt_step < ALT_STEP_M:
             if self.flags & DP_SENSOR_FAULT:
-                v_he = self.volume - smp.ballonet_volume_m3
-                self.dp_gas_pa = (self.dp_k * self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan) \
-                    - smp.p_atm_pa
+                self.dp_gas_pa = self.dp_k * self._p_gas_pa(smp) - smp.p_atm_pa
             return self.flags
         self._next_eval_us = t_us + EVAL_US
         return self._evaluate(smp, v, t_us, jump)
+
+    def _p_gas_pa(self, smp) -> float:
+        """P_in from the helium side of eq 31: M_HE_KG R_He T_He over the volume the ballonet leaves."""
+        v_he = self.volume - smp.ballonet_volume_m3
+        return self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan
 
     def _evaluate(self, smp, v, t_us: int, jump: bool) -> int:
         t = t_us * 1e-6
@@ -227,8 +230,7 @@ class PlausibilityMonitor:
         delay = self.delay_s
         flags = 0
         # ΔP against the gas state (eq 31 on the helium side), scaled by the calibration k.
-        v_he = self.volume - smp.ballonet_volume_m3
-        p_gas = self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan
+        p_gas = self._p_gas_pa(smp)
         dp = self.dp_raw_pa = smp.dp_pa
         deb = d[DP_SENSOR_FAULT]
         self._calibrate(smp, p_gas, t_us, deb.on or jump or bool(smp.rejected))
@@ -344,8 +346,9 @@ class PlausibilityMonitor:
             win.clear()
             win.append((t_us, p_in, 0.0, 0.0))
             return False
-        exhaust = R_AIR * t_air * dm_air / self.volume
-        pred = exhaust + (v.est.m_air_kg * R_AIR * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) / self.volume
+        r_air = self.r_air
+        exhaust = r_air * t_air * dm_air / self.volume
+        pred = exhaust + (v.est.m_air_kg * r_air * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) / self.volume
         last = win[-1]
         cum, cum_exhaust = last[2] + pred, last[3] + exhaust
         win.append((t_us, p_in, cum, cum_exhaust))
