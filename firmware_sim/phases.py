@@ -22,6 +22,8 @@ IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = (Phase[n].value for n in
 #: names indexed by value
 NAMES = tuple(Phase(i).name for i in range(len(Phase)))
 FLYING = frozenset((ASCENT, DECELERATION, HOLD))
+#: below this altitude above the launch site the vehicle counts as on the ground
+ON_GROUND_M = 2.0
 #: phases in which the FCS commands thrust. The ECS holds ΔP in every phase: the envelope is
 #: protected whether or not the thrusters are armed (on the ground in the sun the gas warms).
 THRUST_ACTIVE = FLYING

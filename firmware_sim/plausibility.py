@@ -60,7 +60,6 @@ from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP
                                  TIME_JUMP, VALVE_INEFFECTIVE)
 
 R_HE = 2078.0  # J/(kg K)
-ON_GROUND_M = 2.0
 EVAL_US = 500_000  # full evaluation period (sim time)
 K_MIN, K_MAX = 0.9, 1.1  # gas-state calibration range: a fill or T_He error, not a wrong vehicle
 ALT_STEP_M = 50.0  # an altitude step no airship makes in one frame: evaluate at once (a GPS spike)
@@ -364,7 +363,7 @@ class PlausibilityMonitor:
         return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > tolerance
 
     def _thrust_check(self, smp, v, t: float) -> bool:
-        if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= ON_GROUND_M or not v.est.initialised \
+        if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= phases.ON_GROUND_M or not v.est.initialised \
                 or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
             self._bd_slow = None
             return False

@@ -26,7 +26,7 @@ from firmware_sim.estimator import MassForceEstimator
 from firmware_sim.fcs import ClimbController
 from firmware_sim.mission import AscentProfile, ClimbReference, DpReference
 from firmware_sim.params import ParamTable, default_table
-from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE
+from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE, ON_GROUND_M
 from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorSample, VehicleStatus
 from mavlink_dialect.contract import Severity
 
@@ -34,7 +34,6 @@ log = logging.getLogger(__name__)
 
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = (Severity.CRITICAL.value, Severity.WARNING.value,
                                                    Severity.NOTICE.value, Severity.INFO.value)
-ON_GROUND_M = 2.0  # below this altitude the vehicle counts as on the ground
 SETTLE_CLIMB_MPS = 0.05
 #: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
 PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),

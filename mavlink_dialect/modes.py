@@ -19,12 +19,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from mavlink_dialect import mavlink as _m
+from mavlink_dialect.contract import Phase
 
-#: AIRSHIP_PHASE names by value, from airship.xml.
-PHASE_NAMES = tuple(
-    e.name.removeprefix("AIRSHIP_PHASE_") for v, e in sorted(_m.enums["AIRSHIP_PHASE"].items())
-    if not e.name.endswith("_ENUM_END")
-)
+#: AIRSHIP_PHASE names by value, from airship.xml (the contract's Phase).
+PHASE_NAMES = tuple(p.name for p in sorted(Phase))
 IDLE, ARMED, ASCENT, DECELERATION, HOLD, ABORT = (
     _m.AIRSHIP_PHASE_IDLE, _m.AIRSHIP_PHASE_ARMED, _m.AIRSHIP_PHASE_ASCENT,
     _m.AIRSHIP_PHASE_DECELERATION, _m.AIRSHIP_PHASE_HOLD, _m.AIRSHIP_PHASE_ABORT,

@@ -28,6 +28,7 @@ import math
 import struct
 from typing import Callable
 
+from firmware_sim.phases import ON_GROUND_M
 from mavlink_dialect import mavlink
 from mavlink_dialect.modes import custom_mode
 from mavlink_dialect.fastcodec import factory
@@ -57,7 +58,6 @@ _ENVELOPE_STATUS = factory(M.MAVLink_envelope_status_message)
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
-ON_GROUND_M = 2.0  # above the launch altitude, as the vehicle counts it
 
 _SYS_SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
