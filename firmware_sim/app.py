@@ -208,7 +208,7 @@ class Sitl:
     # ------------------------------------------------------------- per frame
     def _control(self, now_us: int) -> None:
         v = self.vehicle
-        if not self.cfg.manual and not self.auto_started:
+        if not self.auto_started and not self.cfg.manual:
             if v.phase == phases.IDLE:
                 v.arm()
             if v.phase == phases.ARMED:
@@ -220,7 +220,7 @@ class Sitl:
         self.command, status = v.step(sample, now_us)
         v.loop_overruns = self.sched.overruns + self.pace_overruns
         self.recorder.update(status, sample, self._control_period_s)
-        if self.cfg.until_done and v.mission_done:
+        if v.mission_done and self.cfg.until_done:
             self.stop = True
 
     def _paced(self) -> bool:
@@ -247,7 +247,9 @@ class Sitl:
             sample = sample._replace(dp_pa=dp, p_in_pa=sample.p_atm_pa + dp)
         if pls.alt_substitute_m is not None:  # a GPS altitude spike: the mission must not jump on it
             sample = sample._replace(altitude_m=pls.alt_substitute_m)
-        self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
+        fs = self.failsafe
+        if v.alarms.flags & fs.watched or fs.active or fs.gcs_enabled:  # else nothing to judge (every frame)
+            fs.update(t_us * 1e-6, self._gcs_silence_s)
         return sample
 
     def _gcs_silence_s(self) -> float | None:
@@ -271,7 +273,10 @@ class Sitl:
         t_us = sample.time_us
         self.clock.now_us = t_us
         sample = self.sample = self._monitor(sample)
-        self.vehicle.observe(sample)
+        v = self.vehicle
+        v.sample = sample  # what Vehicle.observe does, written out (every frame)
+        if sample.stale != v.sensor_timeout:
+            v.set_sensor_timeout(sample.stale)
         if not self._free_run and self._paced():
             self._pace(t_us)
         elif self.wall.anchored:

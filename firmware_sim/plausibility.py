@@ -125,6 +125,8 @@ class PlausibilityMonitor:
         self._cal_t_us = 0
         self.valve_residual_pa = 0.0
         self.frame_us: int | None = None  # learned frame period
+        self._steady_us: int | None = None  # see _steady_period_us
+        self._steady_s = 0.0
         self.reanchor = False  # set on a backward time jump: the app re-anchors its scheduler
         self._deb = {bit: _Debounce() for bit in (DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE, TIME_JUMP,
                                                   VALVE_INEFFECTIVE, THRUST_INEFFECTIVE, FRAME_LOSS)}
@@ -147,6 +149,7 @@ class PlausibilityMonitor:
         params.add_listener(lambda name, value: self._reload())
 
     def _reload(self) -> None:
+        self._steady_us = None  # limits may have changed: the next frame takes the general path
         g = self.params.get
         self.dp_res, self.dp_res_s = g("PLS_DP_RES_PA"), g("PLS_DP_RES_S")
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
@@ -173,7 +176,7 @@ class PlausibilityMonitor:
         self._flow_kg = 0.0
         self._flow_t_us = None
         self.good_alt_m = self.alt_substitute_m = None
-        self.frame_us = None
+        self.frame_us = self._steady_us = None
         self.valve_residual_pa = 0.0
 
     # ------------------------------------------------------------------ per frame
@@ -184,7 +187,38 @@ class PlausibilityMonitor:
         the other checks run every EVAL_US of sim time, at once on a time jump, a rejected
         value or an altitude step (a full evaluation per frame cost a third of the flight loop).
         """
-        t_us, seq, rejected = smp.time_us, smp.frame_seq, smp.rejected
+        t_us, seq = smp.time_us, smp.frame_seq
+        fast = self._steady_us
+        if fast is not None and t_us < self._next_eval_us and t_us - self._last_t_us == fast \
+                and seq == self._last_seq + 1 and not smp.rejected:
+            alt = smp.altitude_m
+            if -ALT_STEP_M < alt - self._last_alt_m < ALT_STEP_M:
+                # The steady frame: what the general path below does for it, written out.
+                self._last_t_us = self._flow_t_us = self._good_alt_t_us = t_us
+                self._last_seq = seq
+                self._last_alt_m = self.good_alt_m = alt
+                self._flow_kg += v.ecs.mdot * self._steady_s
+                if self.flags & DP_SENSOR_FAULT:
+                    self.dp_gas_pa = self.dp_k * self._p_gas_pa(smp) - smp.p_atm_pa
+                return self.flags
+        flags = self._frame(smp, v, t_us, seq)
+        self._steady_us = self._steady_period_us()
+        return flags
+
+    def _steady_period_us(self) -> int | None:
+        """The frame period for which the next frame takes the steady path of :meth:`on_frame`, or None:
+        a learned period within the time-jump and flow-integration limits, no loss or time jump being
+        judged and no altitude held off, so that the general path would only update the records."""
+        fu = self.frame_us
+        if (fu is None or self.loss_share or self.flags & TIME_JUMP or self.alt_substitute_m is not None
+                or self._last_t_us is None or self._flow_t_us != self._last_t_us
+                or self.good_alt_m != self._last_alt_m or not 0 < fu <= min(self.tjump_s * 1e6, 1_000_000)):
+            return None
+        self._steady_s = (fu * 1e-6)
+        return fu
+
+    def _frame(self, smp, v, t_us: int, seq: int) -> int:
+        rejected = smp.rejected
         last_t = self._last_t_us
         if (not rejected and last_t is not None and seq == self._last_seq + 1 and t_us - last_t == self.frame_us
                 and t_us - last_t <= self.tjump_s * 1e6):

@@ -13,10 +13,10 @@ Signals are NamedTuples (named fields, tuple speed):
 * :class:`FastOutput` y: what the sensors and the true state read.
 
 :func:`derivative` (its hot-path form :func:`rates`, two calls per Heun step)
-and :func:`outputs` (once per frame). :func:`outputs` composes the named
-physics functions of plant.gas, plant.valve, plant.dynamics and
-plant.atmosphere; :func:`rates` writes the one-line laws out for speed, and
-``tests/plant/test_model.py`` pins both to those functions over random states.
+and :func:`outputs` (:func:`output_values`, once per frame). Both write the
+one-line laws of plant.gas, plant.valve, plant.dynamics out for speed (a call
+costs as much as the law), and ``tests/plant/test_model.py`` pins both, bit for
+bit, to the composition of those named functions over random states.
 
 P_in follows from the ideal-gas law (eq 31 integrated, plant.gas).
 
@@ -37,8 +37,7 @@ from dataclasses import dataclass
 from typing import Callable, NamedTuple, Tuple
 
 from plant.atmosphere import sutherland_viscosity_pas
-from plant.dynamics import drag_coefficient, drag_n, net_buoyancy_n, vertical_acceleration_mps2
-from plant.valve import valve_mass_flow_kgps
+from plant.dynamics import drag_coefficient
 
 VARIANTS = ("corrected", "as_printed")  # corrected (docs/model.md#errata) or printed eq 24/29/31
 
@@ -176,7 +175,9 @@ def outputs(t: float, x: FastState, u: FastInput, p: FastParams) -> FastOutput:
 def output_values(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     """y at (t, x, u) in FastOutput field order: atmosphere, pressures, volumes, valve flow, vertical forces.
 
-    Composed from the named functions of plant.gas, plant.valve and plant.dynamics.
+    The plant's sensors read it every frame, so like :func:`rates` it writes the one-line laws out:
+    tests/plant/test_model.py pins it bit for bit to the composition of plant.valve's
+    valve_mass_flow_kgps and plant.dynamics' net_buoyancy_n, drag_n and vertical_acceleration_mps2.
     """
     h, v, m_air, t_air, t_he, m_he = x
     valve, thrust, _, _, _, _, _, _, air_leak = u
@@ -188,12 +189,16 @@ def output_values(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     wet = m_air / p.m_air_floor_kg
     if wet > 1.0:
         wet = 1.0
-    mdot = valve_mass_flow_kgps(valve, p_in, dp, t_air, p.valve_area_m2, p.valve_cd, r_air) * wet
+    if dp <= 0.0 or valve <= 0.0:  # corrected eq 33, outflow only
+        mdot = 0.0 * wet  # as valve_mass_flow_kgps(...) * wet gives it
+    else:
+        mdot = -p.valve_cd * p.valve_area_m2 * valve * math.sqrt(2.0 * p_in * dp / (r_air * t_air)) * wet
     mass = m_air + m_he + p.m_s_kg  # eq 1
-    buoy = net_buoyancy_n(rho, vol, mass, p.g_mps2)  # eq 20
-    re = rho * abs(v) * p.length_m / sutherland_viscosity_pas(t_atm)  # Reynolds number on the hull length
-    drag = drag_n(rho, v, p.ref_area_m2, drag_coefficient(re))  # eq 21, Cd of corrected eq 22
-    accel = vertical_acceleration_mps2(buoy, drag, thrust, mass)  # eq 23
+    buoy = (rho * vol - mass) * p.g_mps2  # eq 20
+    av = v if v >= 0.0 else -v
+    re = rho * av * p.length_m / sutherland_viscosity_pas(t_atm)  # Reynolds number on the hull length
+    drag = 0.5 * rho * v * av * p.ref_area_m2 * drag_coefficient(re)  # eq 21, Cd of corrected eq 22
+    accel = (buoy - drag + thrust) / mass  # eq 23
     if h <= p.ground_m and v <= 0.0 and accel < 0.0:
         accel = 0.0  # ground reaction: a heavier-than-air airship rests on the field until it can lift
     return (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - air_leak * wet, buoy, drag, accel)

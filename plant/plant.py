@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import math
 from datetime import timedelta
+from typing import Callable, Tuple
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class Plant:
             outer_air_r_jkgk=ht.outer_air_r_jkgk, emission_as_printed=sc.model.variant == "as_printed")
         g = sc.gas
         self._p = FastParams(
-            atmosphere=env.atmosphere,
+            atmosphere=_last_value_cached(env.atmosphere),
             volume_m3=sc.volume_m3, ref_area_m2=sc.volume_m3 ** (2.0 / 3.0),
             length_m=sc.hull.length_m, m_s_kg=sc.masses.structure_kg,
             r_air=g.r_air_jkgk, r_he=g.r_he_jkgk, cp_air=g.cp_air_jkgk, cp_he=g.cp_he_jkgk,
@@ -285,3 +286,19 @@ def _overlap(n_out: int, n_in: int) -> np.ndarray:
     lo = np.maximum(edges_out[:-1, None], np.arange(n_in)[None, :])
     hi = np.minimum(edges_out[1:, None], np.arange(1, n_in + 1)[None, :])
     return np.clip(hi - lo, 0.0, None)
+
+
+def _last_value_cached(air: Callable[[float], Tuple[float, float, float]]) -> Callable[[float], Tuple[float, float, float]]:
+    """``air`` remembering its last altitude: the outputs at a new state and the next step's first rates
+    evaluation ask for the same altitude (one atmosphere evaluation a frame saved, same values)."""
+    last_h, last = math.nan, None
+
+    def cached(altitude_m: float) -> Tuple[float, float, float]:
+        nonlocal last_h, last
+        if altitude_m == last_h:
+            return last
+        last = air(altitude_m)
+        last_h = altitude_m
+        return last
+
+    return cached
