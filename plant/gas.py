@@ -68,13 +68,15 @@ def gas_rates_as_printed(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_
                          t_he_k: float = 0.0, mdot_he_kgps: float = 0.0) -> Tuple[float, float, float]:
     """The paper's printed eq 29 and 31 (model variant "as_printed"; wrong, kept for comparison).
 
-    Printed eq 29 carries an extra -cp_air T_air mdot on the air's energy balance and
-    printed eq 31 has -mdot R_air T_air where the derivative of the gas law gives +;
-    both are the corrected system with Q_air -> Q_air - cp_air T_air mdot and
-    mdot -> -mdot in eq 31, which reproduces the printed eq 32 (its factor 2 in P').
-    The paper has no helium flow; a helium leak enters as in the corrected form.
+    The printed equations take the valve's mdot as printed eq 33 and eq 44 give it: the
+    outflow, >= 0 (docs/model.md#as-printed). ``mdot_air_kgps`` keeps the plant's sign
+    (<= 0 while exhausting), so the printed mdot is ``-mdot_air_kgps``. Printed eq 29 then
+    carries an extra -cp_air T_air mdot, which cools the air as it exhausts, and printed
+    eq 31's -mdot R_air T_air is the corrected term: the corrected system with
+    Q_air -> Q_air + cp_air T_air mdot_air, which reproduces the printed eq 32 (its factor 2
+    in P'). The paper has no helium flow; a helium leak enters as in the corrected form.
     """
-    return gas_rates(q_air_w - cp_air * t_air_k * mdot_air_kgps, q_he_w, -mdot_air_kgps, t_air_k, m_air_kg,
+    return gas_rates(q_air_w + cp_air * t_air_k * mdot_air_kgps, q_he_w, mdot_air_kgps, t_air_k, m_air_kg,
                      m_he_kg, v_air_m3, v_he_m3, volume_m3, r_air, r_he, cp_air, cp_he, t_he_k, mdot_he_kgps)
 
 

@@ -150,8 +150,9 @@ def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     # Gas, corrected eq 29-32 (gas.gas_rates); the printed forms are gas.gas_rates_as_printed.
     flow = mdot_air
     if p.as_printed:
-        q_air = q_air - cp_air * t_air * mdot_air  # printed eq 29: the extra -c_p T mdot
-        flow = -mdot_air  # printed eq 31: the sign of the flow term
+        # Printed eq 29 with printed eq 33's outflow-positive mdot = -mdot_air: the extra -c_p T mdot cools the
+        # air. Read with that mdot, printed eq 31 is the corrected one (gas.gas_rates_as_printed).
+        q_air = q_air + cp_air * t_air * mdot_air
     d = cp_he * r_air * v_air + cp_air * r_he * v_he - cp_he * cp_air * vol
     p_dot = -(cp_he * r_air * q_air + cp_air * r_he * q_he
               + cp_he * cp_air * r_air * t_air * flow - cp_he * cp_air * r_he * t_he * he_leak) / d

@@ -8,7 +8,7 @@ import pytest
 from plant import (DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, ActuatorInput, Plant, ScenarioError, gas, load_scenario,
                    membrane as mem)
 from plant.environment import CALM, Environment, Wind, environment_for_scenario
-from plant.scenario import ModelConfig
+from plant.scenario import SCENARIO_DIR, ModelConfig
 from plant_helpers import default_coarse
 
 
@@ -52,15 +52,18 @@ def test_as_printed_film_balance_is_eq_24_as_printed():
 
 
 def test_as_printed_gas_rates_are_the_printed_eq_32():
-    qa, qh, md, ta, ma, mh, va, vh, v = 500.0, -300.0, -0.05, 280.0, 600.0, 4.4, 450.0, 286.0, 736.0
+    qa, qh, mdot_air, ta, ma, mh, va, vh, v = 500.0, -300.0, -0.05, 280.0, 600.0, 4.4, 450.0, 286.0, 736.0
     ra, rh, ca, ch = 287.0, 2078.0, 1011.0, 5225.0
+    md = -mdot_air  # the printed equations' mdot: the outflow, as printed eq 33 gives it
     d = ch * ra * va + ca * rh * vh - ch * ca * v
     ta_dot = (qa * rh * vh - qh * rh * va - ch * qa * v + ch * ra * ta * va * md - ca * rh * ta * vh * md
               + ch * ca * ta * v * md) / (ma * d)
     th_dot = (qh * ra * va - qa * ra * vh - ca * qh * v + 2 * ca * ra * ta * vh * md) / (mh * d)
     p_dot = -(ch * qa * ra + ca * qh * rh - 2 * ch * ca * ra * ta * md) / d
-    got = gas.gas_rates_as_printed(qa, qh, md, ta, ma, mh, va, vh, v, ra, rh, ca, ch)
+    got = gas.gas_rates_as_printed(qa, qh, mdot_air, ta, ma, mh, va, vh, v, ra, rh, ca, ch)
     assert got == pytest.approx((ta_dot, th_dot, p_dot), rel=1e-12)
+    corrected = gas.gas_rates(qa, qh, mdot_air, ta, ma, mh, va, vh, v, ra, rh, ca, ch)
+    assert got[0] < corrected[0] and got[2] < corrected[2]  # exhausting cools the air and lowers P_in more
     assert gas.gas_rates(qa, qh, 0.0, ta, ma, mh, va, vh, v, ra, rh, ca, ch) == pytest.approx(
         gas.gas_rates_as_printed(qa, qh, 0.0, ta, ma, mh, va, vh, v, ra, rh, ca, ch), rel=1e-15)
 
@@ -132,3 +135,11 @@ def test_as_printed_is_selectable_in_the_file(tmp_path):
                     + '\n[model]\nvariant = "as_printed"\n')
     sc = load_scenario(path)
     assert sc.model.variant == "as_printed" and math.isfinite(sc.air_initial_kg)
+
+
+def test_the_as_printed_scenario_is_the_paper_scenario_with_the_printed_equations():
+    printed = load_scenario(SCENARIO_DIR / "paper_as_printed.toml")
+    assert printed.model.variant == "as_printed"
+    paper = load_scenario(PAPER_SCENARIO_PATH)
+    assert dataclasses.replace(printed, name=paper.name, description=paper.description, path=paper.path,
+                               model=ModelConfig()) == paper
