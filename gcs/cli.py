@@ -15,6 +15,7 @@ from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
 from gcs.power import PropellerModel
+from gcs.report import ReportError
 from gcs.rerun_log import RerunError, TelemetryLogger, open_recording, parse_rerun_option
 from gcs.session import Session
 from gcs.trajectory import ProfileError
@@ -80,9 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("target", type=Path, help="a fly --out DIR, or an .rrd file")
     vw.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of the native one")
     vw.add_argument("--web-port", type=int, default=9090, help="web viewer HTTP port (default 9090)")
-    rep = sub.add_parser("report", help="paper figures 6-16 and headline numbers from a .tlog")
+    rep = sub.add_parser("report", help="paper figures 6-16 and headline numbers from a .tlog (optionally beside a second)")
     rep.add_argument("tlog", type=Path)
     rep.add_argument("--out", type=Path, default=Path("report"))
+    rep.add_argument("--label", help="this flight's name in the figures and tables (default: the file's name, or its "
+                                     "folder for a fly DIR/flight.tlog)")
+    rep.add_argument("--compare", type=Path, metavar="OTHER.tlog",
+                     help="set this flight beside it: dashed on the same figures, a second column in summary.md")
+    rep.add_argument("--compare-label", metavar="TEXT", help="the compared flight's name (default as --label)")
     rep.add_argument("--ceiling", type=float, help="ceiling (m) the flight had to reach (default: max altitude)")
     rep.add_argument("--rotor-diameter", type=float, default=2.5)
     rep.add_argument("--rotors", type=int, default=2)
@@ -174,12 +180,22 @@ def main(argv: list[str] | None = None) -> int:
         if a.cmd == "report":
             from gcs.report import write_report
 
+            if a.compare_label is not None and a.compare is None:
+                print("airship-gcs report: --compare-label needs --compare OTHER.tlog", file=sys.stderr)
+                return 2
             s = write_report(a.tlog, a.out, ceiling_m=a.ceiling,
-                             propeller=PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit))
-            print(json.dumps({k: s.get(k) for k in ("ok", "failures", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa",
-                                                    "thrust_max_n", "thermal_regime")}, default=float))
+                             propeller=PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit),
+                             label=a.label, compare=a.compare, compare_label=a.compare_label)
+            keys = ("ok", "failures", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa", "thrust_max_n", "thermal_regime")
+            shown = {k: s.get(k) for k in keys}
+            if "compare" in s:
+                shown["compare"] = {"label": s["compare"]["label"], **{k: s["compare"]["summary"].get(k) for k in keys}}
+            print(json.dumps(shown, default=float))
             return 0
         ap.print_help()
+        return 2
+    except ReportError as exc:
+        print(f"airship-gcs report: {exc}", file=sys.stderr)
         return 2
     except (LinkError, RerunError, ProfileError, ClientError, FileNotFoundError, IsADirectoryError) as exc:
         print(f"airship-gcs: {exc}", file=sys.stderr)

@@ -7,11 +7,17 @@ Derived quantities state their formula: ballonet volume V_bal = m_air R_air T_ai
 (ideal gas, eq 3), net buoyancy B = (rho_atm V - m_s - m_He - m_air) g with rho_atm =
 P_atm / (R_air T_atm) (eq 5), from the vehicle's M_S_KG, M_HE_KG and HULL_VOL_M3
 parameters when the tlog holds them.
+
+With a compared flight (``airship-gcs report A.tlog --compare B.tlog``) every figure draws
+B's lines on the same axes in the same colours, dashed (a line that is dashed for A is
+dotted for B), and each legend entry names its flight; fig16b adds the temperature
+differences against altitude, where two flights that climb at different rates line up.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +29,7 @@ R_AIR_JKGK = 287.0
 G_MPS2 = 9.80665
 ZOOM_S = 900.0
 MAX_POINTS = 20000
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 
 
 def with_gaps(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -36,6 +43,14 @@ def with_gaps(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
         return (t, *ys)
     t_out = np.insert(t.astype(float), cut, np.nan)
     return (t_out, *(np.insert(np.asarray(y, dtype=float), cut, np.nan) for y in ys))
+
+
+class PlottedFlight(NamedTuple):
+    """One flight of a report: its data, its name in the legends (None: no name) and its ascent start."""
+
+    flight: FlightData
+    label: str | None
+    t_ascent_s: float
 
 
 def _series(fd: FlightData, propeller: PropellerModel) -> dict[str, np.ndarray]:
@@ -57,25 +72,48 @@ def _series(fd: FlightData, propeller: PropellerModel) -> dict[str, np.ndarray]:
     return s
 
 
-def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_s: float) -> list[Path]:
-    """Write the PNGs into ``out``; return their paths in report order."""
+def _decimated(pf: PlottedFlight, propeller: PropellerModel) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(time h, series) at most ~MAX_POINTS a line: a 10 Hz, 8 h flight has ~300k samples."""
+    step = max(1, len(pf.flight) // MAX_POINTS)
+    full = _series(pf.flight, propeller)
+    return pf.flight.t_s[::step] / 3600, {k: v[::step] for k, v in full.items()}
+
+
+def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_s: float, *,
+                 label: str | None = None, compare: PlottedFlight | None = None) -> list[Path]:
+    """Write the PNGs into ``out``; return their paths in report order. ``compare``: a second flight drawn
+    dashed on the same axes (then ``label`` names this one in the legends)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    step = max(1, len(fd) // MAX_POINTS)  # ~20k points a line: a 10 Hz, 8 h flight has ~300k samples
-    full = _series(fd, propeller)
-    t_full = fd.t_s
-    t = t_full[::step]
-    s = {k: v[::step] for k, v in full.items()}
-    h = t / 3600
+    main = PlottedFlight(fd, label, t_ascent_s)
+    flights = [main] + ([compare] if compare is not None else [])
+    decimated = [_decimated(pf, propeller) for pf in flights]
+    h = decimated[0][0]
     settle_h = (t_ascent_s + SETTLE_S) / 3600
     paths: list[Path] = []
+
+    def named(name, i):
+        """Legend text of a line of flight i: the line's name, and the flight's when there are two."""
+        who = flights[i].label if compare is not None else None
+        if name and who:
+            return f"{name} ({who})"
+        return name or who
 
     def line(ax, x, y, label=None, **kw):
         xg, yg = with_gaps(x * 3600, y)
         ax.plot(xg / 3600, yg, lw=1.0, label=label, **kw)
+
+    def lines_of_all(ax, make, specs):
+        """For each flight i draw ``make(series_i)`` for each (key-or-fn, name, kw) of specs."""
+        for i, (hi, si) in enumerate(decimated):
+            for j, (y, name, kw) in enumerate(specs):
+                kw = {"color": COLOURS[j % len(COLOURS)], **kw}
+                if i:
+                    kw["ls"] = ":" if kw.get("ls") in ("--", "dashed") else "--"
+                line(ax, hi, make(si, y), named(name, i), **kw)
 
     def save(fig, name, axes, xlabel="simulated time (h)"):
         for ax in axes:
@@ -89,10 +127,10 @@ def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_
         plt.close(fig)
         paths.append(p)
 
-    def single(name, title, ylabel, lines):
+    def single(name, title, ylabel, specs):
+        """specs: (series key or function of the series, name in the legend, plot keywords)."""
         fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-        for y, label, kw in lines:
-            line(ax, h, y, label, **kw)
+        lines_of_all(ax, lambda si, y: si[y] if isinstance(y, str) else y(si), specs)
         ax.set_title(title)
         ax.set_ylabel(ylabel)
         save(fig, name, [ax])
@@ -102,54 +140,68 @@ def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_
         ax.fill_between([settle_h, t1_h], *TARGET_BAND, color="orange", alpha=0.15,
                         label="target band 340-420 Pa (after 10 min)")
 
-    single("fig06", "Fig 6 - altitude", "altitude (m)", [(s["altitude"], None, {})])
+    single("fig06", "Fig 6 - altitude", "altitude (m)", [("altitude", None, {})])
     single("fig07", "Fig 7 - climb rate and its reference", "climb rate (m/s)",
-           [(s["climb"], "climb rate", {}), (s["climb_ref"], "reference", {"ls": "--", "color": "red"})])
+           [("climb", "climb rate", {}), ("climb_ref", "reference", {"ls": "--", "color": "red"})])
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), dpi=100, sharex=True, height_ratios=[2, 1])
-    line(a1, h, s["p_in"] / 1000, "P_in (envelope)", color="tab:red")
-    line(a1, h, s["p_atm"] / 1000, "P_atm (outside)", color="tab:blue", ls="--")
+    lines_of_all(a1, lambda si, k: si[k] / 1000, [("p_in", "P_in (envelope)", {"color": "tab:red"}),
+                                                  ("p_atm", "P_atm (outside)", {"color": "tab:blue", "ls": "--"})])
     a1.set_ylabel("pressure (kPa)")
     a1.set_title("Fig 8 - envelope and atmospheric pressure")
-    line(a2, h, s["p_in"] - s["p_atm"], "P_in - P_atm", color="tab:purple")
+    lines_of_all(a2, lambda si, _: si["p_in"] - si["p_atm"], [(None, "P_in - P_atm", {"color": "tab:purple"})])
     a2.set_ylabel("difference (Pa)")
     save(fig, "fig08", [a1, a2])
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-    bands(ax, h[0], h[-1])
-    line(ax, h, s["dp"], "dP", color="tab:purple")
-    line(ax, h, s["dp_ref"], "reference", color="red", ls="--")
+    bands(ax, h[0], max(hi[-1] for hi, _ in decimated))
+    lines_of_all(ax, lambda si, k: si[k], [("dp", "dP", {"color": "tab:purple"}),
+                                           ("dp_ref", "reference", {"color": "red", "ls": "--"})])
     ax.set_title("Fig 9 - pressure difference dP = P_in - P_atm")
     ax.set_ylabel("dP (Pa)")
     save(fig, "fig09", [ax])
-    zoom = (t_full >= t_ascent_s - 60) & (t_full <= t_ascent_s + ZOOM_S)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-    zm = (t_full[zoom] - t_ascent_s) / 60
-    xg, dpg, refg = with_gaps(zm * 60, full["dp"][zoom], full["dp_ref"][zoom])
     ax.fill_between([0, SETTLE_S / 60], *SAFE_BAND, color="grey", alpha=0.12, label="safe band 300-600 Pa (first 10 min)")
     ax.fill_between([SETTLE_S / 60, ZOOM_S / 60], *TARGET_BAND, color="orange", alpha=0.15,
                     label="target band 340-420 Pa (after 10 min)")
-    ax.plot(xg / 60, dpg, lw=1.0, color="tab:purple", label="dP")
-    ax.plot(xg / 60, refg, lw=1.0, color="red", ls="--", label="reference")
+    for i, pf in enumerate(flights):  # each flight from its own ascent start
+        t_full, es = pf.flight.t_s, pf.flight.es
+        zoom = (t_full >= pf.t_ascent_s - 60) & (t_full <= pf.t_ascent_s + ZOOM_S)
+        xg, dpg, refg = with_gaps((t_full[zoom] - pf.t_ascent_s), es["dp_pa"][zoom], es["dp_ref_pa"][zoom])
+        ax.plot(xg / 60, dpg, lw=1.0, color="tab:purple", ls="--" if i else "-", label=named("dP", i))
+        ax.plot(xg / 60, refg, lw=1.0, color="red", ls=":" if i else "--", label=named("reference", i))
     ax.set_title("Fig 9b - dP in the first 15 minutes of the ascent")
     ax.set_ylabel("dP (Pa)")
     save(fig, "fig09b", [ax], xlabel="minutes since the ascent started")
-    exhausted = float(s["m_air"][0] - np.nanmin(s["m_air"])) if len(s["m_air"]) else 0.0
-    single("fig10", f"Fig 10 - air left in the ballonet (air exhausted: {exhausted:.0f} kg)", "ballonet air mass (kg)",
-           [(s["m_air"], None, {})])
+    exhausted = [float(si["m_air"][0] - np.nanmin(si["m_air"])) if len(si["m_air"]) else 0.0 for _, si in decimated]
+    said = ", ".join(f"{x:.0f} kg" + (f" ({flights[i].label})" if compare is not None and flights[i].label else "")
+                     for i, x in enumerate(exhausted))
+    single("fig10", f"Fig 10 - air left in the ballonet (air exhausted: {said})", "ballonet air mass (kg)",
+           [("m_air", None, {})])
     single("fig11", "Fig 11 - ballonet air mass rate (negative: exhausted)", "air mass rate (kg/s)",
-           [(s["m_air_rate"], None, {})])
-    single("fig12", "Fig 12 - exhaust valve opening", "valve opening (0 closed .. 1 open)", [(s["valve"], None, {})])
-    single("fig13", "Fig 13 - vertical thrust", "thrust (N)", [(s["thrust"], None, {})])
-    single("fig14", "Fig 14 - actuator power (actuator-disk model)", "power (W)", [(s["power"], None, {})])
+           [("m_air_rate", None, {})])
+    single("fig12", "Fig 12 - exhaust valve opening", "valve opening (0 closed .. 1 open)", [("valve", None, {})])
+    single("fig13", "Fig 13 - vertical thrust", "thrust (N)", [("thrust", None, {})])
+    single("fig14", "Fig 14 - actuator power (actuator-disk model)", "power (W)", [("power", None, {})])
     single("fig15", "Fig 15 - gas and air temperatures", "temperature (K)",
-           [(s["t_air"], "ballonet air", {}), (s["t_he"], "helium", {}), (s["t_atm"], "atmosphere", {"ls": "--"})])
-    single("fig16", "Fig 16 - temperature differences", "difference (K)",
-           [(s["t_air"] - s["t_atm"], "air - atmosphere", {}), (s["t_he"] - s["t_atm"], "helium - atmosphere", {}),
-            (s["t_air"] - s["t_he"], "air - helium", {})])
+           [("t_air", "ballonet air", {}), ("t_he", "helium", {}), ("t_atm", "atmosphere", {"ls": "--"})])
+    differences = [(lambda si: si["t_air"] - si["t_atm"], "air - atmosphere", {}),
+                   (lambda si: si["t_he"] - si["t_atm"], "helium - atmosphere", {}),
+                   (lambda si: si["t_air"] - si["t_he"], "air - helium", {})]
+    single("fig16", "Fig 16 - temperature differences", "difference (K)", differences)
+    if compare is not None:
+        fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+        for i, (_, si) in enumerate(decimated):
+            for j, (fn, name, _) in enumerate(differences):
+                ax.plot(fn(si), si["altitude"] / 1000, lw=1.0, color=COLOURS[j], ls="--" if i else "-",
+                        label=named(name, i))
+        ax.axvline(0.0, color="grey", lw=0.8)
+        ax.set_title("Fig 16b - temperature differences against altitude (left of 0: colder than the atmosphere)")
+        ax.set_ylabel("altitude (km)")
+        save(fig, "fig16b", [ax], xlabel="difference (K)")
     single("fig17", "Film temperatures (hull membrane)", "temperature (K)",
-           [(s["film_max"], "film max", {}), (s["film_mean"], "film mean", {}), (s["film_min"], "film min", {}),
-            (s["t_atm"], "atmosphere", {"ls": "--", "color": "grey"})])
-    single("fig18", "Ballonet volume (V = m_air R_air T_air / P_in)", "ballonet volume (m³)", [(s["v_bal"], None, {})])
-    if "buoyancy" in s:
+           [("film_max", "film max", {}), ("film_mean", "film mean", {}), ("film_min", "film min", {}),
+            ("t_atm", "atmosphere", {"ls": "--", "color": "grey"})])
+    single("fig18", "Ballonet volume (V = m_air R_air T_air / P_in)", "ballonet volume (m³)", [("v_bal", None, {})])
+    if all("buoyancy" in si for _, si in decimated):
         single("fig19", "Net buoyancy B = (rho_atm V - m_s - m_He - m_air) g", "net buoyancy (N)",
-               [(s["buoyancy"], None, {})])
+               [("buoyancy", None, {})])
     return paths

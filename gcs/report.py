@@ -1,5 +1,11 @@
 """``airship-gcs report FILE.tlog --out DIR``: the paper's figures 6-16 and headline numbers.
 
+``--compare OTHER.tlog`` sets a second flight beside the first: its lines go on the same
+figures (dashed) and its numbers into a second column. The telemetry does not say which
+plant model flew (the vehicle never learns it), so each flight is named by its label:
+``--label`` / ``--compare-label``, by default the file's name (its folder for a ``fly``
+DIR/flight.tlog).
+
 Headline numbers sit beside the paper's claims (§5.2): ceiling 20 km within 8 h;
 dP within the 340-420 Pa band after the first 10 minutes (300-600 Pa before);
 thrust within its 0-1000 N range; "supercool" T_air < T_He < T_atm. "After the
@@ -24,6 +30,10 @@ from gcs.telemetry import PHASE_NAMES, alarm_text
 from mavlink_dialect import mavlink
 
 log = logging.getLogger(__name__)
+
+
+class ReportError(ValueError):
+    """A flight file the report cannot use (one line)."""
 
 SETTLE_S = 600.0
 TARGET_BAND = (340.0, 420.0)
@@ -132,11 +142,14 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
     }
 
 
-def _markdown(s: dict) -> str:
-    def f(v, fmt="{:.1f}"):
-        return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
+def _fmt(v, fmt="{:.1f}"):
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
 
-    rows = [
+
+def _rows(s: dict) -> list[tuple[str, str, str]]:
+    """(quantity, this flight's value, the paper's claim) for the summary table."""
+    f = _fmt
+    return [
         ("Time to ceiling", f(s.get("time_to_ceiling_h"), "{:.2f} h"), PAPER_CLAIMS["time_to_ceiling_h"]),
         ("dP after 10 min", f"{f(s['dp_min_pa'])}-{f(s['dp_max_pa'])} Pa (out of 340-420 for {f(s['dp_out_of_band_s'])} s)",
          PAPER_CLAIMS["dp_band"]),
@@ -151,28 +164,77 @@ def _markdown(s: dict) -> str:
         ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
                  f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
     ]
+
+
+def _markdown(s: dict) -> str:
     out = ["# Flight report", "", f"Result: **{s['status']}**", ""]
     out += [f"- {x}" for x in s["failures"]]
     out += [f"- telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s ({g['duration_s']:.1f} s, {g['missing']} "
             f"ENVELOPE_STATUS missing)" for g in s["telemetry_gaps"]]
     out += ["", "| quantity | this flight | paper |", "|---|---|---|"]
-    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in _rows(s)]
+    cmp = s.get("compare")
+    if cmp is not None:
+        c = cmp["summary"]
+        out += ["", f"## Compared with {cmp['label']}", "",
+                f"This flight is **{s['label']}** ({s['tlog']}), drawn solid; the compared flight is "
+                f"**{cmp['label']}** ({cmp['tlog']}), drawn dashed on the same figures (fig16b: against altitude). "
+                "The telemetry does not record which plant model flew; the names are the labels given to the "
+                "report (--label, --compare-label; by default the file names).", "",
+                f"| quantity | {s['label']} | {cmp['label']} |", "|---|---|---|",
+                f"| Result | {s['status']} | {c['status']} |"]
+        out += [f"| {a} | {b} | {b2} |" for (a, b, _), (_, b2, _) in zip(_rows(s), _rows(c))]
+        out += [f"- {cmp['label']}: {x}" for x in c["failures"]]
     pm = s["power_model"]
     out += ["", f"Power model: {pm['model']}, {pm['n_rotors']} rotors of {pm['diameter_m']} m, FM {pm['figure_of_merit']}.", ""]
     out += [f"![{k}]({k}.png)" for k in s.get("figures", [])]
     return "\n".join(out) + "\n"
 
 
+def flight_label(path: Path) -> str:
+    """A flight's default name: a ``fly`` output's folder (DIR/flight.tlog), else the file's stem."""
+    path = Path(path)
+    return path.parent.name if path.name == "flight.tlog" and path.parent.name else path.stem
+
+
+def load_compared(path: Path) -> FlightData:
+    """A flight to compare, or ReportError (missing, unreadable, or no ENVELOPE_STATUS in it)."""
+    try:
+        fd = load_flight(path)
+    except OSError as exc:
+        raise ReportError(f"--compare {path}: {exc.strerror or exc}") from None
+    if not len(fd):
+        raise ReportError(f"--compare {path}: no ENVELOPE_STATUS in it (empty, or not a flight .tlog)")
+    return fd
+
+
 def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
-                 propeller: PropellerModel = PropellerModel(), flight: FlightData | None = None) -> dict:
+                 propeller: PropellerModel = PropellerModel(), flight: FlightData | None = None,
+                 label: str | None = None, compare: Path | None = None, compare_label: str | None = None) -> dict:
+    """Figures, summary.md and summary.json of the flight in ``tlog_path`` (or ``flight``, already read) in
+    ``out``; ``compare``: a second flight's tlog set beside it (ReportError if it holds no flight)."""
     out = Path(out)
+    other = load_compared(compare) if compare is not None else None  # refused before anything is written
     out.mkdir(parents=True, exist_ok=True)
     fd = flight if flight is not None else load_flight(tlog_path)
     s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)
+    s["label"] = label or flight_label(tlog_path)
+    s["tlog"] = str(tlog_path)
+    plotted = None
+    if other is not None:
+        c = summarize(other, ceiling_m=ceiling_m, propeller=propeller)
+        c.pop("paper_claims", None)
+        s["compare"] = {"label": compare_label or flight_label(compare), "tlog": str(compare), "summary": c}
+        if s["compare"]["label"] == s["label"]:
+            s["compare"]["label"] += " (compared)"
+        from gcs.figures import PlottedFlight
+
+        plotted = PlottedFlight(other, s["compare"]["label"], c["ascent_start_s"])
     if len(fd):
         from gcs.figures import plot_figures
 
-        s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"])]
+        s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"], label=s["label"],
+                                                     compare=plotted)]
         (out / "summary.md").write_text(_markdown(s))
     (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
     return s
