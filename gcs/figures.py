@@ -194,9 +194,9 @@ def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_
                 ax.plot(fn(si), si["altitude"] / 1000, lw=1.0, color=COLOURS[j], ls="--" if i else "-",
                         label=named(name, i))
         ax.axvline(0.0, color="grey", lw=0.8)
-        ax.set_title("Fig 16b - temperature differences against altitude (left of 0: colder than the atmosphere)")
+        ax.set_title("Fig 16b - temperature differences against altitude")
         ax.set_ylabel("altitude (km)")
-        save(fig, "fig16b", [ax], xlabel="difference (K)")
+        save(fig, "fig16b", [ax], xlabel="difference (K); below 0: colder")
     single("fig17", "Film temperatures (hull membrane)", "temperature (K)",
            [("film_max", "film max", {}), ("film_mean", "film mean", {}), ("film_min", "film min", {}),
             ("t_atm", "atmosphere", {"ls": "--", "color": "grey"})])

@@ -160,7 +160,7 @@ def _rows(s: dict) -> list[tuple[str, str, str]]:
          f"T_He-T_atm {s['t_he_minus_atm_k'][0]:+.1f}..{s['t_he_minus_atm_k'][1]:+.1f} K)", PAPER_CLAIMS["thermal"]),
         ("Climb error after 10 min", f"rms {f(s['v_error_rms_mps'], '{:.3f}')} m/s, max {f(s['v_error_max_mps'], '{:.3f}')} m/s", ""),
         ("Air exhausted", f(s["air_exhausted_kg"], "{:.1f} kg"), "Fig 10 plots the air left in the ballonet"),
-        ("Alarms", s["alarms_seen"], ""),
+        ("Alarms", s["alarms_seen"].replace("|", "\\|"), ""),  # the names' separator would split the cell
         ("Link", f"{s['link']['received']} frames from the vehicle, {s['link']['lost']} lost by sequence gaps, "
                  f"{s['link']['envelope_missing']} ENVELOPE_STATUS missing by time", ""),
     ]
@@ -184,7 +184,7 @@ def _markdown(s: dict) -> str:
                 f"| quantity | {s['label']} | {cmp['label']} |", "|---|---|---|",
                 f"| Result | {s['status']} | {c['status']} |"]
         out += [f"| {a} | {b} | {b2} |" for (a, b, _), (_, b2, _) in zip(_rows(s), _rows(c))]
-        out += [f"- {cmp['label']}: {x}" for x in c["failures"]]
+        out += [""] + [f"- {cmp['label']}: {x}" for x in c["failures"]]
     pm = s["power_model"]
     out += ["", f"Power model: {pm['model']}, {pm['n_rotors']} rotors of {pm['diameter_m']} m, FM {pm['figure_of_merit']}.", ""]
     out += [f"![{k}]({k}.png)" for k in s.get("figures", [])]
