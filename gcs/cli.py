@@ -197,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     except ReportError as exc:
         print(f"airship-gcs report: {exc}", file=sys.stderr)
         return 2
-    except (LinkError, RerunError, ProfileError, ClientError, FileNotFoundError, IsADirectoryError) as exc:
+    except (LinkError, RerunError, ProfileError, ClientError, FileNotFoundError, IsADirectoryError,
+            PermissionError) as exc:
         print(f"airship-gcs: {exc}", file=sys.stderr)
         return 2
