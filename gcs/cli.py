@@ -178,12 +178,12 @@ def main(argv: list[str] | None = None) -> int:
 
             return view(a.target, web=a.web, port=a.web_port)
         if a.cmd == "report":
-            from gcs.report import write_report
+            from gcs.report import read_flight, write_report
 
             if a.compare_label is not None and a.compare is None:
                 print("airship-gcs report: --compare-label needs --compare OTHER.tlog", file=sys.stderr)
                 return 2
-            s = write_report(a.tlog, a.out, ceiling_m=a.ceiling,
+            s = write_report(a.tlog, a.out, ceiling_m=a.ceiling, flight=read_flight(a.tlog),
                              propeller=PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit),
                              label=a.label, compare=a.compare, compare_label=a.compare_label)
             keys = ("ok", "failures", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa", "thrust_max_n", "thermal_regime")

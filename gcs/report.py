@@ -197,14 +197,16 @@ def flight_label(path: Path) -> str:
     return path.parent.name if path.name == "flight.tlog" and path.parent.name else path.stem
 
 
-def load_compared(path: Path) -> FlightData:
-    """A flight to compare, or ReportError (missing, unreadable, or no ENVELOPE_STATUS in it)."""
+def read_flight(path: Path, option: str = "") -> FlightData:
+    """The flight in a tlog, or ReportError naming ``option`` and the file (missing, unreadable, or no
+    ENVELOPE_STATUS in it)."""
+    where = f"{option} {path}".strip()
     try:
         fd = load_flight(path)
     except OSError as exc:
-        raise ReportError(f"--compare {path}: {exc.strerror or exc}") from None
+        raise ReportError(f"{where}: {exc.strerror or exc}") from None
     if not len(fd):
-        raise ReportError(f"--compare {path}: no ENVELOPE_STATUS in it (empty, or not a flight .tlog)")
+        raise ReportError(f"{where}: no ENVELOPE_STATUS in it (empty, or not a flight .tlog)")
     return fd
 
 
@@ -214,7 +216,7 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
     """Figures, summary.md and summary.json of the flight in ``tlog_path`` (or ``flight``, already read) in
     ``out``; ``compare``: a second flight's tlog set beside it (ReportError if it holds no flight)."""
     out = Path(out)
-    other = load_compared(compare) if compare is not None else None  # refused before anything is written
+    other = read_flight(compare, "--compare") if compare is not None else None  # refused before anything is written
     out.mkdir(parents=True, exist_ok=True)
     fd = flight if flight is not None else load_flight(tlog_path)
     s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)

@@ -127,5 +127,9 @@ def test_a_bad_compare_file_is_a_one_line_error(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith(f"airship-gcs report: --compare {tmp_path / bad}:") and err.count("\n") == 1, err
         assert not out.exists()  # refused before anything is written
+        assert main(["report", str(tmp_path / bad), "--out", str(out)]) == 2  # the same for the flight itself
+        err = capsys.readouterr().err
+        assert err.startswith(f"airship-gcs report: {tmp_path / bad}:") and err.count("\n") == 1, err
+        assert not out.exists()
     assert main(["report", str(tmp_path / "a.tlog"), "--out", str(tmp_path / "r"), "--compare-label", "x"]) == 2
     assert "--compare-label needs --compare" in capsys.readouterr().err
