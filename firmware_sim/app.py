@@ -37,9 +37,13 @@ from firmware_sim.params import default_table
 from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
-from firmware_sim.vehicle import Vehicle
+from firmware_sim.vehicle import SEV_WARNING, Vehicle
 
 log = logging.getLogger(__name__)
+#: Wall seconds a ground station may leave a TIMESYNC request unanswered, while lockstep waits for it
+#: (GCS_PACE_S), before it is no longer waited for.
+PACE_GIVE_UP_S = 5.0
+PACE_REASK_S = 0.25  # while waiting, the request is repeated this often (wall s): it or its answer may be lost
 
 
 class SitlError(Exception):
@@ -118,6 +122,7 @@ class Sitl:
         if cfg.record_hz > 0:
             self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
         self.params.add_listener(self._on_param)
+        self._gcs_pace_us = int(self.params.get("GCS_PACE_S") * 1e6) if cfg.lockstep else 0
         self.pace_overruns = 0
         self.plant_lost = False
         self._free_run = cfg.lockstep and not cfg.manual
@@ -197,6 +202,8 @@ class Sitl:
         if name == "CTRL_RATE_HZ":
             self.control_task.period_us = int(round(1e6 / value))
             self._control_period_s = 1.0 / value
+        elif name == "GCS_PACE_S" and self.cfg.lockstep:
+            self._gcs_pace_us = int(value * 1e6)
 
     def close(self) -> None:
         for g in getattr(self, "ground", []):
@@ -284,6 +291,8 @@ class Sitl:
         self.sched.run_due(t_us)
         for g in self.ground:
             g.service(t_us)
+        if self._gcs_pace_us and self.ground:
+            self._pace_to_ground(t_us)
         self.hil.send_actuators(self.command)
         if t_us >= self._max_sim_us:
             self.stop = True
@@ -300,6 +309,34 @@ class Sitl:
             for g in self.ground:
                 g.service(self.clock.now_us)
 
+    def _pace_to_ground(self, t_us: int) -> None:
+        """Lockstep paced to the ground stations (GCS_PACE_S): a TIMESYNC request goes to each every quarter
+        window, and this frame is held (the plant waits) while one that has answered before lags more than
+        the window behind, so that its receive buffer never overflows however loaded the machine is. One
+        that leaves a request unanswered for PACE_GIVE_UP_S of wall time is no longer waited for."""
+        window = self._gcs_pace_us
+        for g in self.ground:
+            if t_us >= g.pace_next_request_us:
+                g.request_timesync()
+                g.pace_next_request_us = t_us + max(window // 4, 1)
+            answered = g.gcs_answered_us
+            if answered is None or t_us - answered <= window or g.pace_given_up:
+                continue
+            now = self.wall.monotonic_s()
+            give_up_at, ask_at = now + PACE_GIVE_UP_S, now + PACE_REASK_S
+            while t_us - g.gcs_answered_us > window:
+                now = self.wall.monotonic_s()
+                if now > ask_at:  # the request or its answer may have been lost
+                    g.request_timesync()
+                    ask_at = now + PACE_REASK_S
+                if now > give_up_at:
+                    g.pace_given_up = True
+                    self.vehicle._emit(SEV_WARNING, f"ground station silent for {PACE_GIVE_UP_S:g} s (TIMESYNC "
+                                                    "unanswered): lockstep no longer waits for it")
+                    break
+                self.wall.sleep(0.0005)
+                g.service(self.clock.now_us)
+
     def _on_reset(self) -> None:
         self.sched.reset()
         self.vehicle.on_plant_reset()
@@ -307,6 +344,8 @@ class Sitl:
         self.plausibility.reset()
         self.failsafe.reset()
         self.auto_started = False
+        for g in self.ground:
+            g.forget_timesync()
 
     # ------------------------------------------------------------- run
     def run(self) -> RunResult:

@@ -127,6 +127,8 @@ class VehicleClient:
                         fn(st)
             elif t == "PARAM_VALUE":
                 self._on_param_value(m)
+            elif t == "TIMESYNC":
+                self._on_timesync(m)
             for fn in listeners:
                 fn(m)
         now = self.clock.monotonic_s()
@@ -145,6 +147,13 @@ class VehicleClient:
         if self.target_system == 0:
             self.target_system = m.get_srcSystem()
             self.target_component = m.get_srcComponent()
+
+    def _on_timesync(self, m) -> None:
+        """Answer a vehicle's TIMESYNC request (tc1 = our clock in ns, its ts1 echoed), as QGC and MAVSDK do.
+        Answered in receive order, it also says that everything sent before it has been read: a lockstep
+        SITL paced to its ground stations (GCS_PACE_S) waits for these answers."""
+        if m.tc1 == 0 and m.get_srcSystem() != self.link.mav.srcSystem:
+            self.send(mavlink.MAVLink_timesync_message(max(int(self.clock.monotonic_s() * 1e9), 1), m.ts1))
 
     def _on_param_value(self, m) -> None:
         self.params[m.param_id] = ParamValue(m.param_id, m.param_value, m.param_type, m.param_index, m.param_count)

@@ -44,6 +44,9 @@ EXIT_CODES = {"OK": 0, "FAILED": 1, "DEGRADED": 3}
 #: Take-off at a set simulated time, so that every `fly` gives the same flight: the vehicle waits
 #: ARMED (paced in real time) until then. The command is sent one 10 Hz control tick early.
 TAKEOFF_SIM_S = 10.0
+#: How far (sim seconds) the SITL may run ahead of what this station has read (GCS_PACE_S): about
+#: 1,200 datagrams, a third of the 4 MB receive buffer, and over a 200 ms link still RTF 300.
+PACE_S = 120.0
 TAKEOFF_LEAD_S = 0.1
 
 
@@ -51,6 +54,9 @@ def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) 
     cmd = [
         sys.executable, "-m", "firmware_sim", "--lockstep", "--until-done", "--exit-with-parent",
         "--gcs", f"udpout:127.0.0.1:{port}", "--param-file", str(out / "params.parm"),
+        # Lockstep waits for this ground station's TIMESYNC answers: on a busy machine the flight slows
+        # down instead of overflowing the station's receive buffer (telemetry gaps, a DEGRADED report).
+        "--set", f"GCS_PACE_S={PACE_S:g}",
     ]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]

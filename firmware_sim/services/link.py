@@ -122,6 +122,13 @@ class GroundLink:
         self._statustext_id = 0
         self._tel = None
         self._closed = False
+        #: Sim µs of the newest TIMESYNC request of ours a ground station has answered (None before one): it
+        #: has read everything sent before that request (see request_timesync).
+        self.gcs_answered_us: int | None = None
+        self._timesync_sent_us = -1
+        # Lockstep pacing state, kept by the SITL loop (firmware_sim.app, GCS_PACE_S).
+        self.pace_next_request_us = 0
+        self.pace_given_up = False
         self._batch: list | None = None  # messages of the current service() call, sent at its end
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
@@ -295,9 +302,30 @@ class GroundLink:
         self.stats["gcs_heartbeats"] += 1
         self.note_peer()
 
+    def request_timesync(self) -> None:
+        """A TIMESYNC request stamped with the sim time (ts1, ns). Answered (tc1 != 0, ts1 echoed), it tells
+        that the ground station has read every message sent before it: the link is in order."""
+        self._timesync_sent_us = self.time_us
+        self.send(self.mav.timesync_encode(0, self.time_us * 1000))
+
+    def forget_timesync(self) -> None:
+        """Sim time restarted (plant reset): earlier requests and answers no longer count."""
+        self.gcs_answered_us = None
+        self._timesync_sent_us = -1
+        self.pace_next_request_us = 0
+
     def _on_timesync(self, msg) -> None:
-        if msg.tc1 == 0:  # a request; tc1 != 0 is an answer to someone else
+        if msg.tc1 == 0:  # a request
             self.send(self.mav.timesync_encode(self.time_us * 1000, msg.ts1))
+            return
+        if msg.get_srcSystem() == self.sysid:
+            return  # our own answer echoed on a shared bus
+        # An answer: only a stamp of ours counts (whole µs, not newer than the newest request sent).
+        ts1 = msg.ts1
+        if ts1 >= 0 and ts1 % 1000 == 0 and ts1 // 1000 <= self._timesync_sent_us:
+            answered = ts1 // 1000
+            if self.gcs_answered_us is None or answered > self.gcs_answered_us:
+                self.gcs_answered_us = answered
 
     def _on_ftp(self, msg) -> None:
         if msg.target_system not in (0, self.sysid) or msg.target_component not in (0, self.compid):

@@ -27,13 +27,15 @@ def sitl_client(tmp_path):
     link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     key = tmp_path / "key"
     key.write_bytes(bytes(range(1, 33)))
-    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "300",
+    # Free-running once in ASCENT: the sim-time limit must outlast the rest of the test, and lockstep waits
+    # for the client's TIMESYNC answers (GCS_PACE_S) so that nothing is lost while the test code runs.
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "43200",
            "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", str(tmp_path / "p.parm"),
-           "--signing-key", str(key), "--allow-unsigned-heartbeat"]
+           "--signing-key", str(key), "--allow-unsigned-heartbeat", "--set", "GCS_PACE_S=60"]
     log = open(tmp_path / "sitl.log", "wb")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                             env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    client = VehicleClient(link, WallClock(), command_timeout_s=1.0)
+    client = VehicleClient(link, WallClock(), command_timeout_s=5.0)
     try:
         yield client, key, proc
     finally:
@@ -65,10 +67,10 @@ def test_services_against_real_sitl(sitl_client, tmp_path):
     assert client.command_long(42424).name == "UNSUPPORTED"
     assert client.takeoff(20000).name == "DENIED"  # not armed
     # phases as modes, by name, through DO_SET_MODE
-    assert execute(s, "mode ARMED").ok and execute(s, "wait phase==ARMED timeout=10").ok
-    assert execute(s, "mode ASCENT").ok and execute(s, "wait phase==ASCENT timeout=10").ok
+    assert execute(s, "mode ARMED").ok and execute(s, "wait phase==ARMED timeout=60").ok
+    assert execute(s, "mode ASCENT").ok and execute(s, "wait phase==ASCENT timeout=60").ok
     assert execute(s, "mode HOLD").ok
-    r = execute(s, "wait phase==HOLD timeout=10")
+    r = execute(s, "wait phase==HOLD timeout=60")
     assert r.ok and r.text.endswith("phase = HOLD"), r.text
     r = execute(s, "mode DECELERATION")
     assert not r.ok, (r.text, client.statustexts)
