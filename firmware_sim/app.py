@@ -329,13 +329,15 @@ class Sitl:
 
     def _run_external(self) -> None:
         hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
-        last_rx = wall.monotonic_s()
+        recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
+        last_rx = monotonic_s()
         last_hb = -1e9
         while not self.stop:
-            msgs = link.recv(timeout_s=0.02)
-            now = wall.monotonic_s()
+            # One datagram per call: a frame is one datagram, read by the same system call that waited for it.
+            msgs = recv(0.02, 1)
+            now = monotonic_s()
             if msgs:
-                if hil.handle(msgs):
+                if handle(msgs):
                     last_rx = now
                 continue
             if hil.stats["frames"] == 0:

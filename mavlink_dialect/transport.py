@@ -42,6 +42,7 @@ import collections
 import logging
 import select
 import socket
+import struct
 from typing import Callable, Protocol
 
 from mavlink_dialect.bindings import load
@@ -56,6 +57,12 @@ _MAX_DATAGRAM = 65535
 #: so a batched datagram is never fragmented on a real network.
 MAX_BATCH_BYTES = 1472
 _SERIAL_READ = 280  # bytes per "packet" of a serial read budget: one MAVLink 2 frame at most
+#: UDP waits at least this long happen in the receive call itself (SO_RCVTIMEO): one system call per frame
+#: instead of poll + recvfrom + poll. The kernel rounds such a wait up to its timer tick (a few ms), so
+#: shorter waits go through poll(), which keeps to the millisecond.
+KERNEL_WAIT_MIN_S = 0.01
+_DONTWAIT = socket.MSG_DONTWAIT
+_TIMEVAL = struct.Struct("@ll").pack  # struct timeval {tv_sec; tv_usec}
 
 
 class LinkError(ValueError):
@@ -86,6 +93,7 @@ class _ByteLink:
         self.codec = LinkCodec(self.mav)
         self.bad_frames = 0
         self.truncated = 0  # datagrams that ended inside a frame
+        self.rx_reads = 0  # datagrams (UDP) or non-empty reads (serial) taken in, messages or not
         #: Optional hook(msg_bytes, direction) for tlog recording; direction is "in" or "out".
         self.on_bytes: Callable[[bytes, str], None] | None = None
         self.impairment: Impairment | None = None
@@ -142,6 +150,10 @@ class _ByteLink:
 
     def _parse(self, data: bytes) -> list:
         out: list = []
+        self._parse_into(data, out)
+        return out
+
+    def _parse_into(self, data: bytes, out: list) -> None:
         hook = self.on_bytes
         if hook is None:
             self.codec.parse(data, out.append, self._bad)
@@ -150,7 +162,6 @@ class _ByteLink:
                 hook(m.get_msgbuf(), "in")
                 out.append(m)
             self.codec.parse(data, keep, self._bad)
-        return out
 
     def send(self, msg) -> None:
         buf = self.codec.encode(msg)
@@ -195,7 +206,8 @@ class UdpLink(_ByteLink):
         except OSError as exc:
             self.sock.close()
             raise LinkError(f"{mode}:{host}:{port}: {exc.strerror or exc}") from None
-        self.sock.setblocking(False)
+        self.sock.setblocking(True)  # every call says itself whether it may wait (MSG_DONTWAIT, SO_RCVTIMEO)
+        self._wait_s = -1.0  # the SO_RCVTIMEO set now
         self._scratch = bytearray(_MAX_DATAGRAM)
         poller = select.poll()
         poller.register(self.sock, select.POLLIN)
@@ -210,40 +222,72 @@ class UdpLink(_ByteLink):
         return self.sock.fileno()
 
     def _write(self, buf: bytes) -> None:
+        sock = self.sock
         for peer in self.peers:
             try:
-                self.sock.sendto(buf, peer)
+                sock.sendto(buf, _DONTWAIT, peer)
             except (BlockingIOError, ConnectionRefusedError):
                 # Nobody listening yet, or the kernel buffer is full: UDP semantics, drop.
                 pass
 
+    def _set_wait(self, timeout_s: float) -> None:
+        sec = int(timeout_s)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                             _TIMEVAL(sec, max(1, int((timeout_s - sec) * 1e6))))
+        self._wait_s = timeout_s
+
     def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
-        out: list = []
         self._flush_tx()
-        imp = self._imp_rx
+        if self._imp_rx is not None:
+            return self._recv_impaired(timeout_s, max_packets)
+        out: list = []
+        sock, poll = self.sock, self._poll
+        if timeout_s >= KERNEL_WAIT_MIN_S:
+            # The first read waits in the kernel: one system call to wait and read instead of poll + recvfrom.
+            if timeout_s != self._wait_s:
+                self._set_wait(timeout_s)
+            flags = 0
+        elif poll(timeout_s * 1000.0 if timeout_s > 0 else 0):  # a registered poll object answers in ~0.5 us
+            flags = _DONTWAIT
+        else:
+            return out
         budget = max_packets if max_packets is not None else -1
-        # A registered poll object answers "anything pending?" in ~0.6 us; a failing recvfrom costs ~2.3 us
-        # and select.select ~1.5 us. Lockstep asks twice per frame on each side.
-        poll = self._poll
+        parse, udpin = self._parse_into, self.mode == "udpin"
+        while budget:
+            try:
+                data, addr = sock.recvfrom(_MAX_DATAGRAM, flags)
+            except (BlockingIOError, ConnectionRefusedError):  # the wait timed out, or an ICMP error came back
+                break
+            self.rx_reads += 1
+            if udpin and addr not in self.peers:
+                self.peers.append(addr)
+            parse(data, out)
+            self._end_of_datagram()
+            budget -= 1
+            if not budget or not poll(0):
+                break
+            flags = _DONTWAIT
+        return out
+
+    def _recv_impaired(self, timeout_s: float, max_packets: int | None) -> list:
+        out: list = []
+        imp, sock, poll = self._imp_rx, self.sock, self._poll
+        budget = max_packets if max_packets is not None else -1
         ready = poll(timeout_s * 1000.0 if timeout_s > 0 else 0)
-        sock = self.sock
         while ready:
             try:
-                data, addr = sock.recvfrom(_MAX_DATAGRAM)
+                data, addr = sock.recvfrom(_MAX_DATAGRAM, _DONTWAIT)
             except (BlockingIOError, ConnectionRefusedError):
-                return out
+                break
+            self.rx_reads += 1
             if self.mode == "udpin" and addr not in self.peers:
                 self.peers.append(addr)
-            if imp is None:
-                out.extend(self._parse(data))
-                self._end_of_datagram()
-            else:
-                imp.push(data, self._now())
+            imp.push(data, self._now())
             budget -= 1
             ready = poll(0) if budget else None
-        if imp is not None and len(imp):
+        if len(imp):
             for data in imp.due(self._now()):
-                out.extend(self._parse(data))
+                self._parse_into(data, out)
                 self._end_of_datagram()
         return out
 
@@ -253,7 +297,7 @@ class UdpLink(_ByteLink):
         n = 0
         while n < max_packets and poll(0):
             try:
-                sock.recv_into(buf)
+                sock.recv_into(buf, 0, _DONTWAIT)
             except (BlockingIOError, ConnectionRefusedError):
                 break
             n += 1
@@ -289,6 +333,8 @@ class SerialLink(_ByteLink):
         if max_packets is not None:
             n = min(n, max_packets * _SERIAL_READ)
         data = self.port.read(n) if n else b""
+        if data:
+            self.rx_reads += 1
         imp = self._imp_rx
         if imp is None:
             return self._parse(data) if data else []

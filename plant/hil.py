@@ -31,7 +31,7 @@ on a link: it waits for the firmware's first message (a HEARTBEAT tells a
 within ``--resend-s`` (the firmware answers duplicates again without re-running
 control), and exits once the firmware has been silent for ``--idle-timeout-s``
 or ``--duration-s`` of simulated time has passed. Time-outs are counted in
-select() waits, so nothing here reads the wall clock.
+receive waits that timed out (each at least 20 ms), so nothing here reads the wall clock.
 """
 
 from __future__ import annotations
@@ -363,16 +363,22 @@ def _serve(bridge: HilBridge, link, args) -> int:
     silent_s = 0.0
     unanswered_s = 0.0
     limit_us = None if args.duration_s is None else int(args.duration_s * 1e6)
+    recv, handle = link.recv, bridge.handle
     while True:
-        msgs = link.recv(timeout_s=poll_s)
+        reads = getattr(link, "rx_reads", 0)
+        # One datagram (or serial read) per call: in lockstep the firmware's answer is one datagram, read by
+        # the call that waited for it; a flood is handled a datagram at a time.
+        msgs = recv(poll_s, 1)
         if msgs:
             silent_s = 0.0
-            if bridge.handle(msgs):
+            if handle(msgs):
                 unanswered_s = 0.0
                 if limit_us is not None and bridge.time_us >= limit_us:
                     log.info("duration reached after %d steps", bridge.steps)
                     return 0
             continue
+        if getattr(link, "rx_reads", 0) != reads:
+            continue  # bytes without a message (garbage): the call did not wait, so no silence to count
         silent_s += poll_s
         if not bridge.started:
             if round(silent_s / poll_s) % 25 == 1:
