@@ -58,3 +58,46 @@ def test_bad_urls_raise_one_line_link_error(url):
     with pytest.raises(LinkError) as err:
         open_link(url)
     assert "\n" not in str(err.value)
+
+
+def test_udp_recv_one_datagram_per_call_leaves_the_rest_pending():
+    server = open_link("udpin:127.0.0.1:0")
+    client = open_link(f"udpout:127.0.0.1:{server.address[1]}", source_system=255)
+    try:
+        client.send_many([_hil_sensor(), _hil_sensor()])  # one datagram, two messages
+        client.send(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))  # a second datagram
+        first = server.recv(timeout_s=1.0, max_packets=1)  # a wait long enough to happen in the kernel
+        assert [m.get_type() for m in first] == ["HIL_SENSOR", "HIL_SENSOR"] and server.rx_reads == 1
+        assert [m.get_type() for m in server.recv(timeout_s=1.0, max_packets=1)] == ["HEARTBEAT"]
+        assert server.recv() == [] and server.rx_reads == 2
+    finally:
+        server.close()
+        client.close()
+
+
+@pytest.mark.parametrize("timeout_s", [0.0, 0.002, 0.05])
+def test_udp_recv_with_nothing_pending_returns_empty_after_its_wait(timeout_s):
+    link = open_link("udpin:127.0.0.1:0")
+    try:
+        t0 = time.monotonic()
+        assert link.recv(timeout_s=timeout_s) == [] and link.recv(timeout_s=timeout_s, max_packets=1) == []
+        assert time.monotonic() - t0 >= 2 * timeout_s  # it waited (an upper bound would be a speed test)
+        assert link.rx_reads == 0
+    finally:
+        link.close()
+
+
+def test_udp_garbage_datagram_is_read_counted_and_yields_no_message():
+    import socket
+
+    link = open_link("udpin:127.0.0.1:0")
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        raw.sendto(b"\xfd\x05garbage", link.address)  # starts like a frame, ends inside it
+        raw.sendto(_hil_sensor().pack(mavlink.MAVLink(None, 2, 1)), link.address)
+        assert link.recv(timeout_s=1.0, max_packets=1) == [] and link.rx_reads == 1
+        (msg,) = link.recv(timeout_s=1.0, max_packets=1)  # the partial frame did not eat the next datagram
+        assert msg.get_type() == "HIL_SENSOR" and link.truncated == 1
+    finally:
+        raw.close()
+        link.close()
