@@ -181,6 +181,38 @@ class LinkCodec:
         mav.total_bytes_sent += len(buf)
         return buf
 
+    def encode_batch(self, msgs) -> list:
+        """Wire bytes of each of ``msgs``, in order, exactly as :meth:`encode` gives them (sequence numbers
+        and counters advance the same way), but without recording the packed state (``_header``,
+        ``_payload``, ``_msgbuf``, ``_crc``) on the messages: for messages built to be sent and dropped,
+        such as a HIL frame. About a third cheaper per message; anything :meth:`encode` treats specially
+        (signing, a class seen for the first time, an unusual class) goes through :meth:`encode`."""
+        mav = self.mav
+        if mav.signing.sign_outgoing:
+            return [self.encode(m) for m in msgs]
+        enc = self._enc
+        src, comp = mav.srcSystem, mav.srcComponent
+        out = []
+        fast = size = 0
+        for m in msgs:
+            spec = enc.get(m.__class__)
+            if not spec:
+                out.append(self.encode(m))
+                continue
+            payload_fn, id3, extra, _ = spec
+            payload = payload_fn(m)
+            payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation (keeps >= 1 byte)
+            body = _head6(len(payload), 0, 0, mav.seq, src, comp) + id3 + payload
+            crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
+            buf = b"\xfd" + body + _crc_le(crc)
+            out.append(buf)
+            mav.seq = (mav.seq + 1) & 0xFF
+            fast += 1
+            size += len(buf)
+        mav.total_packets_sent += fast
+        mav.total_bytes_sent += size
+        return out
+
     # ------------------------------------------------------------- decode
     def decode(self, buf, i: int = 0, n: int | None = None):
         """One complete unsigned MAVLink 2 frame ``buf[i:i+n]`` -> message, None (bad CRC), or

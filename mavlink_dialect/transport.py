@@ -170,17 +170,25 @@ class _ByteLink:
             self.on_bytes(buf, "out")
 
     def send_many(self, msgs) -> None:
-        """Several messages in one write (one datagram on UDP, split at MAX_BATCH_BYTES); the hook sees each."""
-        encode = self.codec.encode
-        bufs = [encode(m) for m in msgs]
-        start, size = 0, 0
-        for i, b in enumerate(bufs):
-            if size + len(b) > MAX_BATCH_BYTES and i > start:
-                self._out(b"".join(bufs[start:i]))
-                start, size = i, 0
-            size += len(b)
-        if start < len(bufs):
-            self._out(b"".join(bufs[start:]) if start or len(bufs) > 1 else bufs[0])
+        """Several messages in one write (one datagram on UDP, split at MAX_BATCH_BYTES); the hook sees each.
+        The messages are not marked as packed (:meth:`LinkCodec.encode_batch`): they are sent, not kept."""
+        bufs = self.codec.encode_batch(msgs)
+        if not bufs:
+            return
+        if len(bufs) == 1:
+            self._out(bufs[0])
+        else:
+            data = b"".join(bufs)
+            if len(data) <= MAX_BATCH_BYTES:
+                self._out(data)
+            else:
+                start, size = 0, 0
+                for i, b in enumerate(bufs):
+                    if size + len(b) > MAX_BATCH_BYTES and i > start:
+                        self._out(b"".join(bufs[start:i]))
+                        start, size = i, 0
+                    size += len(b)
+                self._out(b"".join(bufs[start:]))
         hook = self.on_bytes
         if hook is not None:
             for b in bufs:
