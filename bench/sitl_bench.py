@@ -8,7 +8,8 @@ other on this machine, so the ratios are comparable even when the machine is bus
      (targets: default streams <= 1.25x ``--gcs none``, 10 Hz <= 1.5x);
   2. in-process vs the plant alone, replaying the same actuator commands (target <= 1.5x), with the frame
      split into plant, controllers and the rest (transport + glue);
-  3. two processes over UDP (``airship-plant hil`` + the firmware) vs in-process (target <= 2.5x).
+  3. two processes over UDP (``airship-plant hil`` + the firmware) vs in-process (target <= 2.5x), as the
+     scheduler places them and both pinned to one CPU (``taskset -c N`` on both commands).
 
 Prints figures only; nothing here is a test. ``--full`` flies the whole ascent instead of ``--sim-s``.
 """
@@ -104,11 +105,14 @@ def plant_alone(actuators: list, film_every: int = 100) -> float:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def run_udp(max_sim_s: float, until_done: bool):
+def run_udp(max_sim_s: float, until_done: bool, cpu: int | None = None):
+    """Two processes; with ``cpu`` both run on that one CPU (as ``taskset -c CPU`` would put them)."""
+    pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    mask = os.sched_getaffinity(0)
     with tempfile.TemporaryDirectory() as tmp:
         port_file = Path(tmp) / "port"
         plant = subprocess.Popen([sys.executable, "-m", "plant", "hil", "udpin:127.0.0.1:0", "--port-file",
-                                  str(port_file), "--idle-timeout-s", "2"], env=_ENV, cwd=tmp,
+                                  str(port_file), "--idle-timeout-s", "2"], env=_ENV, cwd=tmp, preexec_fn=pin,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         try:
             t_end = time.monotonic() + 60
@@ -118,12 +122,15 @@ def run_udp(max_sim_s: float, until_done: bool):
                 time.sleep(0.05)
             port = int(port_file.read_text())
             sitl = Sitl(_config(max_sim_s, until_done, hil_url=f"udpout:127.0.0.1:{port}"))
+            if cpu is not None:
+                os.sched_setaffinity(0, {cpu})
             t0, c0 = time.perf_counter(), time.process_time()
             children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             r = sitl.run()
             wall = time.perf_counter() - t0
             r.cpu_s = time.process_time() - c0
         finally:
+            os.sched_setaffinity(0, mask)
             if plant.poll() is None:
                 plant.terminate()
             try:
@@ -195,6 +202,11 @@ def main(argv=None) -> int:
         _row("in-process, --gcs none", r0, w0)
         _row("two processes, UDP lockstep (CPU: both)", ru, wu, base, "target <= 2.50x")
         print(f"    frames {ru.hil_stats['frames']} lost {ru.hil_stats['lost']} duplicates {ru.hil_stats['duplicates']}")
+        # Lockstep alternates strictly, so one CPU loses no parallelism and saves a cross-CPU wake-up per
+        # message (the costly part on a virtual machine whose idle CPUs halt).
+        cpu = min(os.sched_getaffinity(0))
+        rp, wp = run_udp(sim, until_done, cpu=cpu)
+        _row(f"two processes, both on CPU {cpu} (taskset)", rp, wp, base, "target <= 2.50x")
     return 0
 
 

@@ -245,8 +245,8 @@ class UdpLink(_ByteLink):
         self._wait_s = timeout_s
 
     def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
-        self._flush_tx()
         if self._imp_rx is not None:
+            self._flush_tx()
             return self._recv_impaired(timeout_s, max_packets)
         out: list = []
         sock, poll = self.sock, self._poll
@@ -260,7 +260,11 @@ class UdpLink(_ByteLink):
         else:
             return out
         budget = max_packets if max_packets is not None else -1
-        parse, udpin = self._parse_into, self.mode == "udpin"
+        udpin, mav = self.mode == "udpin", self.mav
+        if self.on_bytes is None:
+            parse, append, bad = self.codec.parse, out.append, self._bad
+        else:
+            parse = None
         while budget:
             try:
                 data, addr = sock.recvfrom(_MAX_DATAGRAM, flags)
@@ -269,8 +273,12 @@ class UdpLink(_ByteLink):
             self.rx_reads += 1
             if udpin and addr not in self.peers:
                 self.peers.append(addr)
-            parse(data, out)
-            self._end_of_datagram()
+            if parse is not None:
+                parse(data, append, bad)
+            else:
+                self._parse_into(data, out)
+            if mav.buf_index < len(mav.buf):
+                self._end_of_datagram()
             budget -= 1
             if not budget or not poll(0):
                 break
