@@ -25,7 +25,13 @@ is left of a truncated frame at the end of a datagram is dropped (and counted in
 ``recv(max_packets=N)`` reads at most N datagrams (serial: N reads' worth of bytes,
 in-process: N messages); the rest waits in the kernel buffer, so a caller with a
 time budget (the vehicle's control loop) bounds its own work. ``UdpLink.discard(N)``
-drops up to N pending datagrams unparsed (a flood's excess).
+drops up to N pending datagrams unparsed (a flood's excess). ``rx_reads`` counts the datagrams (serial:
+non-empty reads) taken in, so a caller can tell a wait that timed out from a read that held no message.
+
+Lockstep HIL over UDP costs two system calls a frame on each side: the receive that waits for the
+peer's datagram also reads it (``recv(timeout_s >= KERNEL_WAIT_MIN_S, max_packets=1)``, SO_RCVTIMEO on a
+blocking socket), and one ``sendto``. Every other call says it must not wait (MSG_DONTWAIT), so a link
+never blocks where the caller did not ask it to.
 
 Every link has ``send(msg)``, ``recv()`` (all complete messages now pending,
 never blocking unless ``timeout_s`` is given), ``fileno()`` where there is one,
@@ -267,12 +273,15 @@ class UdpLink(_ByteLink):
             parse = None
         while budget:
             try:
-                data, addr = sock.recvfrom(_MAX_DATAGRAM, flags)
+                if udpin:
+                    data, addr = sock.recvfrom(_MAX_DATAGRAM, flags)
+                    if addr not in self.peers:
+                        self.peers.append(addr)
+                else:  # a fixed peer: the sender's address is not needed (no address object built)
+                    data = sock.recv(_MAX_DATAGRAM, flags)
             except (BlockingIOError, ConnectionRefusedError):  # the wait timed out, or an ICMP error came back
                 break
             self.rx_reads += 1
-            if udpin and addr not in self.peers:
-                self.peers.append(addr)
             if parse is not None:
                 parse(data, append, bad)
             else:
