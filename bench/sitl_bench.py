@@ -202,7 +202,7 @@ def main(argv=None) -> int:
         _row("in-process, --gcs none", r0, w0)
         _row("two processes, UDP lockstep (CPU: both)", ru, wu, base, "target <= 2.50x")
         print(f"    frames {ru.hil_stats['frames']} lost {ru.hil_stats['lost']} duplicates {ru.hil_stats['duplicates']}")
-        # Lockstep alternates strictly, so one CPU loses no parallelism and saves a cross-CPU wake-up per
+        # Lockstep alternates strictly, so one CPU loses no parallelism and can save a cross-CPU wake-up per
         # message (the costly part on a virtual machine whose idle CPUs halt).
         cpu = min(os.sched_getaffinity(0))
         rp, wp = run_udp(sim, until_done, cpu=cpu)
