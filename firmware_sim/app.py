@@ -289,11 +289,15 @@ class Sitl:
         elif self.wall.anchored:
             self.wall.anchored = False
         self.sched.run_due(t_us)
-        for g in self.ground:
-            g.service(t_us)
         if self._gcs_pace_us and self.ground:
-            self._pace_to_ground(t_us)
-        self.hil.send_actuators(self.command)
+            for g in self.ground:
+                g.service(t_us)
+            self._pace_to_ground(t_us)  # holds the answer: the plant waits with the ground station
+            self.hil.send_actuators(self.command)
+        else:
+            self.hil.send_actuators(self.command)  # first: an external plant steps while the ground is served
+            for g in self.ground:
+                g.service(t_us)
         if t_us >= self._max_sim_us:
             self.stop = True
 
