@@ -13,6 +13,9 @@ this module generates, on a link's first use of the class, straight-line code fr
   sequence number advanced. A link that signs falls back to pymavlink's pack.
 * :func:`factory`: a constructor equal to ``cls(...)`` at half the cost, for
   the messages built every frame (HIL) and for the decoder.
+* :func:`packer`: for a message that only travels as bytes (telemetry streams on a byte link), a
+  function of the constructor's arguments that packs and truncates the payload at once and returns a
+  :class:`Packed`; :meth:`LinkCodec.encode` adds header and CRC. No message object is built.
 * :meth:`LinkCodec.parse`: whole unsigned MAVLink 2 frames are CRC-checked and
   unpacked here into the same pymavlink classes (get_type/get_msgId/get_seq/
   get_msgbuf work; ``_values`` additionally holds the field values in fieldnames
@@ -128,6 +131,49 @@ def factory(cls):
     return ns["make"]
 
 
+class Packed:
+    """A message as its packed, MAVLink 2-truncated payload (see :func:`packer`); ``spec`` is
+    (message id as 3 bytes, CRC_EXTRA as 1 byte, message class). Immutable once built."""
+
+    __slots__ = ("spec", "payload")
+
+    def __init__(self, spec: tuple, payload: bytes):
+        self.spec, self.payload = spec, payload
+
+    def message(self):
+        """The pymavlink message this payload stands for (what a signing link packs instead)."""
+        cls = self.spec[2]
+        size = cls.unpacker.size
+        payload = self.payload + bytes(size - len(self.payload))
+        return factory(cls)(*_values_fn(cls)(cls.unpacker.unpack(payload)))
+
+
+def packer(cls):
+    """f(*args) -> :class:`Packed`, where ``args`` are what ``cls(*args)`` takes (positional, the class's
+    defaults); the payload is the bytes ``cls(*args).pack(mav)`` frames. None for classes with string
+    fields or an unusual constructor (build those as messages)."""
+    if _has_strings(cls):
+        return None
+    params = [p for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
+    names = [p.name for p in params]
+    if names != list(cls.fieldnames) or any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in params):
+        return None
+    decl = ", ".join(n if p.default is p.empty else f"{n}={p.default!r}" for n, p in zip(names, params))
+    wire = []
+    for j, name in enumerate(cls.ordered_fieldnames):
+        wire.append(f"*{name}" if cls.array_lengths[j] else name)
+    src = (f"def pack({decl}):\n    p__ = pack__({', '.join(wire)})\n"
+           "    return packed__(spec__, p__.rstrip(b'\\x00') or p__[:1])\n")
+    msgid = cls.id
+    ns = {"pack__": cls.unpacker.pack, "packed__": Packed,
+          "spec__": (bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), bytes((cls.crc_extra,)), cls)}
+    try:
+        exec(src, ns)  # noqa: S102 - generated from the dialect's own field tables
+    except SyntaxError:  # a field named like a Python keyword
+        return None
+    return ns["pack"]
+
+
 def _enc_spec(cls):
     msgid = cls.id
     return (_payload_fn(cls), bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), bytes((cls.crc_extra,)),
@@ -157,6 +203,11 @@ class LinkCodec:
         """Wire bytes of ``msg`` (what ``msg.pack(mav)`` returns); advances ``mav.seq`` like ``MAVLink.send``."""
         mav = self.mav
         cls = msg.__class__
+        if cls is Packed:
+            if not mav.signing.sign_outgoing:
+                return self._frame(msg)
+            msg = msg.message()
+            cls = msg.__class__
         spec = self._enc.get(cls)
         if spec is None:
             spec = self._enc[cls] = _enc_spec(cls) if mavlink.mavlink_map.get(cls.id) is cls else False
@@ -176,6 +227,20 @@ class LinkCodec:
             msg._header = _Header(msgid, 0, 0, mlen, seq, src, comp)
             msg._msgbuf = bytearray(buf)
             msg._crc = crc
+        mav.seq = (seq + 1) & 0xFF
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(buf)
+        return buf
+
+    def _frame(self, packed: Packed) -> bytes:
+        """Header + payload + CRC of a :class:`Packed` message, the link's sequence number advanced."""
+        mav = self.mav
+        id3, extra, _ = packed.spec
+        payload = packed.payload
+        seq = mav.seq
+        body = _head6(len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent) + id3 + payload
+        crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
+        buf = b"\xfd" + body + _crc_le(crc)
         mav.seq = (seq + 1) & 0xFF
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(buf)

@@ -185,7 +185,8 @@ class MissionService:
             if 0 <= self._reached < len(wp):
                 self.gl.send(self.gl.mav.mission_item_reached_encode(wp[self._reached]))
 
-    def mission_current_msg(self, tel):
+    def mission_current_msg(self, tel, make=None):
+        """MISSION_CURRENT now; ``make`` builds it from its fields (a stream's maker; default the class)."""
         items, wp = self._current_items()
         cur = self._segment(getattr(tel, "mission_seq_current", 1))
         seq = wp[cur] if 0 <= cur < len(wp) else 0
@@ -198,7 +199,7 @@ class MissionService:
             state = M.MISSION_STATE_PAUSED
         else:
             state = M.MISSION_STATE_ACTIVE
-        return self.gl.mav.mission_current_encode(seq, len(items), state, 0)
+        return (make or self.gl.mav.mission_current_encode)(seq, len(items), state, 0)
 
     # --- messages ---------------------------------------------------------------------
     def handle(self, msg) -> None:

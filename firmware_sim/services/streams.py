@@ -26,12 +26,13 @@ from __future__ import annotations
 import logging
 import math
 import struct
+from operator import attrgetter
 from typing import Callable
 
 from firmware_sim.phases import ON_GROUND_M
 from mavlink_dialect import mavlink
 from mavlink_dialect.modes import custom_mode
-from mavlink_dialect.fastcodec import factory
+from mavlink_dialect.fastcodec import LinkCodec, factory, packer
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +54,6 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_BATTERY_STATUS: HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
-#: ENVELOPE_STATUS, the stream a GCS asks at 10 Hz, built as its class builds it at half the cost.
-_ENVELOPE_STATUS = factory(M.MAVLink_envelope_status_message)
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
@@ -118,13 +117,72 @@ def _f(x) -> float:
     return float("nan") if x is None else float(x)
 
 
+def _floats(values: tuple) -> tuple:
+    """``_f`` of each value: ``float`` in C, and the None-aware path only when a value is None."""
+    try:
+        return tuple(map(float, values))
+    except TypeError:
+        return tuple(map(_f, values))
+
+
+_HEARTBEAT = M.MAVLINK_MSG_ID_HEARTBEAT
+_SYS_STATUS = M.MAVLINK_MSG_ID_SYS_STATUS
+_GLOBAL_POSITION_INT = M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+_VFR_HUD = M.MAVLINK_MSG_ID_VFR_HUD
+_SCALED_PRESSURE = M.MAVLINK_MSG_ID_SCALED_PRESSURE
+_ALTITUDE = M.MAVLINK_MSG_ID_ALTITUDE
+_ENVELOPE_STATUS = M.MAVLINK_MSG_ID_ENVELOPE_STATUS
+_FILM_TEMPERATURE_MAP = M.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP
+_MISSION_CURRENT = M.MAVLINK_MSG_ID_MISSION_CURRENT
+_EXTENDED_SYS_STATE = M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
+_HOME_POSITION = M.MAVLINK_MSG_ID_HOME_POSITION
+_BATTERY_STATUS = M.MAVLINK_MSG_ID_BATTERY_STATUS
+_SYSTEM_TIME = M.MAVLINK_MSG_ID_SYSTEM_TIME
+_BASE_MODE = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+_BASE_MODE_ARMED = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_SAFETY_ARMED
+_MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version, as heartbeat_encode defaults it
+_NAN = float("nan")
+#: ENVELOPE_STATUS's float fields, in its field order.
+_ENVELOPE_FLOATS = attrgetter(
+    "dp_pa", "dp_ref_pa", "p_in_pa", "p_atm_pa", "t_air_k", "t_he_k", "t_atm_k", "film_t_min_k", "film_t_mean_k",
+    "film_t_max_k", "m_air_kg", "m_air_rate_kgps", "valve_opening", "thrust_n", "climb_mps", "climb_ref_mps",
+    "altitude_m")
+_POSITION = attrgetter("lat_deg", "lon_deg", "altitude_m", "climb_mps")
+_BATTERY_ARGS = (0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 0x7FFF, [UINT16_UNKNOWN] * 10, -1, -1,
+                 -1, -1)
+
+
+def _validated(pack: Callable, make: Callable) -> Callable:
+    def build(*fields):
+        pack(*fields)  # a field out of its type's range fails here, where the stream drops the message, not in the link
+        return make(*fields)
+    return build
+
+
+def makers(fast: bool) -> dict[int, Callable]:
+    """Per streamed message id, what turns the message's fields (constructor order) into what the link
+    sends: on a byte link (``fast``) the packed payload (``fastcodec.packer``), else the pymavlink message,
+    checked by packing it once."""
+    out = {}
+    for msg_id in DEFAULT_INTERVALS_US:
+        cls = mavlink.mavlink_map[msg_id]
+        pack, make = packer(cls), factory(cls)
+        out[msg_id] = pack if fast and pack is not None else (make if pack is None else _validated(pack, make))
+    return out
+
+
 class Streams:
     """Owns the per-message intervals of one ground link."""
 
-    def __init__(self, gl):
-        self.gl = gl  # GroundLink: .mav, .send(), .vehicle, .clock, .time_us
+    def __init__(self, gl, fast: bool | None = None):
+        """``fast``: stream packed payloads (default: when the link encodes bytes itself and does not sign)."""
+        self.gl = gl  # GroundLink: .mav, .send(), .vehicle, .clock, .time_us, .link, .signing
+        if fast is None:
+            fast = isinstance(getattr(gl.link, "codec", None), LinkCodec) and getattr(gl, "signing", None) is None
+        self._mk = makers(fast)
         self.intervals_us = dict(DEFAULT_INTERVALS_US)
         self._next_due_us: dict[int, int] = {}
+        self._active: list[tuple[int, int]] | None = None  # (msg id, interval) of the streams on, in order
         self._earliest_due_us = 0  # skip the scan until the first stream is due
         self._last_heartbeat_wall_s: float | None = None
         self._home: tuple[float, float, float] | None = None  # lat, lon (deg), altitude (m), set at arming
@@ -154,22 +212,29 @@ class Streams:
             if armed:
                 self.home(self.gl.telemetry())
         if time_us >= self._earliest_due_us:
-            tel = None
-            earliest = None
-            for msg_id, interval in self.intervals_us.items():
-                if interval <= 0:
-                    continue
-                due = self._next_due_us.get(msg_id)
-                if due is None or time_us >= due:
-                    tel = tel or self.gl.telemetry()
-                    self._emit(msg_id, tel)
-                    nxt = (due if due is not None else time_us) + interval
-                    due = self._next_due_us[msg_id] = nxt if nxt > time_us else time_us + interval
-                earliest = due if earliest is None or due < earliest else earliest
-            self._earliest_due_us = earliest if earliest is not None else 2**62
+            self._send_due(time_us)
         last = self._last_heartbeat_wall_s
         if last is not None and self.gl.clock.monotonic_s() - last >= HEARTBEAT_WALL_FLOOR_S:
             self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, self.gl.telemetry())
+
+    def _send_due(self, time_us: int) -> None:
+        active = self._active
+        if active is None:
+            active = self._active = [(k, v) for k, v in self.intervals_us.items() if v > 0]
+        next_due = self._next_due_us
+        tel = None
+        earliest = 2**62
+        for msg_id, interval in active:
+            due = next_due.get(msg_id)
+            if due is None or time_us >= due:
+                if tel is None:
+                    tel = self.gl.telemetry()
+                self._emit(msg_id, tel)
+                nxt = (due if due is not None else time_us) + interval
+                due = next_due[msg_id] = nxt if nxt > time_us else time_us + interval
+            if due < earliest:
+                earliest = due
+        self._earliest_due_us = earliest
 
     def _emit(self, msg_id: int, tel) -> bool:
         try:
@@ -205,6 +270,7 @@ class Streams:
         elif interval < MIN_INTERVAL_US:
             return M.MAV_RESULT_DENIED, f"interval {interval} us below {MIN_INTERVAL_US} us"
         self.intervals_us[msg_id] = interval
+        self._active = None
         self._next_due_us.pop(msg_id, None)  # first message on the next tick
         self._earliest_due_us = 0
         return M.MAV_RESULT_ACCEPTED, ""
@@ -221,17 +287,17 @@ class Streams:
             return False
         return self._emit(msg_id, self.gl.telemetry())
 
-    # --- builders ---------------------------------------------------------------------
+    # --- builders: the message's fields from one telemetry snapshot -------------------------
     def _heartbeat(self, tel):
-        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if tel.armed else 0)
-        return self.gl.mav.heartbeat_encode(
-            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, base, custom_mode(int(tel.phase)), system_status(tel.phase, tel.alarms)
-        )
+        phase = tel.phase
+        return self._mk[_HEARTBEAT](M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC,
+                                    _BASE_MODE_ARMED if tel.armed else _BASE_MODE, custom_mode(int(phase)),
+                                    system_status(phase, tel.alarms), _MAVLINK_VERSION)
 
     def _sys_status(self, tel):
         health = sensor_health(tel)
         load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
-        return self.gl.mav.sys_status_encode(
+        return self._mk[_SYS_STATUS](
             _SYS_PRESENT, _SYS_PRESENT, health | _SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
             self.gl.stats.get("rx_bad_frames", 0) & 0xFFFF, 0, 0, 0, 0,
         )
@@ -248,70 +314,66 @@ class Streams:
 
     def _extended_sys_state(self, tel):
         home = self.home(tel)
-        agl = _f(tel.altitude_m) - home[2] if home is not None else float("nan")
-        return self.gl.mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
+        agl = _f(tel.altitude_m) - home[2] if home is not None else _NAN
+        return self._mk[_EXTENDED_SYS_STATE](M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
 
     def _battery_status(self, tel):
-        return self.gl.mav.battery_status_encode(
-            0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 0x7FFF, [UINT16_UNKNOWN] * 10, -1, -1, -1, -1)
+        return self._mk[_BATTERY_STATUS](*_BATTERY_ARGS)
 
     def _home_position(self, tel):
         home = self.home(tel)
         if home is None:
             return None
         lat, lon, alt = home
-        return self.gl.mav.home_position_encode(
+        return self._mk[_HOME_POSITION](
             int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)), 0.0, 0.0, 0.0,
             [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.gl.time_us,
         )
 
     def _global_position_int(self, tel):
-        lat = int(round(_f(tel.lat_deg) * 1e7)) if math.isfinite(_f(tel.lat_deg)) else 0
-        lon = int(round(_f(tel.lon_deg) * 1e7)) if math.isfinite(_f(tel.lon_deg)) else 0
-        alt_mm = int(round(_f(tel.altitude_m) * 1000)) if math.isfinite(_f(tel.altitude_m)) else 0
-        vz = int(round(-_f(tel.climb_mps) * 100)) if math.isfinite(_f(tel.climb_mps)) else 0
-        return self.gl.mav.global_position_int_encode(
+        lat, lon, alt, climb = _floats(_POSITION(tel))
+        lat = int(round(lat * 1e7)) if math.isfinite(lat) else 0
+        lon = int(round(lon * 1e7)) if math.isfinite(lon) else 0
+        alt_mm = int(round(alt * 1000)) if math.isfinite(alt) else 0
+        vz = int(round(-climb * 100)) if math.isfinite(climb) else 0
+        return self._mk[_GLOBAL_POSITION_INT](
             self.gl.time_boot_ms, lat, lon, alt_mm, alt_mm, 0, 0, max(-32768, min(32767, vz)), 0xFFFF
         )
 
     def _vfr_hud(self, tel):
         tmax = _f(tel.thrust_max_n)
         throttle = int(round(100 * _f(tel.thrust_n) / tmax)) if tmax and math.isfinite(tmax) and tmax > 0 else 0
-        return self.gl.mav.vfr_hud_encode(0.0, 0.0, 0, max(0, min(100, throttle)), _f(tel.altitude_m), _f(tel.climb_mps))
+        return self._mk[_VFR_HUD](0.0, 0.0, 0, max(0, min(100, throttle)), _f(tel.altitude_m), _f(tel.climb_mps))
 
     def _scaled_pressure(self, tel):
         t_c = _f(tel.t_atm_k) - 273.15
         t_cdeg = int(round(t_c * 100)) if math.isfinite(t_c) else 0
-        return self.gl.mav.scaled_pressure_encode(
+        return self._mk[_SCALED_PRESSURE](
             self.gl.time_boot_ms, _f(tel.p_atm_pa) / 100.0, _f(tel.dp_pa) / 100.0, max(-32768, min(32767, t_cdeg))
         )
 
     def _altitude(self, tel):
         h = _f(tel.altitude_m)
-        nan = float("nan")
-        return self.gl.mav.altitude_encode(self.gl.time_us, h, h, h, h, nan, nan)
+        return self._mk[_ALTITUDE](self.gl.time_us, h, h, h, h, _NAN, _NAN)
 
     def _envelope_status(self, tel):
-        return _ENVELOPE_STATUS(
-            self.gl.time_boot_ms, _f(tel.dp_pa), _f(tel.dp_ref_pa), _f(tel.p_in_pa), _f(tel.p_atm_pa),
-            _f(tel.t_air_k), _f(tel.t_he_k), _f(tel.t_atm_k), _f(tel.film_t_min_k), _f(tel.film_t_mean_k),
-            _f(tel.film_t_max_k), _f(tel.m_air_kg), _f(tel.m_air_rate_kgps), _f(tel.valve_opening),
-            _f(tel.thrust_n), _f(tel.climb_mps), _f(tel.climb_ref_mps), _f(tel.altitude_m),
-            int(tel.alarms) & 0xFFFF, int(tel.phase),
-        )
+        return self._mk[_ENVELOPE_STATUS](self.gl.time_boot_ms, *_floats(_ENVELOPE_FLOATS(tel)),
+                                          int(tel.alarms) & 0xFFFF, int(tel.phase))
 
     def _film_map(self, tel):
         ck = getattr(tel, "film_map_ck", None)
         if not ck:
             return None
-        cells = [max(0, min(0xFFFF, int(v))) for v in ck][:96]
+        cells = list(map(int, ck))
+        if min(cells) < 0 or max(cells) > 0xFFFF:
+            cells = [max(0, min(0xFFFF, v)) for v in cells]
+        cells = cells[:96]
         cells += [0] * (96 - len(cells))
-        return self.gl.mav.film_temperature_map_encode(
-            self.gl.time_boot_ms, int(tel.film_map_rows), int(tel.film_map_cols), cells
-        )
+        return self._mk[_FILM_TEMPERATURE_MAP](self.gl.time_boot_ms, int(tel.film_map_rows), int(tel.film_map_cols),
+                                               cells)
 
     def _mission_current(self, tel):
-        return self.gl.missions.mission_current_msg(tel)
+        return self.gl.missions.mission_current_msg(tel, self._mk[_MISSION_CURRENT])
 
     def _system_time(self, tel):
-        return self.gl.mav.system_time_encode(self.gl.clock.unix_us(), self.gl.time_boot_ms)
+        return self._mk[_SYSTEM_TIME](self.gl.clock.unix_us(), self.gl.time_boot_ms)
