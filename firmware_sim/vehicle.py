@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from operator import itemgetter, le
 from typing import Callable
 
 from firmware_sim import phases
@@ -82,6 +83,19 @@ class VehicleTelemetry:
 
 
 _new_object = object.__new__
+_set_attr = object.__setattr__
+#: The pre-arm checks on a SensorSample as C-level picks and bounds (the fast path of sensors_healthy).
+_PREARM_PICK = itemgetter(*(SensorSample._fields.index(f) for _, f, _, _ in PREARM_CHECKS))
+_PREARM_LO = tuple(lo for _, _, lo, _ in PREARM_CHECKS)
+_PREARM_HI = tuple(hi for _, _, _, hi in PREARM_CHECKS)
+#: VehicleTelemetry from one tuple: the sample's fields, then _TEL_OWN (what the vehicle adds), picked in
+#: the telemetry's field order.
+_TEL_OWN = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa", "m_air_kg", "m_air_rate_kgps",
+            "valve_opening", "thrust_n", "thrust_max_n", "sensors_healthy", "mission_seq_current",
+            "mission_seq_reached", "film_map_rows", "film_map_cols", "film_map_ck", "loop_overruns")
+_TEL_KEYS = tuple(f.name for f in fields(VehicleTelemetry))
+_TEL_PICK = itemgetter(*(len(SensorSample._fields) + _TEL_OWN.index(k) if k in _TEL_OWN
+                         else SensorSample._fields.index(k) for k in _TEL_KEYS))
 
 
 class Vehicle:
@@ -156,6 +170,10 @@ class Vehicle:
             return False, "sensor frames stale"
         if smp.failed:
             return False, "sensor values rejected"
+        if smp.__class__ is SensorSample:  # every check at once in C; the loop below names a failure
+            values = _PREARM_PICK(smp)
+            if all(map(le, _PREARM_LO, values)) and all(map(le, values, _PREARM_HI)):
+                return True, ""
         for name, field, lo, hi in PREARM_CHECKS:
             v = getattr(smp, field)
             if not lo <= v <= hi:  # also rejects NaN
@@ -391,24 +409,20 @@ class Vehicle:
 
     # ------------------------------------------------------------ telemetry
     def telemetry(self) -> VehicleTelemetry:
-        """The ground link's view: the status now, with the latest sample's values."""
-        st = self._status()
+        """The ground link's view: the status now (the sources of ``_status``), with the latest sample's values."""
         smp = self.sample
+        if smp.__class__ is not SensorSample:  # a stand-in sample (tests): its fields by name
+            smp = SensorSample(*(getattr(smp, f) for f in SensorSample._fields))
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
-        healthy, _ = self.sensors_healthy()
-        # Built once per due stream tick: filling the frozen dataclass's __dict__ in one update costs a
-        # tenth of its __init__ (32 object.__setattr__ calls); the result is the same dataclass.
+        t = smp.time_us
+        # Built once per due stream tick, in C as far as possible: one tuple of the sample and the vehicle's own
+        # values, picked into field order, becomes the frozen dataclass's __dict__ (its __init__ would make
+        # 32 object.__setattr__ calls); the result is the same dataclass.
+        own = (t if t > 0 else 0, self.machine.phase, self.armed, self.alarms.flags, self.r_v, self.r_dp,
+               self.est.m_air_kg, self.ecs.mdot, self.valve_opening, self.thrust_n, self.fcs.t_max_n,
+               self.sensors_healthy()[0], 2 * self.climb.segment + 1, self.seq_reached, rows, cols, ck,
+               self.loop_overruns)
         tel = _new_object(VehicleTelemetry)
-        tel.__dict__.update(
-            time_us=max(st.time_us, 0), phase=st.phase, armed=st.armed, alarms=st.alarms,
-            altitude_m=smp.altitude_m, climb_mps=smp.climb_mps, climb_ref_mps=st.climb_ref_mps, dp_pa=smp.dp_pa,
-            dp_ref_pa=st.dp_ref_pa, p_in_pa=smp.p_in_pa, p_atm_pa=smp.p_atm_pa, t_air_k=smp.t_air_k,
-            t_he_k=smp.t_he_k, t_atm_k=smp.t_atm_k, film_t_min_k=smp.film_t_min_k,
-            film_t_mean_k=smp.film_t_mean_k, film_t_max_k=smp.film_t_max_k, m_air_kg=st.m_air_kg,
-            m_air_rate_kgps=st.m_air_rate_kgps, valve_opening=st.valve_opening, thrust_n=st.thrust_n,
-            thrust_max_n=st.thrust_max_n, lat_deg=smp.lat_deg, lon_deg=smp.lon_deg,
-            accel_up_mps2=smp.accel_up_mps2, sensors_healthy=healthy,
-            mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
-            film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=st.loop_overruns)
+        _set_attr(tel, "__dict__", dict(zip(_TEL_KEYS, _TEL_PICK(smp + own))))
         return tel
