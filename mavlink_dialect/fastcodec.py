@@ -204,8 +204,17 @@ class LinkCodec:
         mav = self.mav
         cls = msg.__class__
         if cls is Packed:
-            if not mav.signing.sign_outgoing:
-                return self._frame(msg)
+            if not mav.signing.sign_outgoing:  # header + payload + CRC (the frame pymavlink's pack makes)
+                id3, extra, _ = msg.spec
+                payload = msg.payload
+                seq = mav.seq
+                body = _head6(len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent) + id3 + payload
+                crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
+                buf = b"\xfd" + body + _crc_le(crc)
+                mav.seq = (seq + 1) & 0xFF
+                mav.total_packets_sent += 1
+                mav.total_bytes_sent += len(buf)
+                return buf
             msg = msg.message()
             cls = msg.__class__
         spec = self._enc.get(cls)
@@ -227,20 +236,6 @@ class LinkCodec:
             msg._header = _Header(msgid, 0, 0, mlen, seq, src, comp)
             msg._msgbuf = bytearray(buf)
             msg._crc = crc
-        mav.seq = (seq + 1) & 0xFF
-        mav.total_packets_sent += 1
-        mav.total_bytes_sent += len(buf)
-        return buf
-
-    def _frame(self, packed: Packed) -> bytes:
-        """Header + payload + CRC of a :class:`Packed` message, the link's sequence number advanced."""
-        mav = self.mav
-        id3, extra, _ = packed.spec
-        payload = packed.payload
-        seq = mav.seq
-        body = _head6(len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent) + id3 + payload
-        crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
-        buf = b"\xfd" + body + _crc_le(crc)
         mav.seq = (seq + 1) & 0xFF
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(buf)

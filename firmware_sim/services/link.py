@@ -38,11 +38,12 @@ from __future__ import annotations
 
 import collections
 import logging
+import select
 import struct
 from pathlib import Path
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.transport import open_link
+from mavlink_dialect.transport import UdpLink, open_link
 
 from firmware_sim.clock import WallClock
 from firmware_sim.services.commands import CommandService
@@ -111,6 +112,11 @@ class GroundLink:
         self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub,
                                                             clock=_SimTime(self))
         self.mav = self.link.mav
+        self._rx_ready = None  # poll(0) of a UDP link's socket: a tick with nothing pending skips recv()
+        if isinstance(self.link, UdpLink):
+            poller = select.poll()
+            poller.register(self.link.fileno(), select.POLLIN)
+            self._rx_ready = poller.poll
         self.signing = None
         if signing_key is not None:
             self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
@@ -176,10 +182,13 @@ class GroundLink:
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        self._receive()
-        self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
-        self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
-        self.params.service()
+        ready = self._rx_ready
+        if ready is None or ready(0) or self.link.impairment is not None:  # an impaired link releases on time
+            self._receive()
+            self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+            self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
+        if self.params.pending:
+            self.params.service()
         self.streams.service(self.time_us)
         tel = None
         if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
@@ -241,6 +250,19 @@ class GroundLink:
             self._batch.append(msg)
         else:
             self._write([msg])
+
+    def send_all(self, msgs: list) -> None:
+        """``send`` of each message, in order."""
+        if self._closed or not msgs:
+            return
+        self.stats["tx_msgs"] += len(msgs)
+        if self._batch is not None:
+            self._batch += msgs
+        elif getattr(self.link, "impairment", None) is None:
+            self._write(msgs)
+        else:
+            for m in msgs:  # impaired: one datagram per message (see service)
+                self._write([m])
 
     def _write(self, msgs: list) -> None:
         if self._closed:

@@ -108,6 +108,11 @@ class ParamService:
         self.save()
 
     # --- protocol ---------------------------------------------------------------------
+    @property
+    def pending(self) -> bool:
+        """PARAM_VALUEs of a list request still to send."""
+        return bool(self._pending)
+
     def service(self) -> None:
         for _ in range(min(LIST_BUDGET, len(self._pending))):
             index = self._pending.pop(0)

@@ -221,32 +221,45 @@ class Streams:
         active = self._active
         if active is None:
             active = self._active = [(k, v) for k, v in self.intervals_us.items() if v > 0]
-        next_due = self._next_due_us
+        next_due, builders = self._next_due_us, self._builders
         tel = None
+        out: list = []
         earliest = 2**62
         for msg_id, interval in active:
             due = next_due.get(msg_id)
             if due is None or time_us >= due:
                 if tel is None:
                     tel = self.gl.telemetry()
-                self._emit(msg_id, tel)
+                try:  # what _emit does, without a call per message
+                    msg = builders[msg_id](tel)
+                except (ArithmeticError, ValueError, TypeError, struct.error) as exc:
+                    self._not_built(msg_id, exc)
+                    msg = None
+                if msg is not None:
+                    if msg_id == _HEARTBEAT:
+                        self._last_heartbeat_wall_s = self.gl.clock.monotonic_s()
+                    out.append(msg)
                 nxt = (due if due is not None else time_us) + interval
                 due = next_due[msg_id] = nxt if nxt > time_us else time_us + interval
             if due < earliest:
                 earliest = due
         self._earliest_due_us = earliest
+        self.gl.send_all(out)
+
+    def _not_built(self, msg_id: int, exc: Exception) -> None:
+        # one bad value drops that one message, never the link or the process
+        self.gl.stats["tx_build_failed"] = self.gl.stats.get("tx_build_failed", 0) + 1
+        log.warning("message %d not built: %s", msg_id, exc)
 
     def _emit(self, msg_id: int, tel) -> bool:
         try:
             msg = self._builders[msg_id](tel)
         except (ArithmeticError, ValueError, TypeError, struct.error) as exc:  # e.g. int(round(nan))
-            # one bad value drops that one message, never the link or the process
-            self.gl.stats["tx_build_failed"] = self.gl.stats.get("tx_build_failed", 0) + 1
-            log.warning("message %d not built: %s", msg_id, exc)
+            self._not_built(msg_id, exc)
             return False
         if msg is None:
             return False
-        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+        if msg_id == _HEARTBEAT:
             self._last_heartbeat_wall_s = self.gl.clock.monotonic_s()
         self.gl.send(msg)
         return True
