@@ -22,6 +22,14 @@ datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDG
 flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
 requests but never stall the control loop that calls ``service``.
 
+Sends: what one ``service`` call sends leaves in one write (one datagram on UDP, split at the transport's
+size limit). When ticks come faster than ``HOLD_WALL_S`` of the injected clock apart (lockstep far faster
+than real time), a tick that produced only stream messages holds them, and the next ticks add theirs, until
+the oldest is ``HOLD_SIM_US`` of sim time or ``HOLD_WALL_S`` old, or a reply or event (anything not a stream)
+is sent: the byte stream, its order and its sequence numbers stay the same, only fewer datagrams carry it (a
+ground station's wake-up per datagram costs more than the bytes). In real time every tick sends at once.
+``close`` sends what is held.
+
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
 
 ``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
@@ -63,6 +71,9 @@ RX_DISCARD_BUDGET = 4096
 RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
+HOLD_WALL_S = 0.005
+HOLD_SIM_US = 500_000
+HOLD_MAX_MSGS = 64
 #: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
 #: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
 #: check too, and frames between them build none.
@@ -129,6 +140,10 @@ class GroundLink:
         self._tel = None
         self._closed = False
         self._batch: list | None = None  # messages of the current service() call, sent at its end
+        self._urgent = False  # the current call sent something that is not a stream: write at its end
+        self._held: list = []  # stream messages held across calls (see the module docstring)
+        self._held_since: tuple[float, int] | None = None  # (clock s, sim µs) of the oldest held message
+        self._last_call_s: float | None = None
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -170,12 +185,37 @@ class GroundLink:
         # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
         # duplication and reordering act on messages.
         self._batch = [] if getattr(self.link, "impairment", None) is None else None
+        self._urgent = False
         try:
             self._service(time_us)
         finally:
             batch, self._batch = self._batch, None
-            if batch:
-                self._write(batch)
+            if batch is not None:
+                self._flush(batch)
+
+    def _flush(self, batch: list) -> None:
+        """Write the held messages and ``batch``, or hold a stream-only batch (see the module docstring)."""
+        held = self._held
+        if not batch and not held:
+            return
+        now = self.clock.monotonic_s()
+        if batch:  # the pace of the calls that send: does the next one come within HOLD_WALL_S?
+            last, self._last_call_s = self._last_call_s, now
+        else:
+            last = now
+        if not self._urgent and last is not None and now - last < HOLD_WALL_S:
+            since = self._held_since
+            if since is None:
+                since = self._held_since = (now, self.time_us)
+            if (now - since[0] < HOLD_WALL_S and self.time_us - since[1] < HOLD_SIM_US
+                    and len(held) + len(batch) <= HOLD_MAX_MSGS):
+                held += batch
+                return
+        if held:
+            batch = held + batch
+            self._held = []
+        self._held_since = None
+        self._write(batch)
 
     def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
@@ -238,6 +278,9 @@ class GroundLink:
         return self._tel
 
     def close(self) -> None:
+        if self._held and not self._closed:
+            held, self._held = self._held, []
+            self._write(held)
         self._closed = True  # the vehicle keeps our listeners; later events must not hit a closed socket
         self.link.close()
 
@@ -248,17 +291,25 @@ class GroundLink:
         self.stats["tx_msgs"] += 1
         if self._batch is not None:
             self._batch.append(msg)
+            self._urgent = True  # a reply or an event: no holding
         else:
+            if self._held:  # after what is held, in order
+                held, self._held, self._held_since = self._held, [], None
+                self._write(held)
             self._write([msg])
 
     def send_all(self, msgs: list) -> None:
-        """``send`` of each message, in order."""
+        """Stream messages, in order (within ``service`` they may be held, see the module docstring)."""
         if self._closed or not msgs:
             return
         self.stats["tx_msgs"] += len(msgs)
         if self._batch is not None:
             self._batch += msgs
-        elif getattr(self.link, "impairment", None) is None:
+            return
+        if self._held:
+            msgs = self._held + msgs
+            self._held, self._held_since = [], None
+        if getattr(self.link, "impairment", None) is None:
             self._write(msgs)
         else:
             for m in msgs:  # impaired: one datagram per message (see service)

@@ -18,6 +18,8 @@ def test_heartbeat_identity_and_sim_time_rate(harness):
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.custom_mode == custom_mode(IDLE) and hb.system_status == M.MAV_STATE_STANDBY
     h.vehicle.arm()
+    h.step()  # at 1000x the last ticks' streams were held for one datagram: this real-time tick sends them
+    h.gcs.take()
     hb = h.wait_for("HEARTBEAT")
     assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == custom_mode(ARMED)
 
