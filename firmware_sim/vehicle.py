@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, fields
-from operator import itemgetter, le
+from operator import itemgetter
 from typing import Callable
 
 from firmware_sim import phases
@@ -84,10 +84,18 @@ class VehicleTelemetry:
 
 _new_object = object.__new__
 _set_attr = object.__setattr__
-#: The pre-arm checks on a SensorSample as C-level picks and bounds (the fast path of sensors_healthy).
-_PREARM_PICK = itemgetter(*(SensorSample._fields.index(f) for _, f, _, _ in PREARM_CHECKS))
-_PREARM_LO = tuple(lo for _, _, lo, _ in PREARM_CHECKS)
-_PREARM_HI = tuple(hi for _, _, _, hi in PREARM_CHECKS)
+
+
+def _compile_prearm() -> Callable:
+    """PREARM_CHECKS as one expression, s -> every value within its bounds (NaN is not): the fast path of
+    sensors_healthy, which loops over the table only to name a failure."""
+    terms = " and ".join(f"{lo!r} <= s.{field} <= {hi!r}" for _, field, lo, hi in PREARM_CHECKS)
+    ns: dict = {}
+    exec(f"def prearm_ok(s):\n    return {terms}\n", ns)  # noqa: S102 - from the module's own table
+    return ns["prearm_ok"]
+
+
+_prearm_ok = _compile_prearm()
 #: VehicleTelemetry from one tuple: the sample's fields, then _TEL_OWN (what the vehicle adds), picked in
 #: the telemetry's field order.
 _TEL_OWN = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa", "m_air_kg", "m_air_rate_kgps",
@@ -170,10 +178,8 @@ class Vehicle:
             return False, "sensor frames stale"
         if smp.failed:
             return False, "sensor values rejected"
-        if smp.__class__ is SensorSample:  # every check at once in C; the loop below names a failure
-            values = _PREARM_PICK(smp)
-            if all(map(le, _PREARM_LO, values)) and all(map(le, values, _PREARM_HI)):
-                return True, ""
+        if _prearm_ok(smp):
+            return True, ""
         for name, field, lo, hi in PREARM_CHECKS:
             v = getattr(smp, field)
             if not lo <= v <= hi:  # also rejects NaN

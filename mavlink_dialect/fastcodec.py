@@ -131,14 +131,22 @@ def factory(cls):
     return ns["make"]
 
 
-class Packed:
-    """A message as its packed, MAVLink 2-truncated payload (see :func:`packer`); ``spec`` is
-    (message id as 3 bytes, CRC_EXTRA as 1 byte, message class). Immutable once built."""
+class Packed(tuple):
+    """A message as (spec, payload): its packed, MAVLink 2-truncated payload (see :func:`packer`), ``spec``
+    being (message id as 3 bytes, CRC_EXTRA as 1 byte, message class). A tuple: built without a call."""
 
-    __slots__ = ("spec", "payload")
+    __slots__ = ()
 
-    def __init__(self, spec: tuple, payload: bytes):
-        self.spec, self.payload = spec, payload
+    def __new__(cls, spec: tuple, payload: bytes):
+        return tuple.__new__(cls, (spec, payload))
+
+    @property
+    def spec(self) -> tuple:
+        return self[0]
+
+    @property
+    def payload(self) -> bytes:
+        return self[1]
 
     def message(self):
         """The pymavlink message this payload stands for (what a signing link packs instead)."""
@@ -163,9 +171,9 @@ def packer(cls):
     for j, name in enumerate(cls.ordered_fieldnames):
         wire.append(f"*{name}" if cls.array_lengths[j] else name)
     src = (f"def pack({decl}):\n    p__ = pack__({', '.join(wire)})\n"
-           "    return packed__(spec__, p__.rstrip(b'\\x00') or p__[:1])\n")
+           "    return new__(packed__, (spec__, p__.rstrip(b'\\x00') or p__[:1]))\n")
     msgid = cls.id
-    ns = {"pack__": cls.unpacker.pack, "packed__": Packed,
+    ns = {"pack__": cls.unpacker.pack, "packed__": Packed, "new__": tuple.__new__,
           "spec__": (bytes((msgid & 0xFF, (msgid >> 8) & 0xFF, msgid >> 16)), bytes((cls.crc_extra,)), cls)}
     try:
         exec(src, ns)  # noqa: S102 - generated from the dialect's own field tables
@@ -205,8 +213,7 @@ class LinkCodec:
         cls = msg.__class__
         if cls is Packed:
             if not mav.signing.sign_outgoing:  # header + payload + CRC (the frame pymavlink's pack makes)
-                id3, extra, _ = msg.spec
-                payload = msg.payload
+                (id3, extra, _), payload = msg
                 seq = mav.seq
                 body = _head6(len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent) + id3 + payload
                 crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])

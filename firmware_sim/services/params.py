@@ -65,7 +65,7 @@ class ParamService:
         self.gl = gl
         self.table = gl.vehicle.params
         self.param_file = Path(param_file) if param_file is not None else None
-        self._pending: list[int] = []
+        self.pending: list[int] = []  # indices whose PARAM_VALUE a list request still has to send
         self._own_set: str | None = None
         if load_file and self.param_file is not None and self.param_file.exists():
             apply_param_file(self.table, self.param_file)  # ParamFileError: refused as a whole
@@ -108,14 +108,9 @@ class ParamService:
         self.save()
 
     # --- protocol ---------------------------------------------------------------------
-    @property
-    def pending(self) -> bool:
-        """PARAM_VALUEs of a list request still to send."""
-        return bool(self._pending)
-
     def service(self) -> None:
-        for _ in range(min(LIST_BUDGET, len(self._pending))):
-            index = self._pending.pop(0)
+        for _ in range(min(LIST_BUDGET, len(self.pending))):
+            index = self.pending.pop(0)
             self.gl.send(self.value_msg(index))
 
     def handle(self, msg) -> None:
@@ -123,7 +118,7 @@ class ParamService:
             return
         t = msg.get_type()
         if t == "PARAM_REQUEST_LIST":
-            self._pending = list(range(len(self._defs())))
+            self.pending = list(range(len(self._defs())))
             self.gl.stats["param_lists"] += 1
         elif t == "PARAM_REQUEST_READ":
             self._read(msg)

@@ -179,6 +179,7 @@ class Streams:
         self.gl = gl  # GroundLink: .mav, .send(), .vehicle, .clock, .time_us, .link, .signing
         if fast is None:
             fast = isinstance(getattr(gl.link, "codec", None), LinkCodec) and getattr(gl, "signing", None) is None
+        self._fast = fast
         self._mk = makers(fast)
         self.intervals_us = dict(DEFAULT_INTERVALS_US)
         self._next_due_us: dict[int, int] = {}
@@ -370,8 +371,14 @@ class Streams:
         return self._mk[_ALTITUDE](self.gl.time_us, h, h, h, h, _NAN, _NAN)
 
     def _envelope_status(self, tel):
-        return self._mk[_ENVELOPE_STATUS](self.gl.time_boot_ms, *_floats(_ENVELOPE_FLOATS(tel)),
-                                          int(tel.alarms) & 0xFFFF, int(tel.phase))
+        values = _ENVELOPE_FLOATS(tel)
+        tail = (int(tel.alarms) & 0xFFFF, int(tel.phase))
+        if self._fast:  # struct packs a float field as float(x): the bytes of _f(x), unless x is None or odd
+            try:
+                return self._mk[_ENVELOPE_STATUS](self.gl.time_boot_ms, *values, *tail)
+            except struct.error:
+                pass
+        return self._mk[_ENVELOPE_STATUS](self.gl.time_boot_ms, *_floats(values), *tail)
 
     def _film_map(self, tel):
         ck = getattr(tel, "film_map_ck", None)
