@@ -181,6 +181,9 @@ class Streams:
             fast = isinstance(getattr(gl.link, "codec", None), LinkCodec) and getattr(gl, "signing", None) is None
         self._fast = fast
         self._mk = makers(fast)
+        #: msg id -> (inputs, packed message) of messages that rarely change; a packed message is immutable,
+        #: so on a byte link it is sent again while its inputs are the same.
+        self._memo: dict[int, tuple] = {}
         self.intervals_us = dict(DEFAULT_INTERVALS_US)
         self._next_due_us: dict[int, int] = {}
         self._active: list[tuple[int, int]] | None = None  # (msg id, interval) of the streams on, in order
@@ -302,19 +305,38 @@ class Streams:
         return self._emit(msg_id, self.gl.telemetry())
 
     # --- builders: the message's fields from one telemetry snapshot -------------------------
+    def _memo_hit(self, msg_id: int, inputs: tuple):
+        hit = self._memo.get(msg_id)
+        return hit[1] if hit is not None and hit[0] == inputs else None
+
+    def _memo_keep(self, msg_id: int, inputs: tuple, msg):
+        if self._fast:
+            self._memo[msg_id] = (inputs, msg)
+        return msg
+
     def _heartbeat(self, tel):
-        phase = tel.phase
-        return self._mk[_HEARTBEAT](M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC,
-                                    _BASE_MODE_ARMED if tel.armed else _BASE_MODE, custom_mode(int(phase)),
-                                    system_status(phase, tel.alarms), _MAVLINK_VERSION)
+        phase, alarms = tel.phase, tel.alarms
+        inputs = (tel.armed, phase, alarms)
+        msg = self._memo_hit(_HEARTBEAT, inputs)
+        if msg is not None:
+            return msg
+        return self._memo_keep(_HEARTBEAT, inputs, self._mk[_HEARTBEAT](
+            M.MAV_TYPE_AIRSHIP, M.MAV_AUTOPILOT_GENERIC, _BASE_MODE_ARMED if tel.armed else _BASE_MODE,
+            custom_mode(int(phase)), system_status(phase, alarms), _MAVLINK_VERSION))
 
     def _sys_status(self, tel):
+        bad = self.gl.stats.get("rx_bad_frames", 0)
+        overruns = getattr(tel, "loop_overruns", 0)
+        inputs = (tel.sensors_healthy, tel.alarms, overruns, bad)
+        msg = self._memo_hit(_SYS_STATUS, inputs)
+        if msg is not None:
+            return msg
         health = sensor_health(tel)
-        load = min(1000, int(getattr(tel, "loop_overruns", 0) or 0))  # overruns as a crude load figure
-        return self._mk[_SYS_STATUS](
+        load = min(1000, int(overruns or 0))  # overruns as a crude load figure
+        return self._memo_keep(_SYS_STATUS, inputs, self._mk[_SYS_STATUS](
             _SYS_PRESENT, _SYS_PRESENT, health | _SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
-            self.gl.stats.get("rx_bad_frames", 0) & 0xFFFF, 0, 0, 0, 0,
-        )
+            bad & 0xFFFF, 0, 0, 0, 0,
+        ))
 
     def home(self, tel) -> tuple[float, float, float] | None:
         """Launch site: fixed when the vehicle arms, the current position before that."""
@@ -332,7 +354,8 @@ class Streams:
         return self._mk[_EXTENDED_SYS_STATE](M.MAV_VTOL_STATE_UNDEFINED, landed_state(tel.phase, agl))
 
     def _battery_status(self, tel):
-        return self._mk[_BATTERY_STATUS](*_BATTERY_ARGS)
+        msg = self._memo_hit(_BATTERY_STATUS, ())
+        return msg if msg is not None else self._memo_keep(_BATTERY_STATUS, (), self._mk[_BATTERY_STATUS](*_BATTERY_ARGS))
 
     def _home_position(self, tel):
         home = self.home(tel)
@@ -345,7 +368,14 @@ class Streams:
         )
 
     def _global_position_int(self, tel):
-        lat, lon, alt, climb = _floats(_POSITION(tel))
+        lat, lon, alt, climb = _POSITION(tel)
+        try:  # finite numbers (what the vehicle reports); anything else below
+            return self._mk[_GLOBAL_POSITION_INT](
+                self.gl.time_boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+                int(round(alt * 1000)), 0, 0, max(-32768, min(32767, int(round(-climb * 100)))), 0xFFFF)
+        except (TypeError, ValueError, OverflowError):
+            pass
+        lat, lon, alt, climb = _floats((lat, lon, alt, climb))
         lat = int(round(lat * 1e7)) if math.isfinite(lat) else 0
         lon = int(round(lon * 1e7)) if math.isfinite(lon) else 0
         alt_mm = int(round(alt * 1000)) if math.isfinite(alt) else 0
