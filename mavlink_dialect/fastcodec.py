@@ -216,8 +216,8 @@ class LinkCodec:
                 (id3, extra, _), payload = msg
                 seq = mav.seq
                 body = _head6(len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent) + id3 + payload
-                crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
-                buf = b"\xfd" + body + _crc_le(crc)
+                buf = b"\xfd" + body + _crc_le(
+                    _mcrf4xx(body + extra, 0xFFFF) if _mcrf4xx is not None else crc16(body, extra[0]))
                 mav.seq = (seq + 1) & 0xFF
                 mav.total_packets_sent += 1
                 mav.total_bytes_sent += len(buf)

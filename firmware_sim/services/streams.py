@@ -148,6 +148,8 @@ _ENVELOPE_FLOATS = attrgetter(
     "film_t_max_k", "m_air_kg", "m_air_rate_kgps", "valve_opening", "thrust_n", "climb_mps", "climb_ref_mps",
     "altitude_m")
 _POSITION = attrgetter("lat_deg", "lon_deg", "altitude_m", "climb_mps")
+_HUD = attrgetter("thrust_max_n", "thrust_n", "altitude_m", "climb_mps")
+_PRESSURES = attrgetter("t_atm_k", "p_atm_pa", "dp_pa")
 _BATTERY_ARGS = (0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 0x7FFF, [UINT16_UNKNOWN] * 10, -1, -1,
                  -1, -1)
 
@@ -385,11 +387,21 @@ class Streams:
         )
 
     def _vfr_hud(self, tel):
+        tmax, thrust, alt, climb = _HUD(tel)
+        if self._fast and tmax.__class__ is thrust.__class__ is alt.__class__ is climb.__class__ is float:  # _f(x) is x
+            throttle = int(round(100 * thrust / tmax)) if tmax and math.isfinite(tmax) and tmax > 0 else 0
+            return self._mk[_VFR_HUD](0.0, 0.0, 0, max(0, min(100, throttle)), alt, climb)
         tmax = _f(tel.thrust_max_n)
         throttle = int(round(100 * _f(tel.thrust_n) / tmax)) if tmax and math.isfinite(tmax) and tmax > 0 else 0
         return self._mk[_VFR_HUD](0.0, 0.0, 0, max(0, min(100, throttle)), _f(tel.altitude_m), _f(tel.climb_mps))
 
     def _scaled_pressure(self, tel):
+        t_k, p_pa, dp_pa = _PRESSURES(tel)
+        if self._fast and t_k.__class__ is p_pa.__class__ is dp_pa.__class__ is float:  # _f(x) is x
+            t_c = t_k - 273.15
+            t_cdeg = int(round(t_c * 100)) if math.isfinite(t_c) else 0
+            return self._mk[_SCALED_PRESSURE](self.gl.time_boot_ms, p_pa / 100.0, dp_pa / 100.0,
+                                              max(-32768, min(32767, t_cdeg)))
         t_c = _f(tel.t_atm_k) - 273.15
         t_cdeg = int(round(t_c * 100)) if math.isfinite(t_c) else 0
         return self._mk[_SCALED_PRESSURE](
