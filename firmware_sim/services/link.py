@@ -144,6 +144,7 @@ class GroundLink:
         self._held: list = []  # stream messages held across calls (see the module docstring)
         self._held_since: tuple[float, int] | None = None  # (clock s, sim µs) of the oldest held message
         self._last_call_s: float | None = None
+        self.now_s = self.clock.monotonic_s()  # the clock at the start of the current service() call
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -186,19 +187,18 @@ class GroundLink:
         # duplication and reordering act on messages.
         self._batch = [] if getattr(self.link, "impairment", None) is None else None
         self._urgent = False
+        self.now_s = self.clock.monotonic_s()  # this call's wall time, for the streams and the holding
         try:
             self._service(time_us)
         finally:
             batch, self._batch = self._batch, None
-            if batch is not None:
+            if batch or (batch is not None and self._held):
                 self._flush(batch)
 
     def _flush(self, batch: list) -> None:
         """Write the held messages and ``batch``, or hold a stream-only batch (see the module docstring)."""
         held = self._held
-        if not batch and not held:
-            return
-        now = self.clock.monotonic_s()
+        now = self.now_s
         if batch:  # the pace of the calls that send: does the next one come within HOLD_WALL_S?
             last, self._last_call_s = self._last_call_s, now
         else:
@@ -235,7 +235,8 @@ class GroundLink:
             self._next_reached_poll_us = (self.time_us // REACHED_POLL_US + 1) * REACHED_POLL_US
             self._vehicle_event = False
             tel = self.telemetry()
-        self.missions.service(tel)
+        if tel is not None or self.missions.uploading:
+            self.missions.service(tel)
         self._tel = None
 
     def _receive(self) -> None:

@@ -151,6 +151,11 @@ class MissionService:
         self.gl.send(self.gl.mav.mission_ack_encode(src[0], src[1], result, mission_type))
 
     # --- per tick ---------------------------------------------------------------------
+    @property
+    def uploading(self) -> bool:
+        """An upload is in progress (its items are re-requested on a timeout by ``service``)."""
+        return self._upload is not None
+
     def service(self, tel) -> None:
         up = self._upload
         if up is not None and self.gl.clock.monotonic_s() - up.last_s >= ITEM_TIMEOUT_S:

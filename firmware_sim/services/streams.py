@@ -220,7 +220,7 @@ class Streams:
         if time_us >= self._earliest_due_us:
             self._send_due(time_us)
         last = self._last_heartbeat_wall_s
-        if last is not None and self.gl.clock.monotonic_s() - last >= HEARTBEAT_WALL_FLOOR_S:
+        if last is not None and self.gl.now_s - last >= HEARTBEAT_WALL_FLOOR_S:
             self._emit(M.MAVLINK_MSG_ID_HEARTBEAT, self.gl.telemetry())
 
     def _send_due(self, time_us: int) -> None:
@@ -243,7 +243,7 @@ class Streams:
                     msg = None
                 if msg is not None:
                     if msg_id == _HEARTBEAT:
-                        self._last_heartbeat_wall_s = self.gl.clock.monotonic_s()
+                        self._last_heartbeat_wall_s = self.gl.now_s
                     out.append(msg)
                 nxt = (due if due is not None else time_us) + interval
                 due = next_due[msg_id] = nxt if nxt > time_us else time_us + interval
