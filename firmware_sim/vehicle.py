@@ -82,8 +82,6 @@ class VehicleTelemetry:
     loop_overruns: int
 
 
-_new_object = object.__new__
-_set_attr = object.__setattr__
 
 
 def _compile_prearm() -> Callable:
@@ -104,6 +102,26 @@ _TEL_OWN = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa",
 _TEL_KEYS = tuple(f.name for f in fields(VehicleTelemetry))
 _TEL_PICK = itemgetter(*(len(SensorSample._fields) + _TEL_OWN.index(k) if k in _TEL_OWN
                          else SensorSample._fields.index(k) for k in _TEL_KEYS))
+
+
+class _TelemetryDraft:
+    """VehicleTelemetry's layout without its frozen ``__setattr__``: see _compile_snapshot."""
+
+
+def _compile_snapshot() -> Callable:
+    """values (VehicleTelemetry field order) -> VehicleTelemetry. The fields are filled in with plain attribute
+    stores on a draft, which then becomes the frozen dataclass (its __init__ would make 32 object.__setattr__
+    calls, and building its __dict__ from the values costs half again as much as these stores)."""
+    names = [f"v{i}" for i in range(len(_TEL_KEYS))]
+    src = (f"def snapshot(values):\n    {', '.join(names)}, = values\n    t = new__(draft__)\n"
+           + "".join(f"    t.{k} = {v}\n" for k, v in zip(_TEL_KEYS, names))
+           + "    t.__class__ = cls__\n    return t\n")
+    ns = {"new__": object.__new__, "draft__": _TelemetryDraft, "cls__": VehicleTelemetry}
+    exec(src, ns)  # noqa: S102 - from the dataclass's own fields
+    return ns["snapshot"]
+
+
+_snapshot = _compile_snapshot()
 
 
 class Vehicle:
@@ -422,13 +440,10 @@ class Vehicle:
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
         t = smp.time_us
-        # Built once per due stream tick, in C as far as possible: one tuple of the sample and the vehicle's own
-        # values, picked into field order, becomes the frozen dataclass's __dict__ (its __init__ would make
-        # 32 object.__setattr__ calls); the result is the same dataclass.
+        # Built once per due stream tick: one tuple of the sample and the vehicle's own values, picked into field
+        # order in C, becomes the same frozen dataclass its __init__ would build (see _compile_snapshot).
         own = (t if t > 0 else 0, self.machine.phase, self.armed, self.alarms.flags, self.r_v, self.r_dp,
                self.est.m_air_kg, self.ecs.mdot, self.valve_opening, self.thrust_n, self.fcs.t_max_n,
                self.sensors_healthy()[0], 2 * self.climb.segment + 1, self.seq_reached, rows, cols, ck,
                self.loop_overruns)
-        tel = _new_object(VehicleTelemetry)
-        _set_attr(tel, "__dict__", dict(zip(_TEL_KEYS, _TEL_PICK(smp + own))))
-        return tel
+        return _snapshot(_TEL_PICK(smp + own))

@@ -3,6 +3,7 @@ answers as its check table says, NaN and the bounds included."""
 
 import dataclasses
 import math
+import pickle
 
 import pytest
 
@@ -55,8 +56,11 @@ def test_telemetry_is_the_status_and_the_sample_through_a_flight():
         v.step(v.sample, int(round(t * 1e6)))
         if k % 97 == 0:
             tel = v.telemetry()
-            assert isinstance(tel, VehicleTelemetry)
+            assert type(tel) is VehicleTelemetry
             _same(tel, _expected(v))
+            assert tel == _expected(v) and hash(tel) == hash(_expected(v))
+            assert list(vars(tel)) == [f.name for f in dataclasses.fields(VehicleTelemetry)]
+            assert pickle.loads(pickle.dumps(tel)) == tel and dataclasses.replace(tel, phase=4).phase == 4
             with pytest.raises(dataclasses.FrozenInstanceError):
                 tel.phase = 0
         h += v.r_v * 0.1
