@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from operator import itemgetter
 from typing import Callable
 
 from firmware_sim import phases
@@ -81,7 +82,46 @@ class VehicleTelemetry:
     loop_overruns: int
 
 
-_new_object = object.__new__
+
+
+def _compile_prearm() -> Callable:
+    """PREARM_CHECKS as one expression, s -> every value within its bounds (NaN is not): the fast path of
+    sensors_healthy, which loops over the table only to name a failure."""
+    terms = " and ".join(f"{lo!r} <= s.{field} <= {hi!r}" for _, field, lo, hi in PREARM_CHECKS)
+    ns: dict = {}
+    exec(f"def prearm_ok(s):\n    return {terms}\n", ns)  # noqa: S102 - from the module's own table
+    return ns["prearm_ok"]
+
+
+_prearm_ok = _compile_prearm()
+#: VehicleTelemetry from one tuple: the sample's fields, then _TEL_OWN (what the vehicle adds), picked in
+#: the telemetry's field order.
+_TEL_OWN = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa", "m_air_kg", "m_air_rate_kgps",
+            "valve_opening", "thrust_n", "thrust_max_n", "sensors_healthy", "mission_seq_current",
+            "mission_seq_reached", "film_map_rows", "film_map_cols", "film_map_ck", "loop_overruns")
+_TEL_KEYS = tuple(f.name for f in fields(VehicleTelemetry))
+_TEL_PICK = itemgetter(*(len(SensorSample._fields) + _TEL_OWN.index(k) if k in _TEL_OWN
+                         else SensorSample._fields.index(k) for k in _TEL_KEYS))
+
+
+class _TelemetryDraft:
+    """VehicleTelemetry's layout without its frozen ``__setattr__``: see _compile_snapshot."""
+
+
+def _compile_snapshot() -> Callable:
+    """values (VehicleTelemetry field order) -> VehicleTelemetry. The fields are filled in with plain attribute
+    stores on a draft, which then becomes the frozen dataclass (its __init__ would make 32 object.__setattr__
+    calls, and building its __dict__ from the values costs half again as much as these stores)."""
+    names = [f"v{i}" for i in range(len(_TEL_KEYS))]
+    src = (f"def snapshot(values):\n    {', '.join(names)}, = values\n    t = new__(draft__)\n"
+           + "".join(f"    t.{k} = {v}\n" for k, v in zip(_TEL_KEYS, names))
+           + "    t.__class__ = cls__\n    return t\n")
+    ns = {"new__": object.__new__, "draft__": _TelemetryDraft, "cls__": VehicleTelemetry}
+    exec(src, ns)  # noqa: S102 - from the dataclass's own fields
+    return ns["snapshot"]
+
+
+_snapshot = _compile_snapshot()
 
 
 class Vehicle:
@@ -156,6 +196,8 @@ class Vehicle:
             return False, "sensor frames stale"
         if smp.failed:
             return False, "sensor values rejected"
+        if _prearm_ok(smp):
+            return True, ""
         for name, field, lo, hi in PREARM_CHECKS:
             v = getattr(smp, field)
             if not lo <= v <= hi:  # also rejects NaN
@@ -391,24 +433,17 @@ class Vehicle:
 
     # ------------------------------------------------------------ telemetry
     def telemetry(self) -> VehicleTelemetry:
-        """The ground link's view: the status now, with the latest sample's values."""
-        st = self._status()
+        """The ground link's view: the status now (the sources of ``_status``), with the latest sample's values."""
         smp = self.sample
+        if smp.__class__ is not SensorSample:  # a stand-in sample (tests): its fields by name
+            smp = SensorSample(*(getattr(smp, f) for f in SensorSample._fields))
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
-        healthy, _ = self.sensors_healthy()
-        # Built once per due stream tick: filling the frozen dataclass's __dict__ in one update costs a
-        # tenth of its __init__ (32 object.__setattr__ calls); the result is the same dataclass.
-        tel = _new_object(VehicleTelemetry)
-        tel.__dict__.update(
-            time_us=max(st.time_us, 0), phase=st.phase, armed=st.armed, alarms=st.alarms,
-            altitude_m=smp.altitude_m, climb_mps=smp.climb_mps, climb_ref_mps=st.climb_ref_mps, dp_pa=smp.dp_pa,
-            dp_ref_pa=st.dp_ref_pa, p_in_pa=smp.p_in_pa, p_atm_pa=smp.p_atm_pa, t_air_k=smp.t_air_k,
-            t_he_k=smp.t_he_k, t_atm_k=smp.t_atm_k, film_t_min_k=smp.film_t_min_k,
-            film_t_mean_k=smp.film_t_mean_k, film_t_max_k=smp.film_t_max_k, m_air_kg=st.m_air_kg,
-            m_air_rate_kgps=st.m_air_rate_kgps, valve_opening=st.valve_opening, thrust_n=st.thrust_n,
-            thrust_max_n=st.thrust_max_n, lat_deg=smp.lat_deg, lon_deg=smp.lon_deg,
-            accel_up_mps2=smp.accel_up_mps2, sensors_healthy=healthy,
-            mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
-            film_map_rows=rows, film_map_cols=cols, film_map_ck=ck, loop_overruns=st.loop_overruns)
-        return tel
+        t = smp.time_us
+        # Built once per due stream tick: one tuple of the sample and the vehicle's own values, picked into field
+        # order in C, becomes the same frozen dataclass its __init__ would build (see _compile_snapshot).
+        own = (t if t > 0 else 0, self.machine.phase, self.armed, self.alarms.flags, self.r_v, self.r_dp,
+               self.est.m_air_kg, self.ecs.mdot, self.valve_opening, self.thrust_n, self.fcs.t_max_n,
+               self.sensors_healthy()[0], 2 * self.climb.segment + 1, self.seq_reached, rows, cols, ck,
+               self.loop_overruns)
+        return _snapshot(_TEL_PICK(smp + own))

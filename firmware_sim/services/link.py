@@ -22,6 +22,14 @@ datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDG
 flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
 requests but never stall the control loop that calls ``service``.
 
+Sends: what one ``service`` call sends leaves in one write (one datagram on UDP, split at the transport's
+size limit). When ticks come faster than ``HOLD_WALL_S`` of the injected clock apart (lockstep far faster
+than real time), a tick that produced only stream messages holds them, and the next ticks add theirs, until
+the oldest is ``HOLD_SIM_US`` of sim time or ``HOLD_WALL_S`` old, or a reply or event (anything not a stream)
+is sent: the byte stream, its order and its sequence numbers stay the same, only fewer datagrams carry it (a
+ground station's wake-up per datagram costs more than the bytes). In real time every tick sends at once.
+``close`` sends what is held.
+
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
 
 ``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
@@ -38,11 +46,12 @@ from __future__ import annotations
 
 import collections
 import logging
+import select
 import struct
 from pathlib import Path
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.transport import open_link
+from mavlink_dialect.transport import UdpLink, open_link
 
 from firmware_sim.clock import WallClock
 from firmware_sim.services.commands import CommandService
@@ -62,6 +71,9 @@ RX_DISCARD_BUDGET = 4096
 RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
+HOLD_WALL_S = 0.005
+HOLD_SIM_US = 500_000
+HOLD_MAX_MSGS = 64
 #: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
 #: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
 #: check too, and frames between them build none.
@@ -111,6 +123,11 @@ class GroundLink:
         self.link = link if link is not None else open_link(url, source_system=sysid, source_component=compid, hub=hub,
                                                             clock=_SimTime(self))
         self.mav = self.link.mav
+        self._rx_ready = None  # poll(0) of a UDP link's socket: a tick with nothing pending skips recv()
+        if isinstance(self.link, UdpLink):
+            poller = select.poll()
+            poller.register(self.link.fileno(), select.POLLIN)
+            self._rx_ready = poller.poll
         self.signing = None
         if signing_key is not None:
             self.signing = SigningGuard(self.mav, signing_key, stats=self.stats, unix_us=self.clock.unix_us(),
@@ -130,6 +147,11 @@ class GroundLink:
         self.pace_next_request_us = 0
         self.pace_given_up = False
         self._batch: list | None = None  # messages of the current service() call, sent at its end
+        self._urgent = False  # the current call sent something that is not a stream: write at its end
+        self._held: list = []  # stream messages held across calls (see the module docstring)
+        self._held_since: tuple[float, int] | None = None  # (clock s, sim µs) of the oldest held message
+        self._last_call_s: float | None = None
+        self.now_s = self.clock.monotonic_s()  # the clock at the start of the current service() call
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -171,29 +193,57 @@ class GroundLink:
         # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
         # duplication and reordering act on messages.
         self._batch = [] if getattr(self.link, "impairment", None) is None else None
+        self._urgent = False
+        self.now_s = self.clock.monotonic_s()  # this call's wall time, for the streams and the holding
         try:
             self._service(time_us)
         finally:
             batch, self._batch = self._batch, None
-            if batch:
-                self._write(batch)
+            if batch or (batch is not None and self._held):
+                self._flush(batch)
+
+    def _flush(self, batch: list) -> None:
+        """Write the held messages and ``batch``, or hold a stream-only batch (see the module docstring)."""
+        held = self._held
+        now = self.now_s
+        if batch:  # the pace of the calls that send: does the next one come within HOLD_WALL_S?
+            last, self._last_call_s = self._last_call_s, now
+        else:
+            last = now
+        if not self._urgent and last is not None and now - last < HOLD_WALL_S:
+            since = self._held_since
+            if since is None:
+                since = self._held_since = (now, self.time_us)
+            if (now - since[0] < HOLD_WALL_S and self.time_us - since[1] < HOLD_SIM_US
+                    and len(held) + len(batch) <= HOLD_MAX_MSGS):
+                held += batch
+                return
+        if held:
+            batch = held + batch
+            self._held = []
+        self._held_since = None
+        self._write(batch)
 
     def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
         self._tel = None
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
-        self._receive()
-        self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
-        self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
-        self.params.service()
+        ready = self._rx_ready
+        if ready is None or ready(0) or self.link.impairment is not None:  # an impaired link releases on time
+            self._receive()
+            self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
+            self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
+        if self.params.pending:
+            self.params.service()
         self.streams.service(self.time_us)
         tel = None
         if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
             self._next_reached_poll_us = (self.time_us // REACHED_POLL_US + 1) * REACHED_POLL_US
             self._vehicle_event = False
             tel = self.telemetry()
-        self.missions.service(tel)
+        if tel is not None or self.missions.uploading:
+            self.missions.service(tel)
         self._tel = None
 
     def _receive(self) -> None:
@@ -236,6 +286,9 @@ class GroundLink:
         return self._tel
 
     def close(self) -> None:
+        if self._held and not self._closed:
+            held, self._held = self._held, []
+            self._write(held)
         self._closed = True  # the vehicle keeps our listeners; later events must not hit a closed socket
         self.link.close()
 
@@ -246,8 +299,29 @@ class GroundLink:
         self.stats["tx_msgs"] += 1
         if self._batch is not None:
             self._batch.append(msg)
+            self._urgent = True  # a reply or an event: no holding
         else:
+            if self._held:  # after what is held, in order
+                held, self._held, self._held_since = self._held, [], None
+                self._write(held)
             self._write([msg])
+
+    def send_all(self, msgs: list) -> None:
+        """Stream messages, in order (within ``service`` they may be held, see the module docstring)."""
+        if self._closed or not msgs:
+            return
+        self.stats["tx_msgs"] += len(msgs)
+        if self._batch is not None:
+            self._batch += msgs
+            return
+        if self._held:
+            msgs = self._held + msgs
+            self._held, self._held_since = [], None
+        if getattr(self.link, "impairment", None) is None:
+            self._write(msgs)
+        else:
+            for m in msgs:  # impaired: one datagram per message (see service)
+                self._write([m])
 
     def _write(self, msgs: list) -> None:
         if self._closed:

@@ -151,6 +151,11 @@ class MissionService:
         self.gl.send(self.gl.mav.mission_ack_encode(src[0], src[1], result, mission_type))
 
     # --- per tick ---------------------------------------------------------------------
+    @property
+    def uploading(self) -> bool:
+        """An upload is in progress (its items are re-requested on a timeout by ``service``)."""
+        return self._upload is not None
+
     def service(self, tel) -> None:
         up = self._upload
         if up is not None and self.gl.clock.monotonic_s() - up.last_s >= ITEM_TIMEOUT_S:
@@ -185,7 +190,8 @@ class MissionService:
             if 0 <= self._reached < len(wp):
                 self.gl.send(self.gl.mav.mission_item_reached_encode(wp[self._reached]))
 
-    def mission_current_msg(self, tel):
+    def mission_current_msg(self, tel, make=None):
+        """MISSION_CURRENT now; ``make`` builds it from its fields (a stream's maker; default the class)."""
         items, wp = self._current_items()
         cur = self._segment(getattr(tel, "mission_seq_current", 1))
         seq = wp[cur] if 0 <= cur < len(wp) else 0
@@ -198,7 +204,7 @@ class MissionService:
             state = M.MISSION_STATE_PAUSED
         else:
             state = M.MISSION_STATE_ACTIVE
-        return self.gl.mav.mission_current_encode(seq, len(items), state, 0)
+        return (make or self.gl.mav.mission_current_encode)(seq, len(items), state, 0)
 
     # --- messages ---------------------------------------------------------------------
     def handle(self, msg) -> None:
