@@ -254,9 +254,7 @@ class Sitl:
             sample = sample._replace(dp_pa=dp, p_in_pa=sample.p_atm_pa + dp)
         if pls.alt_substitute_m is not None:  # a GPS altitude spike: the mission must not jump on it
             sample = sample._replace(altitude_m=pls.alt_substitute_m)
-        fs = self.failsafe
-        if v.alarms.flags & fs.watched or fs.active or fs.gcs_enabled:  # else nothing to judge (every frame)
-            fs.update(t_us * 1e-6, self._gcs_silence_s)
+        self.failsafe.update(t_us * 1e-6, self._gcs_silence_s)
         return sample
 
     def _gcs_silence_s(self) -> float | None:
@@ -280,10 +278,7 @@ class Sitl:
         t_us = sample.time_us
         self.clock.now_us = t_us
         sample = self.sample = self._monitor(sample)
-        v = self.vehicle
-        v.sample = sample  # what Vehicle.observe does, written out (every frame)
-        if sample.stale != v.sensor_timeout:
-            v.set_sensor_timeout(sample.stale)
+        self.vehicle.observe(sample)
         if not self._free_run and self._paced():
             self._pace(t_us)
         elif self.wall.anchored:

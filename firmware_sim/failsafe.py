@@ -74,9 +74,9 @@ class FailsafeManager:
         self.active: dict[str, int] = {}  # source -> action taken
         self.log: list[tuple[float, str, int]] = []  # (t, source, action) of every trigger
         self._dp_since: float | None = None
-        self.watched = GCS_LINK_LOST | FAILSAFE  # the alarm bits any source or its report sets
+        self._bits = GCS_LINK_LOST | FAILSAFE
         for bits, _ in SOURCES.values():
-            self.watched |= bits
+            self._bits |= bits
         self._reload()
         params.add_listener(lambda name, value: self._reload())
 
@@ -94,7 +94,7 @@ class FailsafeManager:
         """
         v = self.v
         flags = v.alarms.flags
-        if not flags & self.watched and not self.active and not self.gcs_enabled:
+        if not flags & self._bits and not self.active and not self.gcs_enabled:
             return  # the nominal case, every frame
         if flags & SENSOR_REJECTED and not v.status.sensors_failed & ~_NOT_LOSS:
             flags &= ~SENSOR_REJECTED  # time / frame_seq (TIME_JUMP) or ΔP (DP_SENSOR_FAULT): not a loss

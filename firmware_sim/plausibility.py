@@ -214,7 +214,7 @@ class PlausibilityMonitor:
                 or self._last_t_us is None or self._flow_t_us != self._last_t_us
                 or self.good_alt_m != self._last_alt_m or not 0 < fu <= min(self.tjump_s * 1e6, 1_000_000)):
             return None
-        self._steady_s = (fu * 1e-6)
+        self._steady_s = fu * 1e-6
         return fu
 
     def _frame(self, smp, v, t_us: int, seq: int) -> int:
