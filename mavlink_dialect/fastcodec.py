@@ -104,19 +104,28 @@ def _builder_fn(cls):
     return ns["build"]
 
 
+def _positional_decl(cls) -> str | None:
+    """The parameter list of ``cls.__init__`` (its fields in order, with their defaults) for a generated
+    builder, or None when the class has string fields or an unusual constructor (use the class itself)."""
+    if _has_strings(cls):
+        return None
+    params = [p for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
+    names = [p.name for p in params]
+    if names != list(cls.fieldnames) or any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in params):
+        return None
+    return ", ".join(n if p.default is p.empty else f"{n}={p.default!r}" for n, p in zip(names, params))
+
+
 def factory(cls):
     """A callable equal to ``cls(*args)`` (positional, defaults as the class has them) at about half the
     cost: attribute stores in ``__init__``'s order instead of the generic ``__init__`` chain. Classes with
     string fields get ``cls`` itself. All messages of a class share one default header, as the in-process
     links share theirs: pymavlink never mutates a header, packing and links replace it.
     """
-    if _has_strings(cls):
+    decl = _positional_decl(cls)
+    if decl is None:
         return cls
-    params = [p for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
-    names = [p.name for p in params]
-    if names != list(cls.fieldnames) or any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in params):
-        return cls
-    decl = ", ".join(n if p.default is p.empty else f"{n}={p.default!r}" for n, p in zip(names, params))
+    names = list(cls.fieldnames)
     lines = [f"def make({decl}):", "    m__ = new__(cls__)", "    m__._header = hdr__", "    m__._payload = None",
              "    m__._msgbuf = bytearray()", "    m__._crc = None", "    m__._fieldnames = fn__",
              "    m__._type = type__", "    m__._signed = False", "    m__._link_id = None", "    m__._instances = None",
@@ -151,22 +160,25 @@ class Packed(tuple):
     def message(self):
         """The pymavlink message this payload stands for (what a signing link packs instead)."""
         cls = self.spec[2]
-        size = cls.unpacker.size
-        payload = self.payload + bytes(size - len(self.payload))
-        return factory(cls)(*_values_fn(cls)(cls.unpacker.unpack(payload)))
+        build = _MESSAGE_BUILDERS.get(cls)
+        if build is None:  # generated once per class: a signing link converts every streamed message
+            build = _MESSAGE_BUILDERS[cls] = (factory(cls), _values_fn(cls))
+        make, values = build
+        payload = self.payload + bytes(cls.unpacker.size - len(self.payload))
+        return make(*values(cls.unpacker.unpack(payload)))
+
+
+#: message class -> (factory, wire-to-field values function), for :meth:`Packed.message`
+_MESSAGE_BUILDERS: dict = {}
 
 
 def packer(cls):
     """f(*args) -> :class:`Packed`, where ``args`` are what ``cls(*args)`` takes (positional, the class's
     defaults); the payload is the bytes ``cls(*args).pack(mav)`` frames. None for classes with string
     fields or an unusual constructor (build those as messages)."""
-    if _has_strings(cls):
+    decl = _positional_decl(cls)
+    if decl is None:
         return None
-    params = [p for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
-    names = [p.name for p in params]
-    if names != list(cls.fieldnames) or any(p.kind is not p.POSITIONAL_OR_KEYWORD for p in params):
-        return None
-    decl = ", ".join(n if p.default is p.empty else f"{n}={p.default!r}" for n, p in zip(names, params))
     wire = []
     for j, name in enumerate(cls.ordered_fieldnames):
         wire.append(f"*{name}" if cls.array_lengths[j] else name)
