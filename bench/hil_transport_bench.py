@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from firmware_sim.app import Sitl, SitlConfig  # noqa: E402
 from mavlink_dialect.transport import open_link  # noqa: E402
+from plant_proc import wait_for_port  # noqa: E402  (bench/, beside this script)
 
 _ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
 
@@ -78,12 +79,8 @@ def two_processes(sim_s: float, cpu: int | None = None):
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         mask = os.sched_getaffinity(0)
         try:
-            t_end = time.monotonic() + 60
-            while not (port_file.exists() and port_file.read_text().strip()):
-                if plant.poll() is not None or time.monotonic() > t_end:
-                    raise SystemExit(f"plant did not start: {plant.stderr.read()}")
-                time.sleep(0.05)
-            sitl = Sitl(_config(sim_s, hil_url=f"udpout:127.0.0.1:{int(port_file.read_text())}"))
+            port = wait_for_port(plant, port_file, 60)
+            sitl = Sitl(_config(sim_s, hil_url=f"udpout:127.0.0.1:{port}"))
             if cpu is not None:
                 os.sched_setaffinity(0, {cpu})
             ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -20,10 +20,10 @@ import re
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+from plant_proc import wait_for_port  # noqa: E402  (bench/, beside this script)
 _FW = re.compile(r"frames=(\d+) code=(\S+)")
 _IR = re.compile(r"Collected : (\d+)")
 
@@ -61,12 +61,7 @@ def _pair(root: Path, frames: int, tmp: Path, tool: bool = True) -> tuple[int, i
     plant = subprocess.Popen((_valgrind(tmp / "plant.out") if tool else []) + plant_cmd, env=env, cwd=tmp,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        t_end = time.monotonic() + 300
-        while not (port_file.exists() and port_file.read_text().strip()):
-            if plant.poll() is not None or time.monotonic() > t_end:
-                raise SystemExit(f"plant did not start: {plant.stderr.read()[-300:]}")
-            time.sleep(0.1)
-        port = int(port_file.read_text())
+        port = wait_for_port(plant, port_file, 300, poll_s=0.1)
         fw = subprocess.run((_valgrind(tmp / "fw.out") if tool else []) + [sys.executable, __file__, "--child",
                             str(frames), "--port", str(port)], env=env, cwd=tmp, capture_output=True, text=True)
         plant_err = plant.communicate(timeout=600)[1]

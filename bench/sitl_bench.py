@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from firmware_sim.app import Sitl, SitlConfig  # noqa: E402
+from plant_proc import wait_for_port  # noqa: E402  (bench/, beside this script)
 
 _ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
 #: A reader process that drains every datagram sent to its port (a GCS that keeps up and does nothing).
@@ -115,12 +116,7 @@ def run_udp(max_sim_s: float, until_done: bool, cpu: int | None = None):
                                   str(port_file), "--idle-timeout-s", "2"], env=_ENV, cwd=tmp, preexec_fn=pin,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         try:
-            t_end = time.monotonic() + 60
-            while not (port_file.exists() and port_file.read_text().strip()):
-                if plant.poll() is not None or time.monotonic() > t_end:
-                    raise SystemExit(f"plant did not start: {plant.stderr.read()}")
-                time.sleep(0.05)
-            port = int(port_file.read_text())
+            port = wait_for_port(plant, port_file, 60)
             sitl = Sitl(_config(max_sim_s, until_done, hil_url=f"udpout:127.0.0.1:{port}"))
             if cpu is not None:
                 os.sched_setaffinity(0, {cpu})
