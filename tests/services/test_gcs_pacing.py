@@ -116,7 +116,9 @@ def test_answers_with_stamps_never_sent_do_not_count(ts1):
     from firmware_sim.services import GroundLink
     from svc_kit import FakeVehicle
 
-    g = GroundLink("udpout:127.0.0.1:9", FakeVehicle())
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))  # the request goes somewhere that exists
+    g = GroundLink(f"udpout:127.0.0.1:{peer.getsockname()[1]}", FakeVehicle())
     try:
         g.time_us = 5_000_000
         g.request_timesync()
@@ -132,3 +134,4 @@ def test_answers_with_stamps_never_sent_do_not_count(ts1):
         assert g.gcs_answered_us is None
     finally:
         g.close()
+        peer.close()
