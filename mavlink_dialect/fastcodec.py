@@ -274,13 +274,17 @@ class LinkCodec:
         out = []
         fast = size = 0
         for m in msgs:
-            spec = enc.get(m.__class__)
-            if not spec:
-                out.append(self.encode(m))
-                continue
-            payload_fn, id3, extra, _ = spec
-            payload = payload_fn(m)
-            payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation (keeps >= 1 byte)
+            cls = m.__class__
+            if cls is Packed:  # a streamed payload, already packed and truncated
+                (id3, extra, _), payload = m
+            else:
+                spec = enc.get(cls)
+                if not spec:
+                    out.append(self.encode(m))
+                    continue
+                payload_fn, id3, extra, _ = spec
+                payload = payload_fn(m)
+                payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 truncation (keeps >= 1 byte)
             body = _head6(len(payload), 0, 0, mav.seq, src, comp) + id3 + payload
             crc = _mcrf4xx(extra, _mcrf4xx(body, 0xFFFF)) if _mcrf4xx is not None else crc16(body, extra[0])
             buf = b"\xfd" + body + _crc_le(crc)
