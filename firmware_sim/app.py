@@ -37,6 +37,7 @@ from firmware_sim.params import default_table
 from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
+from firmware_sim.config_check import config_errors
 from firmware_sim.vehicle import SEV_WARNING, Vehicle
 
 log = logging.getLogger(__name__)
@@ -90,6 +91,9 @@ class RunResult:
 
 class Sitl:
     def __init__(self, cfg: SitlConfig):
+        errors = config_errors(cfg)
+        if errors:
+            raise SitlError(errors[0] + (f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""))
         self.cfg = cfg
         self.param_warnings: list[str] = []
         self.params = default_table()

@@ -27,12 +27,13 @@ import sys
 from pathlib import Path
 
 from firmware_sim.alarms import describe
+from firmware_sim.config_check import config_errors
 
 log = logging.getLogger("airship-sitl")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="airship-sitl", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="airship-sitl", description=__doc__.splitlines()[0], allow_abbrev=False)
     p.add_argument("--hil", metavar="URL", default=None,
                    help="external plant link (udpout:HOST:PORT, udpin:HOST:PORT, serial:DEV[:BAUD]); default in-process")
     p.add_argument("--lockstep", action="store_true", help="run as fast as possible (deterministic)")
@@ -60,6 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-with-parent", action="store_true", help="end when the parent process dies")
     p.add_argument("-v", "--verbose", action="count", default=0)
     return p
+
+
+#: SitlConfig fields as this command line spells them (for config_errors' messages)
+_FLAGS = {"seed": "--seed", "speedup": "--speedup", "max_sim_s": "--max-sim-s", "plant_dt_s": "--plant-dt-s",
+          "hil_timeout_s": "--hil-timeout-s", "sysid": "--sysid", "compid": "--compid", "gcs_urls": "--gcs",
+          "hil_url": "--hil", "param_overrides": "--set"}
 
 
 def _fail(msg: str) -> int:
@@ -102,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
                      hil_timeout_s=args.hil_timeout_s, param_overrides=overrides)
     if args.until_done and args.max_sim_s is None:
         cfg.max_sim_s = 12 * 3600.0  # a mission that never settles still ends
+    errors = config_errors(cfg, names=_FLAGS)
+    if errors:
+        return _fail(errors[0])
     if args.exit_with_parent:
         from firmware_sim.lifecycle import exit_with_parent
 

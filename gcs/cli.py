@@ -26,26 +26,44 @@ log = logging.getLogger("gcs")
 DEFAULT_URL = "udpin:127.0.0.1:14550"
 
 
+def _ranged(lo: float, hi: float, integer: bool = False):
+    """An argparse type: a number in [lo, hi] (NaN and text refused with a one-line usage error)."""
+    def conv(text: str):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if integer else 'a number'}") from None
+        if not lo <= v <= hi:  # also NaN
+            raise argparse.ArgumentTypeError(f"{text} outside [{lo}, {hi}]" if integer else f"{text} outside [{lo:g}, {hi:g}]")
+        return v
+    return conv
+
+
+_MAV_ID = _ranged(1, 255, integer=True)  # 0 is the broadcast address, not an identity
+_LENGTH_M = _ranged(0.01, 1000.0)
+_TEMP_K = _ranged(0.0, 1000.0)
+
+
 def _common(p: argparse.ArgumentParser, *, link: bool = True, rerun_default: str = "off") -> None:
     if link:
         p.add_argument("--connect", default=DEFAULT_URL, metavar="URL",
                        help=f"link URL (udpin:/udpout:/serial:), default {DEFAULT_URL}")
-        p.add_argument("--sysid", type=int, default=255, help="GCS system id (default 255)")
-        p.add_argument("--compid", type=int, default=190, help="GCS component id (default 190, MISSIONPLANNER)")
-        p.add_argument("--target-system", type=int, default=0, help="vehicle system id (0 = first heard)")
+        p.add_argument("--sysid", type=_MAV_ID, default=255, help="GCS system id (default 255)")
+        p.add_argument("--compid", type=_MAV_ID, default=190, help="GCS component id (default 190, MISSIONPLANNER)")
+        p.add_argument("--target-system", type=_ranged(0, 255, integer=True), default=0, help="vehicle system id (0 = first heard)")
         p.add_argument("--signing-key", type=Path, help="32-byte key file: sign everything sent")
         p.add_argument("--tlog", type=Path, help="record every frame to this .tlog")
     p.add_argument("--rerun", nargs="+", metavar="MODE",
                    help=f"spawn | connect URL | serve | save FILE.rrd | off (default {rerun_default})")
     g = p.add_argument_group("hull and propeller (gcs does not read the plant's scenario)")
-    g.add_argument("--hull-b", type=float, default=3.75, help="minor semi-axis b (m), paper 3.75")
-    g.add_argument("--hull-a1", type=float, default=8.33, help="nose semi-axis a1 (m), paper 8.33")
-    g.add_argument("--hull-a2", type=float, default=16.66, help="tail semi-axis a2 (m), paper 16.66")
-    g.add_argument("--film-range", type=float, nargs=2, default=(190.0, 330.0), metavar=("LO_K", "HI_K"),
+    g.add_argument("--hull-b", type=_LENGTH_M, default=3.75, help="minor semi-axis b (m), paper 3.75")
+    g.add_argument("--hull-a1", type=_LENGTH_M, default=8.33, help="nose semi-axis a1 (m), paper 8.33")
+    g.add_argument("--hull-a2", type=_LENGTH_M, default=16.66, help="tail semi-axis a2 (m), paper 16.66")
+    g.add_argument("--film-range", type=_TEMP_K, nargs=2, default=(190.0, 330.0), metavar=("LO_K", "HI_K"),
                    help="colour range of the film temperature (K)")
-    g.add_argument("--rotor-diameter", type=float, default=2.5, help="propeller diameter (m) for the power model")
-    g.add_argument("--rotors", type=int, default=2, help="number of vertical propellers")
-    g.add_argument("--figure-of-merit", type=float, default=0.7, help="propeller figure of merit")
+    g.add_argument("--rotor-diameter", type=_ranged(0.01, 100.0), default=2.5, help="propeller diameter (m) for the power model")
+    g.add_argument("--rotors", type=_ranged(1, 64, integer=True), default=2, help="number of vertical propellers")
+    g.add_argument("--figure-of-merit", type=_ranged(0.01, 1.0), default=0.7, help="propeller figure of merit")
     p.add_argument("-v", "--verbose", action="store_true")
 
 
@@ -63,10 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--scenario", type=Path, help="plant scenario file passed to the SITL")
     f.add_argument("--profile", default="paper", help="ascent profile: TOML/CSV file or built-in name (default paper)")
     f.add_argument("--out", type=Path, default=Path("flight-out"), help="output folder")
-    f.add_argument("--envelope-rate", type=float, default=10.0, help="ENVELOPE_STATUS rate (Hz, sim time)")
+    f.add_argument("--envelope-rate", type=_ranged(0.01, 1000.0), default=10.0, help="ENVELOPE_STATUS rate (Hz, sim time)")
     f.add_argument("--stream", action="append", default=[], metavar="MESSAGE=HZ",
                    help="also set this message's rate before the flight (repeatable; 0 = off, -1 = default)")
-    f.add_argument("--timeout", type=float, default=900.0, help="wall-clock limit for the flight (s)")
+    f.add_argument("--timeout", type=_ranged(1.0, 1e6), default=900.0, help="wall-clock limit for the flight (s)")
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     f.add_argument("--no-report", action="store_true", help="skip DIR/report/")
     f.add_argument("--sitl-arg", action="append", default=[], help="extra argument for the SITL (repeatable)")
@@ -80,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     vw = sub.add_parser("view", help="open a finished flight (DIR/flight.rrd or FILE.rrd) in the Rerun viewer")
     vw.add_argument("target", type=Path, help="a fly --out DIR, or an .rrd file")
     vw.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead of the native one")
-    vw.add_argument("--web-port", type=int, default=9090, help="web viewer HTTP port (default 9090)")
+    vw.add_argument("--web-port", type=_ranged(1, 65535, integer=True), default=9090, help="web viewer HTTP port (default 9090)")
     rep = sub.add_parser("report", help="paper figures 6-16 and headline numbers from a .tlog (optionally beside a second)")
     rep.add_argument("tlog", type=Path)
     rep.add_argument("--out", type=Path, default=Path("report"))
@@ -89,10 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--compare", type=Path, metavar="OTHER.tlog",
                      help="set this flight beside it: dashed on the same figures, a second column in summary.md")
     rep.add_argument("--compare-label", metavar="TEXT", help="the compared flight's name (default as --label)")
-    rep.add_argument("--ceiling", type=float, help="ceiling (m) the flight had to reach (default: max altitude)")
-    rep.add_argument("--rotor-diameter", type=float, default=2.5)
-    rep.add_argument("--rotors", type=int, default=2)
-    rep.add_argument("--figure-of-merit", type=float, default=0.7)
+    rep.add_argument("--ceiling", type=_ranged(1.0, 100_000.0), help="ceiling (m) the flight had to reach (default: max altitude)")
+    rep.add_argument("--rotor-diameter", type=_ranged(0.01, 100.0), default=2.5)
+    rep.add_argument("--rotors", type=_ranged(1, 64, integer=True), default=2)
+    rep.add_argument("--figure-of-merit", type=_ranged(0.01, 1.0), default=0.7)
     return ap
 
 
@@ -154,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["console", *argv]
     a = ap.parse_args(argv)
+    film = getattr(a, "film_range", None)
+    if film is not None and not film[0] < film[1]:
+        ap.error(f"--film-range: LO_K {film[0]:g} must be below HI_K {film[1]:g}")
     logging.basicConfig(level=logging.INFO if getattr(a, "verbose", False) else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:

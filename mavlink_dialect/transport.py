@@ -477,6 +477,8 @@ def _open(base: str, url: str, source_system: int, source_component: int, hub):
         host, _, port = rest.rpartition(":")
         if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
             raise LinkError(f"bad {scheme} URL {url!r}: expected {scheme}:HOST:PORT")
+        if scheme == "udpout" and int(port) == 0:  # udpin:HOST:0 binds an ephemeral port; nothing listens on 0
+            raise LinkError(f"bad udpout URL {url!r}: port 0 is not a destination (1-65535)")
         return UdpLink(scheme, host, int(port), source_system, source_component)
     device, _, baud = rest.partition(":") if rest.count(":") == 1 else (rest, "", "")
     if "," in device:  # also accept pymavlink's DEVICE,BAUD

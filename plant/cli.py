@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from datetime import datetime
 from typing import List, Optional
+
+from plant.argtypes import SEED, ranged
 
 PROG = "airship-plant"
 
@@ -37,18 +38,6 @@ def _aware_time(text: str) -> datetime:
     return t
 
 
-def _ranged(lo: float, hi: float):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not (lo <= v <= hi) or math.isnan(v):
-            raise argparse.ArgumentTypeError(f"{v:g} outside [{lo:g}, {hi:g}]")
-        return v
-    return conv
-
-
 def build_parser() -> _Parser:
     p = _Parser(prog=PROG, description="Airship plant tools (paper physics, corrected).")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -56,28 +45,28 @@ def build_parser() -> _Parser:
     common.add_argument("--json", action="store_true", help="machine-readable output")
 
     a = sub.add_parser("atmosphere", parents=[common], help="P, rho, T at an altitude")
-    a.add_argument("--altitude-m", type=_ranged(-2000.0, 86000.0), required=True)
+    a.add_argument("--altitude-m", type=ranged(-2000.0, 86000.0), required=True)
     a.add_argument("--model", choices=("paper", "isa1976"), default="isa1976")
 
     s = sub.add_parser("sun", parents=[common], help="solar position and eq 16-19 fluxes")
-    s.add_argument("--lat-deg", type=_ranged(-90.0, 90.0), required=True)
-    s.add_argument("--lon-deg", type=_ranged(-180.0, 180.0), required=True)
+    s.add_argument("--lat-deg", type=ranged(-90.0, 90.0), required=True)
+    s.add_argument("--lon-deg", type=ranged(-180.0, 180.0), required=True)
     s.add_argument("--time", type=_aware_time, required=True, help="ISO-8601 with UTC offset")
-    s.add_argument("--altitude-m", type=_ranged(-2000.0, 86000.0), default=0.0)
+    s.add_argument("--altitude-m", type=ranged(-2000.0, 86000.0), default=0.0)
     s.add_argument("--model", choices=("paper", "isa1976"), default="isa1976", help="atmosphere for eq 17")
-    s.add_argument("--transmittance", type=_ranged(0.01, 1.0), default=0.65)
-    s.add_argument("--albedo", type=_ranged(0.0, 1.0), default=0.3)
+    s.add_argument("--transmittance", type=ranged(0.01, 1.0), default=0.65)
+    s.add_argument("--albedo", type=ranged(0.0, 1.0), default=0.3)
 
     b = sub.add_parser("budget", parents=[common], help="mass budget of a scenario (eq 1, 2, 9, 10, 20)")
     b.add_argument("--scenario", default=None, help="scenario TOML (default: plant/scenarios/default.toml)")
 
     o = sub.add_parser("open-loop", parents=[common], help="run the plant with constant actuators")
     o.add_argument("--scenario", default=None)
-    o.add_argument("--valve-opening", type=_ranged(0.0, 1.0), required=True)
-    o.add_argument("--thrust-n", type=_ranged(0.0, 1e6), required=True)
-    o.add_argument("--duration-s", type=_ranged(0.0, 86400.0 * 2), required=True)
-    o.add_argument("--dt-s", type=_ranged(1e-3, 10.0), default=0.1)
-    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--valve-opening", type=ranged(0.0, 1.0), required=True)
+    o.add_argument("--thrust-n", type=ranged(0.0, 1e6), required=True)
+    o.add_argument("--duration-s", type=ranged(0.0, 86400.0 * 2), required=True)
+    o.add_argument("--dt-s", type=ranged(1e-3, 10.0), default=0.1)
+    o.add_argument("--seed", type=SEED, default=0)
 
     sub.add_parser("hil", help="hardware-in-the-loop bridge (plant.hil)", add_help=False)
     sub.add_parser("hil-check", help="acceptance tests of a flight computer over HIL (plant.hilcheck)", add_help=False)

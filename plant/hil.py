@@ -49,6 +49,7 @@ import numpy as np
 
 from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
 from mavlink_dialect import mavlink as _mav
+from plant.argtypes import SEED, ranged
 from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS, FaultError, check_fault
 
 log = logging.getLogger(__name__)
@@ -319,14 +320,14 @@ def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_e
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("url", help="link URL: udpin:HOST:PORT | udpout:HOST:PORT | serial:DEVICE[:BAUD]")
     parser.add_argument("--scenario", type=Path, default=None, help="scenario TOML (default: the default scenario)")
-    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
-    parser.add_argument("--dt-s", type=float, default=0.1, help="plant frame period (simulated s)")
-    parser.add_argument("--film-every-s", type=float, default=10.0, help="FILM_TEMPERATURE_MAP period, 0 = never")
+    parser.add_argument("--seed", type=SEED, default=0, help="sensor-noise seed")
+    parser.add_argument("--dt-s", type=ranged(1e-3, 10.0), default=0.1, help="plant frame period (simulated s)")
+    parser.add_argument("--film-every-s", type=ranged(0.0, 86400.0), default=10.0, help="FILM_TEMPERATURE_MAP period, 0 = never")
     parser.add_argument("--port-file", type=Path, default=None, help="write the bound UDP port here (for udpin:...:0)")
-    parser.add_argument("--duration-s", type=float, default=None, help="stop after this much simulated time")
-    parser.add_argument("--wait-timeout-s", type=float, default=60.0, help="give up if the firmware never speaks")
-    parser.add_argument("--idle-timeout-s", type=float, default=5.0, help="exit once the firmware is silent this long")
-    parser.add_argument("--resend-s", type=float, default=0.5, help="re-send an unanswered frame after this long")
+    parser.add_argument("--duration-s", type=ranged(0.0, 1e8), default=None, help="stop after this much simulated time")
+    parser.add_argument("--wait-timeout-s", type=ranged(0.1, 1e6), default=60.0, help="give up if the firmware never speaks")
+    parser.add_argument("--idle-timeout-s", type=ranged(0.1, 1e6), default=5.0, help="exit once the firmware is silent this long")
+    parser.add_argument("--resend-s", type=ranged(0.01, 3600.0), default=0.5, help="re-send an unanswered frame after this long")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -350,8 +351,12 @@ def run(args: argparse.Namespace) -> int:
         if args.port_file is not None:
             addr = getattr(link, "address", None)
             tmp = args.port_file.with_suffix(".tmp")
-            tmp.write_text(f"{addr[1] if addr else 0}\n")
-            tmp.replace(args.port_file)  # atomic: a reader never sees a half-written port
+            try:
+                tmp.write_text(f"{addr[1] if addr else 0}\n")
+                tmp.replace(args.port_file)  # atomic: a reader never sees a half-written port
+            except OSError as exc:
+                print(f"airship-plant hil: --port-file {args.port_file}: {exc.strerror or exc}", file=sys.stderr)
+                return 2
         bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
         return _serve(bridge, link, args)
     finally:

@@ -53,7 +53,8 @@ def test_serial_over_a_pty_parses_frames_and_skips_garbage():
         os.close(slave)
 
 
-@pytest.mark.parametrize("url", ["tcp:127.0.0.1:5760", "udpin:127.0.0.1", "udpout:host:notaport", "serial:", "nonsense"])
+@pytest.mark.parametrize("url", ["tcp:127.0.0.1:5760", "udpin:127.0.0.1", "udpout:host:notaport", "udpout:127.0.0.1:0",
+                                 "udpout:127.0.0.1:65536", "serial:", "nonsense"])
 def test_bad_urls_raise_one_line_link_error(url):
     with pytest.raises(LinkError) as err:
         open_link(url)

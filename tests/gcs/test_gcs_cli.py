@@ -94,3 +94,20 @@ def test_console_commands_history_completion(client, make_vehicle):
     assert names == ["mission"]
     subs = [c.text for c in CommandCompleter().get_completions(Document("param s"), None)]
     assert subs == ["set", "save"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["fly", "--timeout", "nan"], ["fly", "--timeout", "-1"], ["fly", "--envelope-rate", "-5"],
+    ["fly", "--hull-b", "nan"], ["fly", "--rotors", "0"], ["fly", "--film-range", "300", "200"],
+    ["run", "--sysid", "0", "s.txt"], ["run", "--compid", "256", "s.txt"], ["run", "--target-system", "-3", "s.txt"],
+    ["report", "x.tlog", "--figure-of-merit", "1.5"], ["report", "x.tlog", "--ceiling", "inf"],
+    ["view", "x", "--web-port", "0"],
+])
+def test_out_of_range_options_are_refused_before_anything_starts(argv, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    option = next(a for a in argv if a.startswith("--"))
+    assert exc.value.code == 2 and "error:" in err[-1] and option in err[-1], err
+    assert not any(tmp_path.iterdir())  # no output folder, no SITL started
