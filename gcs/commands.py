@@ -46,9 +46,12 @@ def _cmd_result(r) -> Outcome:
 
 def _float(s: str, what: str) -> float:
     try:
-        return float(s)
+        v = float(s)
     except ValueError:
         raise ClientError(f"{what}: not a number: {s!r}") from None
+    if not math.isfinite(v):  # a NaN timeout never expires; no vehicle value is infinite
+        raise ClientError(f"{what}: not a finite number: {s!r}")
+    return v
 
 
 def status_text(s: Session) -> str:
