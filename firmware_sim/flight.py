@@ -94,6 +94,9 @@ def run_flight(scenario: "Path | str | Any | None" = None, params: Mapping[str, 
     ``vehicle_scenario``: where the firmware's vehicle constants come from (default: the flown scenario).
     ``track_period_s`` > 0 keeps a decimated :class:`Track`. Bad input raises :class:`SitlError` (one line).
     """
+    for name, given in (("params", params), ("overrides", overrides)):
+        if given is not None and not isinstance(given, Mapping):
+            raise SitlError(f"{name} {given!r}: expected a mapping NAME -> value")
     try:
         flown = load(scenario)
         if overrides:

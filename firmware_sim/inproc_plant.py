@@ -34,6 +34,8 @@ def load(source: "Path | str | Scenario | None") -> "Scenario":
 
     if isinstance(source, Scenario):
         return source
+    if source is not None and not isinstance(source, (str, Path)):
+        raise ConfigError(f"scenario {source!r}: expected a TOML path, a plant.Scenario or None (default)")
     try:
         return load_scenario(source)
     except (ScenarioError, OSError) as exc:

@@ -98,6 +98,17 @@ def test_bad_param_is_one_line():
         run_flight(None, {"ECS_KP": 5.0}, 0, max_sim_s=10)
 
 
+@pytest.mark.parametrize("kwargs,words", [
+    ({"params": [("ASC_VMAX_MPS", 1.0)]}, "params"), ({"overrides": 5}, "overrides"), ({"scenario": 123}, "scenario"),
+    ({"seed": -1}, "seed -1"), ({"seed": 1.5}, "seed 1.5"), ({"max_sim_s": float("nan")}, "max_sim_s nan"),
+    ({"plant_dt_s": 0.0}, "plant_dt_s"),
+])
+def test_bad_arguments_are_one_line_errors_before_anything_flies(kwargs, words):
+    with pytest.raises(SitlError) as e:
+        run_flight(**kwargs)
+    assert str(e.value).startswith(words) and "\n" not in str(e.value)
+
+
 def _imports(path: Path) -> set[str]:
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
