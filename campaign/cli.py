@@ -17,6 +17,9 @@ import signal
 import sys
 from pathlib import Path
 
+#: An embedded cluster of more worker processes than this per core only thrashes (each flies one flight at a time).
+MAX_WORKERS_PER_CORE = 8
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="airship-campaign", description=__doc__.splitlines()[0])
@@ -67,8 +70,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{spec.name}: {spec.flights} flights ({spec.sampler}, {spec.samples} samples), "
                   f"{len(spec.inputs)} inputs, {len(spec.faults)} faults, hash {spec.digest}")
             return 0
-        if args.workers is not None and args.workers < 1:
-            return _fail(f"--workers must be >= 1 (got {args.workers})")
+        cap = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+        if args.workers is not None and not 1 <= args.workers <= cap:
+            return _fail(f"--workers must be in [1, {cap}] ({MAX_WORKERS_PER_CORE} per core here; got {args.workers})")
         if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
             return _fail(f"--scheduler expects tcp://HOST:PORT (got {args.scheduler!r})")
         from campaign.runner import run_campaign

@@ -137,3 +137,12 @@ def test_drawn_fault_entry_reaches_the_flown_scenario():
         flown = with_overrides(spec.scenario, d.overrides)
         assert [(f.target, f.kind, f.magnitude) for f in getattr(flown, "faults", ())] == \
             ([("helium", "leak", 1e-4)] if d.faults["he_leak"] else [])
+
+
+@pytest.mark.parametrize("workers", ["0", "-3", "100000"])
+def test_cli_refuses_a_worker_count_outside_its_range_before_starting_a_cluster(workers, tmp_path, capsys):
+    from campaign.cli import main as campaign_main
+
+    assert campaign_main(["run", "quick", "--out", str(tmp_path / "out"), "--workers", workers]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--workers must be in [1, " in err[0] and not (tmp_path / "out").exists()
