@@ -376,6 +376,10 @@ class Sitl:
 
     def _run_external(self) -> None:
         hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
+        if cfg.lockstep and hasattr(link, "spin_s"):  # lockstep over UDP: watch for the plant's next frame
+            from mavlink_dialect.transport import lockstep_spin_s
+
+            link.spin_s = lockstep_spin_s()
         recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
         last_rx = monotonic_s()
         last_hb = -1e9

@@ -46,9 +46,11 @@ from __future__ import annotations
 
 import collections
 import logging
+import os
 import select
 import socket
 import struct
+import time
 from typing import Callable, Protocol
 
 from mavlink_dialect.bindings import load
@@ -67,7 +69,11 @@ _SERIAL_READ = 280  # bytes per "packet" of a serial read budget: one MAVLink 2 
 #: instead of poll + recvfrom + poll. The kernel rounds such a wait up to its timer tick (a few ms), so
 #: shorter waits go through poll(), which keeps to the millisecond.
 KERNEL_WAIT_MIN_S = 0.01
+LOCKSTEP_SPIN_S = 0.0003  # a lockstep peer's answer comes within ~50 µs; see UdpLink.spin_s
+SPIN_MISSES = 4
+SPIN_BACKOFF = 256
 _DONTWAIT = socket.MSG_DONTWAIT
+_spin_clock_s = time.perf_counter  # the spin budget is wall time by nature: it stands in for a wake-up
 _TIMEVAL = struct.Struct("@ll").pack  # struct timeval {tv_sec; tv_usec}
 
 
@@ -222,6 +228,12 @@ class UdpLink(_ByteLink):
             raise LinkError(f"{mode}:{host}:{port}: {exc.strerror or exc}") from None
         self.sock.setblocking(True)  # every call says itself whether it may wait (MSG_DONTWAIT, SO_RCVTIMEO)
         self._wait_s = -1.0  # the SO_RCVTIMEO set now
+        #: Before a wait in the kernel, watch the socket this long (wall s) without sleeping: in lockstep the
+        #: peer answers within tens of µs, and waking a sleeping process costs more than that on a virtual
+        #: machine whose idle CPUs halt. 0 = never (the default); :func:`lockstep_spin_s` gives the budget.
+        self.spin_s = 0.0
+        self._spin_misses = 0  # watches in a row that ended without a datagram
+        self._spin_skip = 0  # waits left that go straight to the kernel (see SPIN_MISSES)
         self._scratch = bytearray(_MAX_DATAGRAM)
         poller = select.poll()
         poller.register(self.sock, select.POLLIN)
@@ -257,10 +269,27 @@ class UdpLink(_ByteLink):
         out: list = []
         sock, poll = self.sock, self._poll
         if timeout_s >= KERNEL_WAIT_MIN_S:
-            # The first read waits in the kernel: one system call to wait and read instead of poll + recvfrom.
-            if timeout_s != self._wait_s:
-                self._set_wait(timeout_s)
             flags = 0
+            spin = self.spin_s
+            if spin > 0.0:
+                if self._spin_skip:
+                    self._spin_skip -= 1
+                else:
+                    end = _spin_clock_s() + (spin if spin < timeout_s else timeout_s)
+                    while not poll(0):
+                        if _spin_clock_s() >= end:
+                            # A peer slower than the budget (real time, a loaded or shared CPU): watching only
+                            # takes CPU from it, so after SPIN_MISSES misses the next SPIN_BACKOFF waits sleep.
+                            self._spin_misses += 1
+                            if self._spin_misses >= SPIN_MISSES:
+                                self._spin_misses, self._spin_skip = 0, SPIN_BACKOFF
+                            break
+                    else:
+                        flags = _DONTWAIT  # arrived while watching: read it without a wait
+                        self._spin_misses = 0
+            if not flags and timeout_s != self._wait_s:
+                # The first read waits in the kernel: one system call to wait and read instead of poll + recvfrom.
+                self._set_wait(timeout_s)
         elif poll(timeout_s * 1000.0 if timeout_s > 0 else 0):  # a registered poll object answers in ~0.5 us
             flags = _DONTWAIT
         else:
@@ -433,6 +462,16 @@ class InprocHub:
 
 
 SCHEMES = ("inproc", "udpin", "udpout", "serial")
+
+
+def lockstep_spin_s() -> float:
+    """The watch budget for a lockstep UDP link (:attr:`UdpLink.spin_s`): LOCKSTEP_SPIN_S, or 0 when this process
+    may run on one CPU only (``taskset -c N``): the peer then needs the very CPU that the watcher holds."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        cpus = os.cpu_count() or 1
+    return LOCKSTEP_SPIN_S if cpus > 1 else 0.0
 
 
 def open_link(

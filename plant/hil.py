@@ -364,6 +364,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(bridge: HilBridge, link, args) -> int:
+    from mavlink_dialect.transport import lockstep_spin_s
+
+    if hasattr(link, "spin_s"):  # UDP: a lockstep firmware answers within µs; a real-time one backs the watch off
+        link.spin_s = lockstep_spin_s()
     poll_s = 0.02
     silent_s = 0.0
     unanswered_s = 0.0

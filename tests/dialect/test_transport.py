@@ -88,6 +88,36 @@ def test_udp_recv_with_nothing_pending_returns_empty_after_its_wait(timeout_s):
         link.close()
 
 
+def test_udp_spin_reads_what_arrives_while_watching_and_backs_off_from_a_slow_peer():
+    from mavlink_dialect import transport
+
+    server = open_link("udpin:127.0.0.1:0")
+    client = open_link(f"udpout:127.0.0.1:{server.address[1]}", source_system=255)
+    try:
+        server.spin_s = 0.001
+        client.send(_hil_sensor())
+        assert [m.get_type() for m in server.recv(timeout_s=1.0, max_packets=1)] == ["HIL_SENSOR"]
+        assert server._spin_misses == 0 and server.rx_reads == 1
+        for k in range(transport.SPIN_MISSES):  # nothing comes: each watch misses, then the wait sleeps
+            assert server.recv(timeout_s=0.01, max_packets=1) == []
+        assert server._spin_skip == transport.SPIN_BACKOFF and server._spin_misses == 0
+        client.send(_hil_sensor())  # backed off: the kernel wait still reads it
+        assert [m.get_type() for m in server.recv(timeout_s=1.0, max_packets=1)] == ["HIL_SENSOR"]
+        assert server._spin_skip == transport.SPIN_BACKOFF - 1
+    finally:
+        server.close()
+        client.close()
+
+
+def test_lockstep_spin_only_when_the_process_may_use_more_than_one_cpu(monkeypatch):
+    from mavlink_dialect import transport
+
+    monkeypatch.setattr(transport.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert transport.lockstep_spin_s() == 0.0  # taskset -c N: the peer needs the CPU a watcher would hold
+    monkeypatch.setattr(transport.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    assert transport.lockstep_spin_s() == transport.LOCKSTEP_SPIN_S
+
+
 def test_udp_garbage_datagram_is_read_counted_and_yields_no_message():
     import socket
 
