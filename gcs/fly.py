@@ -48,6 +48,10 @@ TAKEOFF_SIM_S = 10.0
 #: 1,200 datagrams, a third of the 4 MB receive buffer, and over a 200 ms link still RTF 300.
 PACE_S = 120.0
 TAKEOFF_LEAD_S = 0.1
+#: Until take-off the lockstep SITL is paced (a manual vehicle on the ground keeps to the clock): at this
+#: multiple of real time the wait ARMED for TAKEOFF_SIM_S takes 2.5 s, which still leaves the set-up (about
+#: 0.5 s) room on a busy machine. The flight is the same: it takes off at the same simulated time.
+GROUND_SPEEDUP = 4.0
 
 
 def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) -> list[str]:
@@ -56,7 +60,7 @@ def sitl_command(port: int, out: Path, scenario: Path | None, extra: list[str]) 
         "--gcs", f"udpout:127.0.0.1:{port}", "--param-file", str(out / "params.parm"),
         # Lockstep waits for this ground station's TIMESYNC answers: on a busy machine the flight slows
         # down instead of overflowing the station's receive buffer (telemetry gaps, a DEGRADED report).
-        "--set", f"GCS_PACE_S={PACE_S:g}",
+        "--set", f"GCS_PACE_S={PACE_S:g}", "--speedup", f"{GROUND_SPEEDUP:g}",
     ]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]
