@@ -259,8 +259,8 @@ def _markdown(s: dict, files: list[str]) -> str:
 def write_report(dir_: Path, out: Path | None = None) -> Path:
     dir_ = Path(dir_)
     out = Path(out) if out is not None else dir_ / "report"
+    summary, df, tracks, xs = summarise(dir_)  # refuses a folder that holds no campaign before anything is written
     out.mkdir(parents=True, exist_ok=True)
-    summary, df, tracks, xs = summarise(dir_)
     files = _plots(df, tracks, xs, summary["sobol"], out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     (out / "summary.md").write_text(_markdown(summary, files))

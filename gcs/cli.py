@@ -192,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
                 print("replay: --rerun off leaves nothing to do", file=sys.stderr)
                 return 2
             n = replay(a.tlog, logger)
+            if n == 0:
+                print(f"replay: {a.tlog}: no vehicle messages in it (empty, or not a .tlog)", file=sys.stderr)
+                return 2
             print(f"replayed {n} messages from {a.tlog}")
             return 0
         if a.cmd == "view":

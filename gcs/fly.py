@@ -156,8 +156,8 @@ def fly(a) -> int:
     from gcs.cli import make_logger
 
     out = Path(a.out)
+    profile = trajectory.load_profile(a.profile)  # a bad profile leaves no output folder behind
     out.mkdir(parents=True, exist_ok=True)
-    profile = trajectory.load_profile(a.profile)
     (out / "profile.toml").write_text(trajectory.to_toml(profile))
     clock = WallClock()
     impair = getattr(a, "link_impair", None)

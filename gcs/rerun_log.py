@@ -62,6 +62,14 @@ def open_recording(
     """
     if mode == "off":
         return None
+    try:
+        return _open(mode, target, recording_id, also_save)
+    except (RuntimeError, ValueError, OSError) as exc:  # rerun's own errors (bad endpoint, unwritable file)
+        text = (str(exc).splitlines() or [exc.__class__.__name__])[0]
+        raise RerunError(f"--rerun {mode}{' ' + target if target else ''}: {text}") from None
+
+
+def _open(mode: str, target: str | None, recording_id: str | None, also_save: Path | None) -> rr.RecordingStream:
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
     bp = default_blueprint()
     if also_save is not None and mode in ("spawn", "connect", "serve"):

@@ -52,6 +52,11 @@ class Profile:
         return self
 
 
+#: A profile is a handful of segments; anything this large is the wrong file.
+PROFILE_MAX_BYTES = 1 << 20
+CSV_COLUMNS = ("top_altitude_m", "climb_mps")
+
+
 def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("gcs.profiles").iterdir() if p.name.endswith(".toml"))
 
@@ -65,7 +70,14 @@ def load_profile(spec: str | Path) -> Profile:
         if not res.is_file():
             raise ProfileError(f"no profile file or built-in profile {name!r} (built-ins: {', '.join(builtin_names())})")
         return parse_toml(res.read_text(), name)
-    text = path.read_text()
+    try:
+        if path.stat().st_size > PROFILE_MAX_BYTES:
+            raise ProfileError(f"{path}: larger than {PROFILE_MAX_BYTES} bytes, not an ascent profile")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ProfileError(f"{path}: not UTF-8 text, not an ascent profile") from None
+    except OSError as exc:
+        raise ProfileError(f"{path}: {exc.strerror or exc}") from None
     if path.suffix.lower() == ".csv":
         return parse_csv(text, path.stem)
     return parse_toml(text, path.stem)
@@ -85,16 +97,20 @@ def parse_toml(text: str, default_name: str) -> Profile:
 
 
 def parse_csv(text: str, name: str) -> Profile:
-    """Columns top_altitude_m,climb_mps (header optional; '#' lines are comments)."""
+    """Columns top_altitude_m,climb_mps (header optional, and then exactly that; '#' lines are comments)."""
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     segs = []
     for i, row in enumerate(csv.reader(io.StringIO("\n".join(lines)))):
+        cells = [c.strip() for c in row]
+        if i == 0 and [c.lower() for c in cells] == list(CSV_COLUMNS):
+            continue  # the header
         try:
-            segs.append(Segment(float(row[0]), float(row[1])))
-        except (ValueError, IndexError):
-            if i == 0:
-                continue  # header
-            raise ProfileError(f"{name}: bad CSV row {row!r}") from None
+            if len(cells) != len(CSV_COLUMNS):
+                raise ValueError
+            segs.append(Segment(float(cells[0]), float(cells[1])))
+        except ValueError:
+            raise ProfileError(f"{name}: CSV row {i + 1} {row!r}: expected {','.join(CSV_COLUMNS)} "
+                               "(two numbers; an optional header naming them)") from None
     return Profile(name, tuple(segs)).validate()
 
 

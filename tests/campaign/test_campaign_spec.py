@@ -146,3 +146,10 @@ def test_cli_refuses_a_worker_count_outside_its_range_before_starting_a_cluster(
     assert campaign_main(["run", "quick", "--out", str(tmp_path / "out"), "--workers", workers]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--workers must be in [1, " in err[0] and not (tmp_path / "out").exists()
+
+
+def test_report_of_a_folder_without_a_campaign_writes_nothing(tmp_path, capsys):
+    from campaign.cli import main as campaign_main
+
+    assert campaign_main(["report", str(tmp_path / "none")]) == 2
+    assert "not a campaign results folder" in capsys.readouterr().err and not (tmp_path / "none").exists()

@@ -70,6 +70,13 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["fly", "--profile", "no-such-profile", "--out", str(tmp_path / "o")]) == 2
 
 
+def test_replay_of_a_file_with_no_messages_exits_2(tmp_path, capsys):
+    junk = tmp_path / "junk.tlog"
+    junk.write_bytes(bytes(range(256)) * 4)
+    assert main(["replay", str(junk), "--rerun", "save", str(tmp_path / "r.rrd")]) == 2
+    assert "no vehicle messages" in capsys.readouterr().err
+
+
 def test_module_entry_point_help():
     r = subprocess.run([sys.executable, "-m", "gcs", "--help"], capture_output=True, text=True, timeout=60,
                        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})

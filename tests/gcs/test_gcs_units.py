@@ -39,6 +39,23 @@ def test_profile_files(tmp_path):
         trajectory.load_profile("no-such-profile")
 
 
+@pytest.mark.parametrize("name,content,words", [
+    ("cols.csv", "a,b\n1,2\n", "expected top_altitude_m,climb_mps"),  # a header that names other columns
+    ("three.csv", "5000,0.4,7\n", "CSV row 1"),
+    ("late.csv", "5000,0.4\ntop_altitude_m,climb_mps\n", "CSV row 2"),
+    ("junk.csv", b"\xca\xfe\x00\xff", "not UTF-8"),
+    ("huge.toml", "#" * (trajectory.PROFILE_MAX_BYTES + 1), "larger than"),
+])
+def test_a_profile_file_that_is_not_one_is_refused_in_one_line(tmp_path, name, content, words):
+    path = tmp_path / name
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(trajectory.ProfileError, match=words) as exc:
+        trajectory.load_profile(path)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(trajectory.ProfileError, match="directory"):
+        trajectory.load_profile(tmp_path)
+
+
 def test_hull_mesh_is_the_double_ellipsoid():
     g = hull.HullGeometry()
     m = hull.build_mesh(g, 8, 12, subdiv=4)
@@ -197,3 +214,15 @@ def test_tlog_survives_sigkill_minus_at_most_half_a_second(tmp_path):
     stamps = [t for t, _ in read_tlog(path)]
     assert len(stamps) >= last + 1 - 50  # at most 0.5 s (50 records at 100 Hz) lost
     assert stamps == sorted(stamps)
+
+
+@pytest.mark.parametrize("mode,target,words", [
+    ("connect", "nonsense", "invalid endpoint"),
+    ("save", "/proc/no-such-dir/x.rrd", "--rerun save /proc/no-such-dir/x.rrd"),
+])
+def test_a_rerun_target_rerun_refuses_is_a_one_line_rerun_error(mode, target, words):
+    from gcs.rerun_log import RerunError, open_recording
+
+    with pytest.raises(RerunError, match=words) as exc:
+        open_recording(mode, target)
+    assert "\n" not in str(exc.value)
