@@ -72,7 +72,9 @@ RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a paramet
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 HOLD_WALL_S = 0.005
-HOLD_SIM_US = 500_000
+# A held datagram spans at most this much sim time, so that a lost one costs little: at 30 % loss a GCS's
+# 5 s telemetry gap (DEGRADED) needs about 18 losses in a row (with 0.5 s it needed 9: once a flight or so).
+HOLD_SIM_US = 200_000
 HOLD_MAX_MSGS = 64
 #: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
 #: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the

@@ -42,6 +42,7 @@ def test_set_get_interval_and_one_shot(harness):
     assert h.ack(M.MAV_CMD_SET_MESSAGE_INTERVAL).result == M.MAV_RESULT_ACCEPTED
     h.gcs.take()
     h.step(10 * SIM_S, wall_per_tick_s=1e-5)
+    h.step()  # a real-time tick sends what the fast ticks held for one datagram (at most HOLD_SIM_US)
     got = h.gcs.take()
     assert abs(sum(m.get_type() == "ENVELOPE_STATUS" for m in got) - 100) <= 1
     assert not any(m.get_type() == "VFR_HUD" for m in got)
