@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -158,6 +159,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sim-s", type=float, default=3600.0, help="simulated time of every case (default 1 h)")
     ap.add_argument("--full", action="store_true", help="the whole ascent (until HOLD settles) in every case")
     ap.add_argument("--skip-udp", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each telemetry case, interleaved (default 3)")
     a = ap.parse_args(argv)
     until_done = a.full
     sim = 12 * 3600.0 if a.full else a.sim_s
@@ -170,14 +172,28 @@ def main(argv=None) -> int:
     base = (w0, r0.cpu_s)
     _row("--gcs none", r0, w0)
     reader, port = _reader()
+    walls = {"none": [w0], "streams": [], "envelope": []}
     try:
         r1, w1, _, _ = run_inproc(sim, until_done, gcs_port=port)
+        walls["streams"].append(w1)
         _row("default streams, a reader drains them", r1, w1, base, "target <= 1.25x")
         r2, w2, _, _ = run_inproc(sim, until_done, gcs_port=port, envelope_hz=10.0)
+        walls["envelope"].append(w2)
         _row("default + ENVELOPE_STATUS 10 Hz, reader", r2, w2, base, "target <= 1.50x")
+        for _ in range(a.repeat - 1):  # the three cases again, interleaved: a busy VM moves single runs by 15 %
+            walls["none"].append(run_inproc(sim, until_done)[1])
+            walls["streams"].append(run_inproc(sim, until_done, gcs_port=port)[1])
+            walls["envelope"].append(run_inproc(sim, until_done, gcs_port=port, envelope_hz=10.0)[1])
     finally:
         reader.kill()
         reader.wait()
+    if a.repeat > 1:
+        med = {k: statistics.median(v) for k, v in walls.items()}
+        per = {k: [x / n for x, n in zip(v, walls["none"])] for k, v in walls.items() if k != "none"}
+        print(f"  over {a.repeat} interleaved runs, medians: --gcs none {med['none']:.2f} s; default streams "
+              f"{med['streams'] / med['none']:.2f}x (runs {min(per['streams']):.2f}-{max(per['streams']):.2f}x); "
+              f"ENVELOPE_STATUS 10 Hz {med['envelope'] / med['none']:.2f}x "
+              f"(runs {min(per['envelope']):.2f}-{max(per['envelope']):.2f}x)")
 
     print("in-process vs the plant alone (same actuator commands); ratios to the plant alone:")
     wp, cp = plant_alone(acts)
