@@ -45,6 +45,20 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _unreachable(url: str, timeout_s: float = 5.0) -> str | None:
+    """Why a TCP connection to the scheduler's HOST:PORT fails, or None (Dask itself retries for 30 s)."""
+    import socket
+
+    host, sep, port = url.split("://", 1)[1].rpartition(":")
+    if not sep or not port.isdigit() or not 0 < int(port) <= 65535:
+        return "expected tcp://HOST:PORT"
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        return exc.strerror or str(exc) or exc.__class__.__name__
+    return None
+
+
 def _fail(msg: str) -> int:
     print(f"airship-campaign: {msg}", file=sys.stderr)
     return 2
@@ -75,6 +89,10 @@ def main(argv: list[str] | None = None) -> int:
             return _fail(f"--workers must be in [1, {cap}] ({MAX_WORKERS_PER_CORE} per core here; got {args.workers})")
         if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
             return _fail(f"--scheduler expects tcp://HOST:PORT (got {args.scheduler!r})")
+        if args.scheduler is not None and args.scheduler.startswith(("tcp://", "tls://")):
+            why = _unreachable(args.scheduler)
+            if why:
+                return _fail(f"--scheduler {args.scheduler}: {why}")
         from campaign.runner import run_campaign
 
         signal.signal(signal.SIGTERM, _interrupt)  # like Ctrl-C: finished flights are flushed, the cluster closed

@@ -83,9 +83,21 @@ def view_command(path: Path, *, web: bool = False, port: int = 9090) -> list[str
     return cmd
 
 
+def has_display(env=None) -> bool:
+    """Whether the native viewer can open a window (X11 or Wayland; macOS and Windows always can)."""
+    env = os.environ if env is None else env
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY") or env.get("WAYLAND_SOCKET"))
+
+
 def view(target: Path, *, web: bool = False, port: int = 9090) -> int:
     """``airship-gcs view DIR``: repair/compact the recording if it lacks its footer, then open it."""
     path = find_recording(target)
+    if not web and not has_display():
+        print(f"airship-gcs view: no display here (DISPLAY / WAYLAND_DISPLAY unset): use --web and open the URL, "
+              f"or copy {path} to a machine with one", file=sys.stderr)
+        return 2
     ok, why = verify(path)
     if not ok:
         print(f"{path}: {why}; repairing (rerun rrd optimize)", file=sys.stderr)

@@ -153,3 +153,17 @@ def test_report_of_a_folder_without_a_campaign_writes_nothing(tmp_path, capsys):
 
     assert campaign_main(["report", str(tmp_path / "none")]) == 2
     assert "not a campaign results folder" in capsys.readouterr().err and not (tmp_path / "none").exists()
+
+
+def test_cli_refuses_a_scheduler_nobody_listens_on_at_once(tmp_path, capsys):
+    import socket
+
+    from campaign.cli import main as campaign_main
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens there now
+    assert campaign_main(["run", "quick", "--out", str(tmp_path / "out"), "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--scheduler tcp://127.0.0.1:{port}: " in err[0] and not (tmp_path / "out").exists()

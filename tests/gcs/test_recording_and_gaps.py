@@ -146,6 +146,20 @@ def test_view_finds_the_recording(tmp_path):
     assert "--web-viewer" in cmd and Path(cmd[0]).name.startswith("rerun")
 
 
+def test_view_without_a_display_says_so_instead_of_starting_the_native_viewer(tmp_path, monkeypatch, capsys):
+    from gcs import rrd_file
+
+    (tmp_path / "flight.rrd").write_bytes(b"")
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(rrd_file.subprocess, "call", lambda *a, **k: pytest.fail("viewer started"))
+    monkeypatch.setattr(rrd_file.sys, "platform", "linux")
+    assert rrd_file.view(tmp_path) == 2
+    err = capsys.readouterr().err
+    assert "no display" in err and "--web" in err and "\n" not in err.strip()
+    assert rrd_file.has_display({"DISPLAY": ":0"}) and not rrd_file.has_display({})
+
+
 def test_chunked_statustext_is_joined_and_named():
     from gcs.statustext import StatusTextAssembler, severity_name
 
