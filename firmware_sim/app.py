@@ -30,6 +30,7 @@ from pathlib import Path
 from firmware_sim import phases
 from firmware_sim.alarms import DP_SENSOR_FAULT
 from firmware_sim.clock import LockstepClock, WallClock
+from firmware_sim.config_check import config_errors
 from firmware_sim.failsafe import FailsafeManager
 from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
@@ -37,7 +38,6 @@ from firmware_sim.params import default_table
 from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.summary import FlightRecorder
-from firmware_sim.config_check import config_errors
 from firmware_sim.vehicle import SEV_WARNING, Vehicle
 
 log = logging.getLogger(__name__)
@@ -376,10 +376,10 @@ class Sitl:
 
     def _run_external(self) -> None:
         hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
-        if cfg.lockstep and hasattr(link, "spin_s"):  # lockstep over UDP: watch for the plant's next frame
-            from mavlink_dialect.transport import lockstep_spin_s
+        if cfg.lockstep:  # the plant's next frame comes within µs of the answer
+            from mavlink_dialect.transport import watch_for_lockstep
 
-            link.spin_s = lockstep_spin_s()
+            watch_for_lockstep(link)
         recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
         last_rx = monotonic_s()
         last_hb = -1e9

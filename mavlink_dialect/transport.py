@@ -474,6 +474,12 @@ def lockstep_spin_s() -> float:
     return LOCKSTEP_SPIN_S if cpus > 1 else 0.0
 
 
+def watch_for_lockstep(link) -> None:
+    """Let ``link`` watch its socket before each wait (:attr:`UdpLink.spin_s`) if it is a link that can."""
+    if isinstance(link, UdpLink):
+        link.spin_s = lockstep_spin_s()
+
+
 def open_link(
     url: str,
     *,

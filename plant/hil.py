@@ -334,9 +334,6 @@ def run(args: argparse.Namespace) -> int:
     from mavlink_dialect.transport import LinkError, open_link
     from plant import ScenarioError, load_scenario
 
-    if not args.dt_s > 0 or not math.isfinite(args.dt_s):
-        print(f"airship-plant hil: --dt-s must be > 0 (got {args.dt_s})", file=sys.stderr)
-        return 2
     try:
         scenario = load_scenario(args.scenario)
     except (ScenarioError, OSError) as exc:
@@ -364,10 +361,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(bridge: HilBridge, link, args) -> int:
-    from mavlink_dialect.transport import lockstep_spin_s
+    from mavlink_dialect.transport import watch_for_lockstep
 
-    if hasattr(link, "spin_s"):  # UDP: a lockstep firmware answers within µs; a real-time one backs the watch off
-        link.spin_s = lockstep_spin_s()
+    watch_for_lockstep(link)  # a lockstep firmware answers within µs; a real-time one backs the watch off
     poll_s = 0.02
     silent_s = 0.0
     unanswered_s = 0.0

@@ -116,6 +116,15 @@ def test_lockstep_spin_only_when_the_process_may_use_more_than_one_cpu(monkeypat
     assert transport.lockstep_spin_s() == 0.0  # taskset -c N: the peer needs the CPU a watcher would hold
     monkeypatch.setattr(transport.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     assert transport.lockstep_spin_s() == transport.LOCKSTEP_SPIN_S
+    udp, pair = open_link("udpin:127.0.0.1:0"), InprocHub()
+    try:
+        transport.watch_for_lockstep(udp)
+        assert udp.spin_s == transport.LOCKSTEP_SPIN_S
+        inproc = open_link("inproc:x", hub=pair)
+        transport.watch_for_lockstep(inproc)  # nothing to watch: the link is left as it is
+        assert not hasattr(inproc, "spin_s")
+    finally:
+        udp.close()
 
 
 def test_udp_garbage_datagram_is_read_counted_and_yields_no_message():
