@@ -30,16 +30,21 @@ valve opening f_air in 0..1, controls[1] = thrust / THR_MAX_N in 0..1, controls[
 HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP). The plant steps only once it has that message.
 
 Lockstep: the frame's time_usec is the firmware clock (:class:`LockstepClock`).
-frame_seq must grow by one per frame:
+frame_seq (uint32, wrapping from 2^32 - 1 to 0) must grow by one per frame; "next"
+below is the number the last used frame had, plus one:
 
-* seq == last with the same time_usec: duplicate (the plant re-sent a frame whose
-  answer it lost) -> the same actuator answer is sent again, control does not run twice;
-* seq > last + 1: frames lost, counted (seq - last - 1);
+* the number of the last frame again, with the same time_usec: duplicate (the plant
+  re-sent a frame whose answer it lost) -> the same actuator answer is sent again,
+  control does not run twice;
+* next + n - 1 with time_usec about n frame periods later: n - 1 frames lost, counted;
 * flagged RESET: plant reset -> counted, the firmware restarts its flight (``on_reset``).
   Only the flag resets: seq back to 0 without it is not a reset;
-* seq <= last with time_usec not after the last frame's: stale (reordered) frame, dropped;
-* seq <= last with time_usec after it: a broken sequence number. The frame is used
-  as the next one, its FRAME_SEQ channel is rejected.
+* before next, with time_usec not after the last frame's: stale (reordered), dropped;
+* anything else (behind next with a later time_usec, or ahead of it while time_usec
+  says one period): a broken sequence number. The frame is used as the next one and
+  its FRAME_SEQ channel is rejected; the numbering expected goes on from next, so a
+  single corrupt number costs one frame. When the following frame continues the
+  broken one's numbering, the plant has renumbered: it is followed from then on.
 
 Validation (each frame becomes one :class:`~firmware_sim.records.SensorSample`):
 
@@ -111,6 +116,7 @@ assert [FIELDS[ch] for ch in _VALUE_CHANNELS] == list(SensorSample._fields[_FIRS
 _NO_HIL_SENSOR = _HIL_SENSOR(-1, 0, 0, -G0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _NO_HIL_GPS = _HIL_GPS(-1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _DEFAULT_PERIOD_US = 100_000  # frame period assumed until two good frames have been seen
+_SEQ_MASK, _SEQ_HALF = 0xFFFFFFFF, 1 << 31  # frame_seq is a uint32
 
 
 class HilLink:
@@ -127,7 +133,10 @@ class HilLink:
         self.reject_alarm_us = 2_000_000
         self.time_jump_us = 10_000_000
         (params if params is not None else default_table()).bind("hil", self)
-        self.last_seq = -1
+        self.last_seq = -1  # the firmware's count of frames (SensorSample.frame_seq)
+        self.last_raw_seq = -1  # the plant's frame_seq the last frame should have had (its numbering)
+        self._got_raw_seq = -1  # the frame_seq the last frame had (duplicates, renumbering)
+        self._next_raw_seq = -1  # (last_raw_seq + 1) mod 2^32: the nominal next frame
         self.last_time_us = -1  # firmware time of the last frame (validated)
         self.last_raw_time_us = -1  # the plant's time_usec of the last frame
         self.period_us = _DEFAULT_PERIOD_US
@@ -168,15 +177,19 @@ class HilLink:
             log.warning("FILM_TEMPERATURE_MAP %dx%d ignored (at most %d cells)", rows, cols, FILM_MAP_CELLS)
 
     def _frame(self, m) -> bool:
-        seq, t_raw = m.frame_seq, m.time_usec
+        raw, t_raw = m.frame_seq, m.time_usec
         last = self.last_seq
         rej = 0
         steps = 1
-        if seq != last + 1 or last < 0 or m.flags & _RESET:  # not simply the next frame: the full rules
-            seen = self._sequence(m, seq, t_raw, last)
+        if raw != self._next_raw_seq or last < 0 or m.flags & _RESET:  # not simply the next frame: the full rules
+            seen = self._sequence(m, raw, t_raw, last)
             if seen is None:
                 return False
             seq, steps, rej = seen
+        else:
+            seq = last + 1
+            self.last_raw_seq = self._got_raw_seq = raw
+            self._next_raw_seq = (raw + 1) & _SEQ_MASK
         hs, gps = self._hs, self._gps
         if hs.time_usec != t_raw or gps.time_usec != t_raw:
             self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
@@ -237,38 +250,67 @@ class HilLink:
                 self.stats["values_rejected"] += 1
         return tuple(out), bad
 
-    def _sequence(self, m, seq: int, t_raw: int, last: int):
+    def _sequence(self, m, raw: int, t_raw: int, last: int):
         """frame_seq rules for anything but the next frame: (seq to use, steps since the last, rejected bits),
         or None when the frame is not to be used."""
         st = self.stats
-        if last < 0:
-            return seq, 1, 0  # the first frame
-        if seq == last and t_raw == self.last_raw_time_us:
+        if last >= 0 and raw == self._got_raw_seq and t_raw == self.last_raw_time_us:
             st["duplicates"] += 1
-            log.debug("duplicate frame %d: answer re-sent", seq)
+            log.debug("duplicate frame %d: answer re-sent", raw)
             if self.last_answer is not None:
                 self.link.send(self.last_answer)
             return None
-        if m.flags & _RESET:
-            st["resets"] += 1
-            log.warning("plant reset detected (frame %d after %d)", seq, last)
-            self.last_time_us = self.last_raw_time_us = -1
-            self.period_us = _DEFAULT_PERIOD_US
-            self._rej_since.clear()
-            if self.on_reset is not None:
-                self.on_reset()
-            return seq, 1, 0
-        if seq <= last:
+        if last < 0 or m.flags & _RESET:
+            if last >= 0:
+                st["resets"] += 1
+                log.warning("plant reset detected (frame %d after %d)", raw, self._got_raw_seq)
+                self.last_time_us = self.last_raw_time_us = -1
+                self.period_us = _DEFAULT_PERIOD_US
+                self._rej_since.clear()
+                if self.on_reset is not None:
+                    self.on_reset()
+            self._follow(raw)
+            return raw, 1, 0  # the first frame, or the first after a reset: the plant's numbering
+        ahead = (raw - self.last_raw_seq) & _SEQ_MASK  # 1 = the next frame, modulo the uint32 wrap
+        if ahead == 1:
+            self._follow(raw)
+            return last + 1, 1, 0  # the wrap from 2^32 - 1 to 0
+        if ahead >= _SEQ_HALF or ahead == 0:  # behind the next frame
             if t_raw <= self.last_raw_time_us:
                 st["stale"] += 1
-                log.debug("stale frame %d after %d dropped", seq, last)
+                log.debug("stale frame %d after %d dropped", raw, self._got_raw_seq)
                 return None
-            st["seq_errors"] += 1
-            log.warning("frame_seq %d after %d with later time_usec: taken as frame %d", seq, last, last + 1)
-            return last + 1, 1, _FRAME_SEQ
-        st["lost"] += seq - last - 1
-        log.warning("lost %d plant frame(s) before frame %d", seq - last - 1, seq)
-        return seq, seq - last, 0
+            return self._broken(raw, last)
+        # Ahead of the next frame: lost frames, unless the time says this is the very next one.
+        dt = t_raw - self.last_raw_time_us
+        if self.last_raw_time_us >= 0 and 0 < dt < self.period_us + self.period_us // 2:
+            return self._broken(raw, last)
+        st["lost"] += ahead - 1
+        log.warning("lost %d plant frame(s) before frame %d", ahead - 1, raw)
+        self._follow(raw)
+        return last + ahead, ahead, 0
+
+    def _follow(self, raw: int) -> None:
+        self.last_raw_seq = self._got_raw_seq = raw
+        self._next_raw_seq = (raw + 1) & _SEQ_MASK
+
+    def _broken(self, raw: int, last: int):
+        """A frame after the last one whose frame_seq does not fit: used as the next frame (FRAME_SEQ
+        rejected). Numbering goes on from the expected number, unless this frame continues the previous
+        frame's own (broken) number: then the plant renumbered, and its numbering is followed."""
+        got = self._got_raw_seq
+        if got != self.last_raw_seq and raw == (got + 1) & _SEQ_MASK:
+            log.warning("plant renumbered its frames: frame_seq %d follows %d (expected %d)", raw, got,
+                        self._next_raw_seq)
+            self._follow(raw)
+            return last + 1, 1, 0
+        self.stats["seq_errors"] += 1
+        log.warning("frame_seq %d where %d was due, with a later time_usec: taken as the next frame", raw,
+                    self._next_raw_seq)
+        expected = self._next_raw_seq
+        self.last_raw_seq, self._got_raw_seq = expected, raw
+        self._next_raw_seq = (expected + 1) & _SEQ_MASK
+        return last + 1, 1, _FRAME_SEQ
 
     def _persistence(self, rej: int, t_us: int) -> int:
         """Count this frame's rejections per channel; returns the channels rejected for FS_SENS_REJ_S."""

@@ -101,6 +101,58 @@ def test_seq_back_to_zero_without_the_flag_is_not_a_reset(pair):
     assert hil.stats["lost"] == 0 and not hil.sample.rejected & SensorChannel.FRAME_SEQ
 
 
+def _frames(hil, plant_end, seqs_and_times):
+    for seq, t in seqs_and_times:
+        hil.handle([env(seq, t)])
+    return answers(plant_end)
+
+
+def test_one_corrupt_frame_seq_costs_one_frame_and_duplicates_still_answer(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(5)])
+    hil.handle([env(4 + 1000, 500_000)])  # one period later, numbered 1000 ahead: a corrupt number, not 999 lost
+    assert hil.stats["seq_errors"] == 1 and hil.stats["lost"] == 0
+    assert hil.sample.frame_seq == 5 and hil.sample.rejected & SensorChannel.FRAME_SEQ
+    assert [a.time_usec for a in answers(plant_end)] == [500_000]
+    for k in range(6, 9):  # the plant's numbering goes on as before
+        hil.handle([env(k, k * 100_000)])
+        assert not hil.sample.rejected & SensorChannel.FRAME_SEQ
+    assert hil.stats["seq_errors"] == 1 and hil.stats["lost"] == 0 and hil.sample.frame_seq == 8
+    answers(plant_end)
+    hil.handle([env(8, 800_000)])  # the plant lost our answer and re-sent: answered again
+    assert hil.stats["duplicates"] == 1 and [a.time_usec for a in answers(plant_end)] == [800_000]
+    assert len(ticks) == 9
+
+
+def test_a_renumbered_plant_is_followed_after_one_frame(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(3)])
+    _frames(hil, plant_end, [(500 + k, k * 100_000) for k in range(3, 8)])  # an offset that stays
+    assert hil.stats["seq_errors"] == 1 and hil.stats["lost"] == 0 and hil.stats["resets"] == 0
+    assert hil.sample.frame_seq == 7 and not hil.sample.rejected & SensorChannel.FRAME_SEQ
+    hil.handle([env(507, 700_000)])
+    assert hil.stats["duplicates"] == 1
+
+
+def test_frame_seq_wraps_at_2_to_the_32(pair):
+    hil, plant_end, ticks, resets = pair
+    top = 2**32 - 3
+    _frames(hil, plant_end, [((top + k) & 0xFFFFFFFF, k * 100_000) for k in range(6)])
+    assert len(ticks) == 6 and hil.stats["seq_errors"] == 0 and hil.stats["lost"] == 0
+    assert hil.stats["stale"] == 0 and hil.sample.frame_seq == top + 5
+    hil.handle([env(5, 800_000)])  # 2 frames lost across the wrap (seq 3 and 4)
+    assert hil.stats["lost"] == 2 and not hil.sample.rejected & SensorChannel.FRAME_SEQ
+
+
+def test_a_reset_frame_sent_again_is_a_duplicate_not_a_second_reset(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(3)])
+    reset = env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)
+    hil.handle([reset])
+    hil.handle([reset])
+    assert hil.stats["resets"] == 1 and hil.stats["duplicates"] == 1 and resets == [True]
+
+
 def test_time_gap_marks_the_sample_stale(pair):
     hil, plant_end, ticks, resets = pair
     hil.handle([env(0, 0), env(1, 5_000_000)])
