@@ -381,7 +381,7 @@ class Sitl:
 
             watch_for_lockstep(link)
         recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
-        last_rx = monotonic_s()
+        last_rx = last_idle = monotonic_s()
         last_hb = -1e9
         while not self.stop:
             # One datagram per call: a frame is one datagram, read by the same system call that waited for it.
@@ -390,7 +390,10 @@ class Sitl:
             if msgs:
                 if handle(msgs):
                     last_rx = now
-                continue
+                    continue
+                if now - last_idle < 0.02:
+                    continue  # traffic that completes no frame: the checks below still run every 20 ms
+            last_idle = now
             if hil.stats["frames"] == 0:
                 if now - last_hb >= 0.5:
                     hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)
