@@ -30,8 +30,9 @@ on a link: it waits for the firmware's first message (a HEARTBEAT tells a
 ``udpin`` firmware learns where the plant is), re-sends the current frame when no answer comes
 within ``--resend-s`` (the firmware answers duplicates again without re-running
 control), and exits once the firmware has been silent for ``--idle-timeout-s``
-or ``--duration-s`` of simulated time has passed. Time-outs are counted in
-receive waits that timed out (each at least 20 ms), so nothing here reads the wall clock.
+or ``--duration-s`` of simulated time has passed. Time-outs read the monotonic clock that
+:func:`run` passes to the serving loop (a flood that never lets a receive wait time out still
+counts as silence when it answers nothing); the bridge and the physics never read a clock.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ import argparse
 import logging
 import math
 import sys
+import time
 from pathlib import Path
 
 from collections import deque
@@ -355,48 +357,54 @@ def run(args: argparse.Namespace) -> int:
                 print(f"airship-plant hil: --port-file {args.port_file}: {exc.strerror or exc}", file=sys.stderr)
                 return 2
         bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
-        return _serve(bridge, link, args)
+        return _serve(bridge, link, args, time.monotonic)
     finally:
         link.close()
 
 
-def _serve(bridge: HilBridge, link, args) -> int:
+def _serve(bridge: HilBridge, link, args, monotonic_s) -> int:
+    """Serve the flight until the firmware goes silent or ``--duration-s``; ``monotonic_s()`` times the waits.
+    Only a message that answers the current frame counts as an answer, and only a decoded message as the
+    firmware speaking: a flood of anything else neither stops the re-sends nor hides a silent firmware."""
     from mavlink_dialect.transport import watch_for_lockstep
 
     watch_for_lockstep(link)  # a lockstep firmware answers within µs; a real-time one backs the watch off
     poll_s = 0.02
-    silent_s = 0.0
-    unanswered_s = 0.0
     limit_us = None if args.duration_s is None else int(args.duration_s * 1e6)
     recv, handle = link.recv, bridge.handle
+    heard = answered = monotonic_s()  # the firmware's last message, the last answer that stepped the plant
+    last_beat = -math.inf
+    ignored = 0  # messages since the last answer that answered nothing
     while True:
-        reads = getattr(link, "rx_reads", 0)
         # One datagram (or serial read) per call: in lockstep the firmware's answer is one datagram, read by
         # the call that waited for it; a flood is handled a datagram at a time.
         msgs = recv(poll_s, 1)
+        now = monotonic_s()
         if msgs:
-            silent_s = 0.0
+            heard = now
             if handle(msgs):
-                unanswered_s = 0.0
+                answered, ignored = now, 0
                 if limit_us is not None and bridge.time_us >= limit_us:
                     log.info("duration reached after %d steps", bridge.steps)
                     return 0
-            continue
-        if getattr(link, "rx_reads", 0) != reads:
-            continue  # bytes without a message (garbage): the call did not wait, so no silence to count
-        silent_s += poll_s
+                continue
+            ignored += len(msgs)
         if not bridge.started:
-            if round(silent_s / poll_s) % 25 == 1:
+            if now - last_beat >= 0.5:
                 bridge.send_heartbeat()  # lets a udpin firmware learn where the plant is
-            if silent_s >= args.wait_timeout_s:
+                last_beat = now
+            if now - heard >= args.wait_timeout_s:
                 print(f"airship-plant hil: no firmware on {args.url} within {args.wait_timeout_s:g} s", file=sys.stderr)
                 return 2
             continue
-        if silent_s >= args.idle_timeout_s:
+        if now - heard >= args.idle_timeout_s:
             log.info("firmware silent for %.1f s: done after %d steps (%d re-sends)",
-                     silent_s, bridge.steps, bridge.resends)
+                     now - heard, bridge.steps, bridge.resends)
             return 0
-        unanswered_s += poll_s
-        if unanswered_s >= args.resend_s:
-            unanswered_s = 0.0
+        if now - answered >= args.resend_s:
+            if ignored:
+                log.warning("no answer to frame %d (time_usec %d) for %.1f s; %d message(s) that answer nothing: "
+                            "re-sent", bridge.frame_seq, bridge.time_us, now - answered, ignored)
+                ignored = 0
+            answered = now
             bridge.resend()
