@@ -15,6 +15,9 @@ from typing import Tuple
 import numpy as np
 
 EMPTY_FRACTION = 1e-3  # the ballonet counts as empty below this fraction of the hull volume V
+#: A hull leak (a fault) takes at most the gas's whole mass over this time (s): however large the leak, the
+#: last of the gas goes with this time constant, which a fast step (<= 0.25 s) integrates stably.
+LEAK_FADE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,15 @@ def gas_rates_as_printed(q_air_w: float, q_he_w: float, mdot_air_kgps: float, t_
     """
     return gas_rates(q_air_w + cp_air * t_air_k * mdot_air_kgps, q_he_w, mdot_air_kgps, t_air_k, m_air_kg,
                      m_he_kg, v_air_m3, v_he_m3, volume_m3, r_air, r_he, cp_air, cp_he, t_he_k, mdot_he_kgps)
+
+
+def hull_leak_kgps(leak_kgps: float, m_kg: float, floor_kg: float) -> float:
+    """The mass flow a hull leak of ``leak_kgps`` takes from a gas of mass ``m_kg``: capped at m / LEAK_FADE_S
+    (it cannot overshoot to a negative mass within a step) and, below the gas's floor mass, faded with
+    m / floor like the gas's heat inputs (the wetted area vanishes with the gas)."""
+    if leak_kgps * LEAK_FADE_S > m_kg:
+        leak_kgps = m_kg * (1.0 / LEAK_FADE_S)
+    return leak_kgps * min(1.0, m_kg / floor_kg)
 
 
 def ballonet_empty(v_air_m3: float, volume_m3: float) -> bool:

@@ -26,9 +26,13 @@ sinking through the ground; plant.Plant clamps h >= ground after each step.
 
 Wetted ballonet: below ``m_air_floor_kg`` the valve flow and the air's heat
 inputs and the hull leak are scaled by m_air / m_air_floor (the wetted area
-vanishes with the air), so m_air stays positive and T_air stays finite; a
-helium leak fades the same way below ``m_he_floor_kg``. This is a regularisation
-of the equations, not the plant's "ballonet empty" test (plant.gas.ballonet_empty).
+vanishes with the air), so m_air stays positive and T_air stays finite; below
+``m_he_floor_kg`` the helium's heat inputs and leak fade the same way. A hull leak
+(a fault) also takes at most the gas's mass over ``gas.LEAK_FADE_S`` (see
+:func:`plant.gas.hull_leak_kgps`), so that however large it is, a fast step cannot
+overshoot to a negative mass. Without a leak both factors are exactly 1. These are
+regularisations of the equations, not the plant's "ballonet empty" test
+(plant.gas.ballonet_empty).
 """
 from __future__ import annotations
 
@@ -37,6 +41,7 @@ from dataclasses import dataclass
 from typing import Callable, NamedTuple, Tuple
 
 from plant.atmosphere import sutherland_viscosity_pas
+from plant.gas import LEAK_FADE_S
 from plant.dynamics import drag_coefficient
 
 VARIANTS = ("corrected", "as_printed")  # corrected (docs/model.md#errata) or printed eq 24/29/31
@@ -134,18 +139,28 @@ def rates(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     wet = m_air / p.m_air_floor_kg
     if wet > 1.0:
         wet = 1.0
+    dry = m_he / p.m_he_floor_kg  # the helium cell's counterpart of ``wet`` (1 unless a leak emptied it)
+    if dry > 1.0:
+        dry = 1.0
     # Valve, corrected eq 33 (docs/model.md#eq-33; outflow only): valve.valve_mass_flow_kgps.
     if dp > 0.0 and valve > 0.0:
         mdot = -p.valve_cd * p.valve_area_m2 * valve * math.sqrt(2.0 * p_in * dp / (r_air * t_air)) * wet
     else:
         mdot = 0.0
-    mdot_air = mdot - air_leak * wet
-    if he_leak > 0.0 and m_he < p.m_he_floor_kg:
-        he_leak *= m_he / p.m_he_floor_kg  # the leak dies out with the gas, so m_He stays positive
-    # Heat inputs, eq 30.
-    q_dia = ua_dia * (t_he - t_air)
+    if air_leak > 0.0:  # gas.hull_leak_kgps, written out
+        if air_leak * LEAK_FADE_S > m_air:
+            air_leak = m_air * (1.0 / LEAK_FADE_S)
+        mdot_air = mdot - air_leak * wet
+    else:
+        mdot_air = mdot
+    if he_leak > 0.0:
+        if he_leak * LEAK_FADE_S > m_he:
+            he_leak = m_he * (1.0 / LEAK_FADE_S)
+        he_leak *= dry
+    # Heat inputs, eq 30 (faded with a gas that is nearly gone: see the module docstring).
+    q_dia = ua_dia * (t_he - t_air) * dry
     q_air = (uat_air - ua_air * t_air + q_dia) * wet
-    q_he = uat_he - ua_he * t_he - q_dia * wet
+    q_he = (uat_he - ua_he * t_he) * dry - q_dia * wet
     # Gas, corrected eq 29-32 (gas.gas_rates); the printed forms are gas.gas_rates_as_printed.
     flow = mdot_air
     if p.as_printed:
@@ -202,4 +217,6 @@ def output_values(t: float, x: FastState, u: FastInput, p: FastParams) -> tuple:
     accel = (buoy - drag + thrust) / mass  # eq 23
     if h <= p.ground_m and v <= 0.0 and accel < 0.0:
         accel = 0.0  # ground reaction: a heavier-than-air airship rests on the field until it can lift
+    if air_leak * LEAK_FADE_S > m_air:  # gas.hull_leak_kgps, as in rates
+        air_leak = m_air * (1.0 / LEAK_FADE_S)
     return (p_atm, t_atm, rho, p_in, dp, v_air, vol - v_air, mdot, mdot - air_leak * wet, buoy, drag, accel)

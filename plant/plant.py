@@ -33,6 +33,9 @@ from plant.sun import SIGMA_WM2K4
 log = logging.getLogger(__name__)
 
 MAX_FAST_STEP_S = 0.25  # larger requested steps are split
+#: Below this dP the hull of fixed volume (eq 31) would in truth have collapsed (the firmware's
+#: plausible dP range starts at -2000 Pa too).
+COLLAPSED_DP_PA = -2000.0
 _heun = heun_stepper(len(FastState._fields))
 
 
@@ -86,6 +89,7 @@ class Plant:
         self._n_thermal = 0
         self._update_coupling()
         self._warned_empty = False
+        self._warned_collapsed = False
 
     # -- public API -------------------------------------------------------------
     @property
@@ -252,6 +256,10 @@ class Plant:
             self._warned_empty = True
             log.warning("ballonet empty at t=%.1f s, h=%.0f m (V_air=%.3f m3): dP can no longer be held by "
                         "exhausting", self._t, h, y.v_air_m3)
+        if y.dp_pa < COLLAPSED_DP_PA and not self._warned_collapsed:
+            self._warned_collapsed = True  # e.g. a large hull leak: the figures stay finite but not physical
+            log.warning("envelope collapsed at t=%.1f s, h=%.0f m (dP %.0f Pa): the rigid-volume hull model no "
+                        "longer holds", self._t, h, y.dp_pa)
 
     def _update_coupling(self) -> None:
         g = self.scenario.gas

@@ -37,11 +37,13 @@ def _named(x: FastState, u: FastInput, p) -> tuple:
     wet = min(1.0, x.m_air_kg / p.m_air_floor_kg)
     mdot = valve_mass_flow_kgps(u.valve_opening, p_in, p_in - p_atm, x.t_air_k, p.valve_area_m2, p.valve_cd,
                                 p.r_air) * wet
-    mdot_air = mdot - u.air_leak_kgps * wet
-    he_leak = u.he_leak_kgps * (min(1.0, x.m_he_kg / p.m_he_floor_kg) if u.he_leak_kgps > 0.0 else 1.0)
-    q_dia = u.ua_dia_wk * (x.t_he_k - x.t_air_k)
+    dry = min(1.0, x.m_he_kg / p.m_he_floor_kg)
+    air_leak = gas.hull_leak_kgps(u.air_leak_kgps, x.m_air_kg, p.m_air_floor_kg) if u.air_leak_kgps > 0.0 else 0.0
+    mdot_air = mdot - air_leak if u.air_leak_kgps > 0.0 else mdot
+    he_leak = gas.hull_leak_kgps(u.he_leak_kgps, x.m_he_kg, p.m_he_floor_kg) if u.he_leak_kgps > 0.0 else 0.0
+    q_dia = u.ua_dia_wk * (x.t_he_k - x.t_air_k) * dry
     q_air = (u.uat_air_w - u.ua_air_wk * x.t_air_k + q_dia) * wet  # eq 30
-    q_he = u.uat_he_w - u.ua_he_wk * x.t_he_k - q_dia * wet
+    q_he = (u.uat_he_w - u.ua_he_wk * x.t_he_k) * dry - q_dia * wet
     solve = gas.gas_rates_as_printed if p.as_printed else gas.gas_rates
     ta_dot, th_dot, _ = solve(q_air, q_he, mdot_air, x.t_air_k, x.m_air_kg, x.m_he_kg, v_air, p.volume_m3 - v_air,
                               p.volume_m3, p.r_air, p.r_he, p.cp_air, p.cp_he, x.t_he_k, -he_leak)
@@ -142,6 +144,22 @@ def test_a_leak_fades_out_with_its_gas():
     x = p.fast_state._replace(m_he_kg=0.5 * p._p.m_he_floor_kg)
     u = p.fast_input._replace(he_leak_kgps=1e-3)
     assert rates(0.0, x, u, p._p)[5] == pytest.approx(-0.5e-3)
+
+
+@pytest.mark.parametrize("gas_name", ["helium", "air"])
+@pytest.mark.parametrize("leak_kgps", [0.1, 1.0, 100.0])  # 100 kg/s: the largest leak a fault may ask for
+@pytest.mark.parametrize("dt_s", [0.1, 10.0])
+def test_any_accepted_leak_empties_its_gas_without_leaving_physics(gas_name, leak_kgps, dt_s):
+    """A leak that empties its gas within a step or two: masses stay positive, temperatures physical."""
+    d = PlantDisturbance(he_leak_kgps=leak_kgps) if gas_name == "helium" else PlantDisturbance(air_leak_kgps=leak_kgps)
+    p = _fly(d, seconds=300.0, dt_s=dt_s)
+    s = p.state
+    assert 0.0 < s.m_he_kg and 0.0 < s.m_air_kg
+    m0 = SC.helium_kg if gas_name == "helium" else SC.air_initial_kg
+    m = s.m_he_kg if gas_name == "helium" else s.m_air_kg
+    assert m <= max(m0 - leak_kgps * 300.0, 0.0) + 0.01 * m0  # it leaked as asked, down to (nearly) nothing
+    assert 150.0 < s.t_he_k < 400.0 and 150.0 < s.t_air_k < 400.0
+    assert all(math.isfinite(v) for v in (s.p_in_pa, s.dp_pa, s.altitude_m, s.climb_mps, s.film_t_max_k))
 
 
 def test_disturbance_is_held_until_replaced_and_checked():
