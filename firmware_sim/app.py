@@ -370,6 +370,11 @@ class Sitl:
         while not self.stop:
             msgs = recv()
             if not msgs:
+                if plant.retry_lost():  # a HIL loss fault took a whole burst of frames: the plant ran on
+                    if plant.time_us >= self._max_sim_us:
+                        log.warning("every HIL frame lost up to the simulated time limit")
+                        self.stop = True
+                    continue
                 raise SitlError("in-process plant stopped answering")
             handle(msgs)  # -> _on_frame: control, ground links, actuator answer
             service()  # the plant steps on the answer and sends the next frame

@@ -76,6 +76,18 @@ class InprocPlant:
         msgs = self._recv()
         return self._handle(msgs) if msgs else 0
 
+    def retry_lost(self) -> bool:
+        """When a HIL loss fault took every frame of a burst, run the plant on and try again (what the plant
+        process does on its re-send timer); False if nothing was lost, i.e. the plant truly sent nothing."""
+        if not self.bridge.unsent:
+            return False
+        self.bridge.resend()
+        return True
+
+    @property
+    def time_us(self) -> int:
+        return self.bridge.time_us
+
     def close(self) -> None:
         self.link.close()
 

@@ -57,6 +57,9 @@ from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS, FaultError, chec
 log = logging.getLogger(__name__)
 
 _FIELDS = 0x7 | (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)  # acc xyz, abs/diff pressure, p-alt, temperature
+#: Frames a HIL loss fault may take in a row before the plant stops to serve its link (60 s of plant time at
+#: 0.1 s frames); the next re-send goes on from there.
+MAX_LOST_BURST = 600
 
 
 class HilBridge:
@@ -85,6 +88,7 @@ class HilBridge:
         self.flags = mavlink.ENVELOPE_SENSOR_FLAGS_RESET  # a fresh plant's frame 0 is a reset for a firmware that flew before
         self.steps = 0
         self.resends = 0
+        self.unsent = False  # a HIL loss fault took every frame of the last burst: nothing is out
         # The per-frame messages, built as the classes build them at half the cost (fastcodec.factory).
         self._hs = factory(mavlink.MAVLink_hil_sensor_message)
         self._gps = factory(mavlink.MAVLink_hil_gps_message)
@@ -185,12 +189,17 @@ class HilBridge:
     def _send_faulty_frame(self) -> None:
         fi = self.faults
         self._update_faults()
-        for _ in range(1_000_000):  # bounded: a loss probability of 1 ends with its duration
+        for _ in range(MAX_LOST_BURST):
             loss = fi.hil("loss")
             if loss is None or not loss.rng.random() < loss.spec.magnitude:
                 break
             self.fault_stats["frames_lost"] += 1
             self._free_step()
+        else:  # every frame of a burst lost (e.g. loss 1): send nothing now, try again on the next re-send
+            self.unsent = True
+            log.debug("HIL loss: %d frames in a row lost, next try on the re-send", MAX_LOST_BURST)
+            return
+        self.unsent = False
         frame, t = self._faulty_frame()
         delay = fi.hil("delay")
         if delay is not None:
@@ -219,8 +228,12 @@ class HilBridge:
         self.link.send(self._hb(mav.MAV_TYPE_GENERIC, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_STANDBY, 3))
 
     def resend(self) -> None:
-        """Send the current frame again (its answer was lost)."""
+        """Send the current frame again (its answer was lost), or, when a HIL loss took every frame of the
+        last burst (:attr:`unsent`), run on and try the next ones."""
         self.resends += 1
+        if self.unsent:
+            self.send_frame()
+            return
         self._send_frame(self._last_frame)
 
     def _send_frame(self, msgs) -> None:

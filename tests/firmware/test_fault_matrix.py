@@ -63,3 +63,28 @@ def test_fault_matrix_full_ascent(case):
     assert r.phase in tuple(case.phases) + ((HOLD,) if ASCENT in case.phases else ()), NAMES[r.phase]
     if not r.dp_in_band:
         assert any(text.startswith(("ALARM", "FAILSAFE")) for t, _, text in r.events if t >= r.onset_s - 0.5)
+
+
+@pytest.mark.parametrize("duration_s", [120.0, 0.0])  # 0: until cleared
+def test_total_hil_loss_runs_the_plant_on_without_blocking(duration_s):
+    """Loss 1.0 takes every frame: the plant runs on in bursts (its link still served between them) and the
+    flight resumes after the fault, or, lost for good, ends at the simulated time limit instead of raising."""
+    from dataclasses import replace
+
+    from firmware_sim.app import Sitl, SitlConfig
+    from firmware_sim.records import Alarm
+    from plant import load_scenario
+    from plant.faults import parse_faults
+
+    sc = load_scenario()
+    sc = replace(sc, faults=parse_faults([{"target": "hil", "kind": "loss", "magnitude": 1.0, "at_s": 20.0,
+                                           "duration_s": duration_s}]))
+    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=400.0))
+    bridge = sitl.plant.bridge
+    r = sitl.run()
+    assert bridge.fault_stats["frames_lost"] >= (1000 if duration_s else 3800)
+    if duration_s:
+        assert r.alarms_ever & Alarm.SENSOR_TIMEOUT  # the first frame after the loss comes 120 s late
+        assert sitl.hil.stats["frames"] > 2000 and sitl.clock.now_us >= 399e6  # flew on to the limit
+    else:  # in lockstep the firmware's clock is the frames: it waits at 20 s while the plant runs on
+        assert sitl.hil.stats["frames"] < 210 and bridge.time_us >= 400e6
