@@ -30,6 +30,7 @@ VALVE_SATURATED, CLIMB_RUNAWAY, SENSOR_TIMEOUT = Alarm.VALVE_SATURATED.value, Al
 SENSOR_REJECTED = Alarm.SENSOR_REJECTED.value
 NAMES = {a.value: a.name.lower().replace("_", " ").replace("dp ", "dP ") for a in Alarm}
 _EMPTY_FLAG = EnvelopeFlags.BALLONET_EMPTY.value
+_BALLONET_VOLUME = SensorChannel.BALLONET_VOLUME.value
 # Plausibility checks (firmware_sim.plausibility) and failsafes (firmware_sim.failsafe): set from outside.
 DP_SENSOR_FAULT, ALT_MISMATCH, TEMP_IMPLAUSIBLE = Alarm.DP_SENSOR_FAULT.value, Alarm.ALT_MISMATCH.value, \
     Alarm.TEMP_IMPLAUSIBLE.value
@@ -48,8 +49,10 @@ def describe(flags: int) -> str:
 
 
 def ballonet_reads_empty(sample, bal_empty_m3: float) -> bool:
-    """The firmware's definition of an empty ballonet: the fill sensor says so, or the volume is at the threshold."""
-    return bool(sample.flags & _EMPTY_FLAG) or sample.ballonet_volume_m3 <= bal_empty_m3
+    """The firmware's definition of an empty ballonet: the fill sensor says so, or the measured volume is at
+    the threshold (a rejected volume is a stand-in value, not a measurement)."""
+    return bool(sample.flags & _EMPTY_FLAG) or (sample.ballonet_volume_m3 <= bal_empty_m3
+                                                and not sample.rejected & _BALLONET_VOLUME)
 
 
 class AlarmMonitor:
@@ -111,7 +114,8 @@ class AlarmMonitor:
         if self.ballonet_empty:
             flags |= BALLONET_EMPTY
         # ballonet_reads_empty written out (every tick; a call costs as much as the test)
-        elif sample.time_us >= 0 and (sample.flags & _EMPTY_FLAG or sample.ballonet_volume_m3 <= self.bal_empty_m3):
+        elif sample.time_us >= 0 and (sample.flags & _EMPTY_FLAG or (sample.ballonet_volume_m3 <= self.bal_empty_m3
+                                                                      and not sample.rejected & _BALLONET_VOLUME)):
             self.ballonet_empty = True
             self.ballonet_empty_at_m = sample.altitude_m
             flags |= BALLONET_EMPTY

@@ -127,6 +127,7 @@ class Sitl:
             self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
         self.params.add_listener(self._on_param)
         self._gcs_pace_us = int(self.params.get("GCS_PACE_S") * 1e6) if cfg.lockstep else 0
+        self._arm_refused: set[str] = set()  # reasons automatic arming was refused (each logged once)
         self.pace_overruns = 0
         self.plant_lost = False
         self._free_run = cfg.lockstep and not cfg.manual
@@ -221,7 +222,10 @@ class Sitl:
         v = self.vehicle
         if not self.auto_started and not self.cfg.manual:
             if v.phase == phases.IDLE:
-                v.arm()
+                ok, why = v.arm()
+                if not ok and why not in self._arm_refused and len(self._arm_refused) < 20:
+                    self._arm_refused.add(why)  # said once per reason; tried again every frame
+                    log.warning("automatic arming refused: %s", why)
             if v.phase == phases.ARMED:
                 ok, why = v.takeoff(None)
                 self.auto_started = ok

@@ -21,21 +21,23 @@ from operator import itemgetter
 from typing import Callable
 
 from firmware_sim import phases
-from firmware_sim.alarms import AlarmMonitor
+from firmware_sim.alarms import AlarmMonitor, ballonet_reads_empty, describe
 from firmware_sim.ecs import PressureController
 from firmware_sim.estimator import MassForceEstimator
 from firmware_sim.fcs import ClimbController
 from firmware_sim.mission import AscentProfile, ClimbReference, DpReference
 from firmware_sim.params import ParamTable, default_table
 from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE, ON_GROUND_M
-from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorSample, VehicleStatus
-from mavlink_dialect.contract import Severity
+from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorChannel, SensorSample, VehicleStatus
+from mavlink_dialect.contract import Alarm, Severity
 
 log = logging.getLogger(__name__)
 
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = (Severity.CRITICAL.value, Severity.WARNING.value,
                                                    Severity.NOTICE.value, Severity.INFO.value)
 SETTLE_CLIMB_MPS = 0.05
+#: The measured channels (not TIME, FRAME_SEQ): a rejected one is a stand-in value.
+_VALUE_CHANNELS = ~(SensorChannel.TIME | SensorChannel.FRAME_SEQ) & sum(c.value for c in SensorChannel)
 #: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
 PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),
                  ("T_air", "t_air_k", 150.0, 400.0), ("T_He", "t_he_k", 150.0, 400.0),
@@ -196,6 +198,9 @@ class Vehicle:
             return False, "sensor frames stale"
         if smp.failed:
             return False, "sensor values rejected"
+        if smp.rejected & _VALUE_CHANNELS:  # a stand-in value this frame (the last good one, or none yet)
+            names = ", ".join(c.name for c in SensorChannel if smp.rejected & _VALUE_CHANNELS & c.value)
+            return False, f"sensor values rejected ({names})"
         if _prearm_ok(smp):
             return True, ""
         for name, field, lo, hi in PREARM_CHECKS:
@@ -239,6 +244,10 @@ class Vehicle:
         ok, why = self.sensors_healthy()
         if not ok:
             return False, f"pre-arm: {why}"
+        if ballonet_reads_empty(self.sample, self.alarms.bal_empty_m3):
+            return False, f"pre-arm: ballonet empty ({self.sample.ballonet_volume_m3:g} m3)"
+        if self.alarms.flags & Alarm.FAILSAFE:  # as ArduPilot refuses to arm in a failsafe
+            return False, f"pre-arm: failsafe active (alarms: {describe(self.alarms.flags & ~Alarm.FAILSAFE)})"
         self.ecs.reset()
         self.armed = True
         ok, why = self.machine.go(phases.ARMED, "armed")

@@ -48,6 +48,39 @@ def test_arm_needs_healthy_sensors():
     assert v.arm() == (True, "") and v.phase == ARMED and v.armed
 
 
+def test_arm_is_refused_on_a_stand_in_value_an_empty_ballonet_or_an_active_failsafe():
+    from firmware_sim.records import SensorChannel
+
+    v = Vehicle()
+    v.observe(sample(0.0)._replace(rejected=int(SensorChannel.BALLONET_VOLUME)))  # a substituted value
+    ok, why = v.arm()
+    assert not ok and "BALLONET_VOLUME" in why
+    v.observe(sample(0.1)._replace(rejected=int(SensorChannel.FRAME_SEQ)))  # no measured value in doubt
+    assert v.arm()[0] and v.disarm()[0]
+    feed(v, 0.2, v_bal=0.0)
+    ok, why = v.arm()
+    assert not ok and "ballonet empty" in why
+    feed(v, 0.3)
+    v.alarms.set_external(alarms.FAILSAFE, alarms.FAILSAFE, 0.0, 0.3)
+    ok, why = v.arm()
+    assert not ok and "failsafe active" in why
+    v.alarms.set_external(alarms.FAILSAFE, 0, 0.0, 0.4)
+    assert v.arm() == (True, "")
+
+
+def test_a_stand_in_ballonet_volume_does_not_latch_ballonet_empty():
+    """Frame 0 with its volume rejected is substituted by 0 m3 (no good value yet): that is no measurement."""
+    from firmware_sim.records import SensorChannel
+
+    v = Vehicle()
+    v.observe(sample(0.0, v_bal=0.0)._replace(rejected=int(SensorChannel.BALLONET_VOLUME)))
+    tick(v, 0)
+    assert not v.alarms.ballonet_empty
+    feed(v, 0.1, v_bal=0.0)  # measured empty
+    tick(v, 100_000)
+    assert v.alarms.ballonet_empty
+
+
 def test_takeoff_hold_resume_abort_disarm():
     v = Vehicle()
     events = []
