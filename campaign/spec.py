@@ -317,6 +317,21 @@ def _canonical(x: Any) -> Any:
     return x
 
 
+#: the name is the default results folder (campaign-out/NAME): one plain path component, nothing that escapes
+NAME_MAX = 100
+
+
+def _check_name(src: str, name: str) -> None:
+    bad = ("is longer than 100 characters" if len(name) > NAME_MAX
+           else "contains a path separator" if "/" in name or "\\" in name
+           else "starts with '.'" if name.startswith(".")
+           else "contains a control character" if any(ord(c) < 32 or ord(c) == 127 for c in name)
+           else None)
+    if bad:
+        raise _fail(src, f"name = {name!r} {bad}; allowed 1-{NAME_MAX} characters without '/', '\\', "
+                         "control characters or a leading '.' (it names the results folder)")
+
+
 def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -> CampaignSpec:
     for k in raw:
         if k not in _TOP:
@@ -324,6 +339,7 @@ def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -
     name = _get(src, raw, "name", str, None)
     if not name:
         raise _fail(src, "missing key name; allowed a non-empty string")
+    _check_name(src, name)
     ref = _get(src, raw, "scenario", str, "default")
     nominal = _scenario(src, ref, here)
     overrides = _table(src, raw, "overrides")
