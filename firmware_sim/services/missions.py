@@ -247,6 +247,9 @@ class MissionService:
             self._on_clear(src, mtype)
             return
         if count > MAX_ITEMS:
+            if up is not None:  # this GCS's own upload in progress ends with the refusal (old mission kept)
+                self._upload = self._final = None
+                self.gl.stats["mission_uploads_rejected"] += 1
             self._ack(src, M.MAV_MISSION_NO_SPACE)
             self.gl.statustext(M.MAV_SEVERITY_WARNING, f"Mission rejected: {count} items, at most {MAX_ITEMS}")
             return

@@ -174,3 +174,21 @@ def test_new_mission_in_flight_does_not_reannounce_reached(harness):
     assert not h.gcs.take("MISSION_ITEM_REACHED")
     h.vehicle.seq_reached = 3
     assert h.wait_for("MISSION_ITEM_REACHED", 60).seq == 3
+
+
+def test_oversized_count_ends_the_upload_in_progress(harness):
+    h = harness
+    before = h.vehicle.profile
+    items = _items(h, PROFILE)
+    h.gcs.send(h.gcs.mav.mission_count_encode(1, 1, len(items), 0))
+    assert h.wait_for("MISSION_REQUEST_INT", 5).seq == 0
+    h.gcs.send(h.gcs.mav.mission_count_encode(1, 1, missions.MAX_ITEMS + 1, 0))
+    assert h.wait_for("MISSION_ACK", 5).type == M.MAV_MISSION_NO_SPACE
+    assert not h.link.missions.uploading
+    # the rest of the old upload is no longer taken: no request, no ACK, old mission kept
+    h.gcs.take()
+    for seq, it in enumerate(items):
+        h.gcs.send(_item_msg(h, seq, it))
+    h.step(20)
+    assert not h.gcs.take("MISSION_REQUEST_INT") and not h.gcs.take("MISSION_ACK")
+    assert h.vehicle.profile == before
