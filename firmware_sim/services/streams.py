@@ -280,6 +280,11 @@ class Streams:
             return M.MAV_RESULT_DENIED, f"message {msg_id} cannot be streamed"
         if not math.isfinite(interval_us):
             return M.MAV_RESULT_DENIED, "interval is not a number"
+        # Checked before int(): a fraction of a µs must not truncate to 0 (default) or -0.5 to "default".
+        if 0 < interval_us < MIN_INTERVAL_US:
+            return M.MAV_RESULT_DENIED, f"interval {interval_us:g} us below {MIN_INTERVAL_US} us"
+        if interval_us < 0 and interval_us != -1:
+            return M.MAV_RESULT_DENIED, f"interval {interval_us:g} us invalid"
         interval = int(interval_us)
         if interval == 0:
             interval = DEFAULT_INTERVALS_US.get(msg_id, -1)

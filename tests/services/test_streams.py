@@ -85,3 +85,14 @@ def test_a_builder_that_fails_drops_only_its_message(harness):
     got = {m.get_type() for m in h.gcs.take()}
     assert "VFR_HUD" not in got and {"HEARTBEAT", "ENVELOPE_STATUS", "GLOBAL_POSITION_INT"} <= got
     assert h.link.stats["tx_build_failed"] >= 3
+
+
+@pytest.mark.parametrize("interval_us", [0.5, 1e-3, -0.5, -1.5])
+def test_fractional_interval_is_denied_not_default(harness, interval_us):
+    h = harness
+    h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_VFR_HUD, 100_000)
+    assert h.ack(M.MAV_CMD_SET_MESSAGE_INTERVAL).result == M.MAV_RESULT_ACCEPTED
+    h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_VFR_HUD, interval_us)
+    assert h.ack(M.MAV_CMD_SET_MESSAGE_INTERVAL).result == M.MAV_RESULT_DENIED
+    h.command(M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_VFR_HUD)
+    assert h.wait_for("MESSAGE_INTERVAL", 5).interval_us == 100_000  # unchanged
