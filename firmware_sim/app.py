@@ -374,7 +374,11 @@ class Sitl:
         while not self.stop:
             msgs = recv()
             if not msgs:
-                if plant.retry_lost():  # a HIL loss fault took a whole burst of frames: the plant ran on
+                if plant.lost_burst():  # a HIL loss fault took a whole burst of frames: the plant ran on
+                    for g in self.ground:  # the ground stays served (a command may clear the fault) ...
+                        g.service(self.clock.now_us)
+                    service()  # ... and the plant reads what the firmware relayed to it
+                    plant.retry_lost()
                     if plant.time_us >= self._max_sim_us:
                         log.warning("every HIL frame lost up to the simulated time limit")
                         self.stop = True

@@ -27,9 +27,10 @@ class ClimbController:
         self.refused = 0
 
     def idle(self) -> float:
-        """Thrust off (phases without climb control): the minimum of the range."""
-        self.thrust_n = self.demand_n = self.t_min_n
-        return self.t_min_n
+        """Thrust off (phases without climb control): the minimum of the range (never above its maximum)."""
+        t = self.t_min_n if self.t_min_n <= self.t_max_n else self.t_max_n
+        self.thrust_n = self.demand_n = t
+        return t
 
     def step(self, v_mps: float, r_v_mps: float, rdot_v_mps2: float, mass_kg: float, bd_n: float) -> float:
         e_v = v_mps - r_v_mps  # eq 46
@@ -40,7 +41,7 @@ class ClimbController:
         self.demand_n = t
         if t < self.t_min_n:
             t = self.t_min_n
-        elif t > self.t_max_n:
+        if t > self.t_max_n:  # also when a bad THR_MIN_N > THR_MAX_N: the maximum wins
             t = self.t_max_n
         self.thrust_n = t
         return t

@@ -76,13 +76,15 @@ class InprocPlant:
         msgs = self._recv()
         return self._handle(msgs) if msgs else 0
 
-    def retry_lost(self) -> bool:
-        """When a HIL loss fault took every frame of a burst, run the plant on and try again (what the plant
-        process does on its re-send timer); False if nothing was lost, i.e. the plant truly sent nothing."""
-        if not self.bridge.unsent:
-            return False
-        self.bridge.resend()
-        return True
+    def lost_burst(self) -> bool:
+        """A HIL loss fault took every frame of the last burst (so nothing is due from the plant)."""
+        return self.bridge.unsent
+
+    def retry_lost(self) -> None:
+        """After :meth:`lost_burst`: run the plant on and try again, as the plant process does on its
+        re-send timer."""
+        if self.bridge.unsent:
+            self.bridge.resend()
 
     @property
     def time_us(self) -> int:

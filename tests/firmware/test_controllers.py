@@ -151,3 +151,13 @@ def test_r_air_is_a_parameter_of_both_the_ecs_and_the_estimator():
     assert v.ecs.r_air == v.est.r_air == 287.0
     assert v.params.set("R_AIR_JKGK", 288.5)[0]
     assert v.ecs.r_air == v.est.r_air == 288.5
+
+
+def test_thrust_never_exceeds_its_maximum_even_with_the_minimum_above_it():
+    """THR_MIN_N > THR_MAX_N (a bad parameter pair): idle and the controller give the maximum, not more."""
+    from firmware_sim.fcs import ClimbController
+
+    fcs = ClimbController(k1=0.1, t_min_n=2000.0, t_max_n=1000.0)
+    assert fcs.idle() == 1000.0
+    assert fcs.step(0.0, 1.0, 0.0, 100.0, 0.0) == 1000.0  # demand 10 N, clamped to the range's top
+    assert fcs.step(0.0, 100.0, 0.0, 100.0, 0.0) == 1000.0

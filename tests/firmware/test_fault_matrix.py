@@ -79,9 +79,27 @@ def test_total_hil_loss_runs_the_plant_on_without_blocking(duration_s):
     sc = load_scenario()
     sc = replace(sc, faults=parse_faults([{"target": "hil", "kind": "loss", "magnitude": 1.0, "at_s": 20.0,
                                            "duration_s": duration_s}]))
-    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=400.0))
+    import socket
+
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=400.0,
+                           gcs_urls=[f"udpout:127.0.0.1:{gcs.getsockname()[1]}"]))
     bridge = sitl.plant.bridge
-    r = sitl.run()
+    ground, served_while_lost = sitl.ground[0], []
+    service = ground.service
+
+    def counted(t_us):  # the ground link is served between bursts of lost frames too (it can clear the fault)
+        if bridge.unsent:
+            served_while_lost.append(t_us)
+        service(t_us)
+
+    ground.service = counted
+    try:
+        r = sitl.run()
+    finally:
+        gcs.close()
+    assert served_while_lost
     assert bridge.fault_stats["frames_lost"] >= (1000 if duration_s else 3800)
     if duration_s:
         assert r.alarms_ever & Alarm.SENSOR_TIMEOUT  # the first frame after the loss comes 120 s late
