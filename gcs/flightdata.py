@@ -10,7 +10,7 @@ import numpy as np
 
 from gcs.linkstats import SequenceTracker
 from gcs.statustext import StatusTextAssembler
-from gcs.tlog import iter_frames
+from gcs.tlog import iter_frames, skipped_bytes
 from mavlink_dialect import mavlink
 
 _ES = mavlink.MAVLink_envelope_status_message.fieldnames
@@ -24,6 +24,7 @@ class FlightData:
     seq: SequenceTracker = field(default_factory=SequenceTracker)
     frames: int = 0
     params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen (last value wins)
+    skipped_bytes: int = 0  # corrupt bytes the tlog reader stepped over
 
     @property
     def t_s(self) -> np.ndarray:
@@ -125,4 +126,6 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
         update(sysid, compid, s_seq, row[0])  # time_boot_ms tells a vehicle restart from loss
         add_row(row)
     rec.frames = n
-    return rec.flight()
+    fd = rec.flight()
+    fd.skipped_bytes = skipped_bytes(path)
+    return fd

@@ -7,29 +7,38 @@ mavlogdump read it (custom messages once the airship dialect is loaded).
 
 from __future__ import annotations
 
+import logging
 import struct
 from pathlib import Path
 from typing import Iterator
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.fastcodec import crc16
+
+log = logging.getLogger(__name__)
 
 _STAMP = struct.Struct(">Q")
+#: Bytes a frame needs before its length can be read (magic, length, MAVLink 2 flags).
+_HEAD = 3
 
 
 class TlogWriter:
-    """Append frames with wall-clock stamps.
+    """Write frames with wall-clock stamps.
+
+    ``append=False`` (``fly``: one log per flight) starts a new file; the console's
+    ``--tlog`` and ``log start`` append, as MAVProxy's ``--append-log`` does.
 
     Flush policy: the buffer goes to the OS (which keeps it across a SIGKILL of this
     process) on the first record or tick at least ``flush_period_s`` after the last
     flush, so a kill loses at most the last ``2 * flush_period_s`` = 0.5 s of frames.
     """
 
-    def __init__(self, path: Path, clock, *, flush_period_s: float = 0.25):
+    def __init__(self, path: Path, clock, *, flush_period_s: float = 0.25, append: bool = True):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.clock = clock
         self.flush_period_s = flush_period_s
-        self._f = open(self.path, "ab", buffering=1 << 20)
+        self._f = open(self.path, "ab" if append else "wb", buffering=1 << 20)
         self._next_flush_s = clock.monotonic_s() + flush_period_s
         self.frames = 0
 
@@ -73,19 +82,74 @@ def _frame_len(buf: bytes, i: int) -> int:
     return -1
 
 
+def _crc_ok(frame: bytes) -> bool | None:
+    """The frame's X.25 CRC checks out (None: unknown message id, so it cannot be checked)."""
+    if frame[0] == 0xFD:
+        msgid, body_end = frame[7] | frame[8] << 8 | frame[9] << 16, 10 + frame[1]
+    else:
+        msgid, body_end = frame[5], 6 + frame[1]
+    cls = mavlink.mavlink_map.get(msgid)
+    if cls is None:
+        return None
+    return crc16(frame[1:body_end], cls.crc_extra) == (frame[body_end] | frame[body_end + 1] << 8)
+
+
+def _resync(data: bytes, i: int, last_t_us: int | None) -> int:
+    """The next record start after ``i``: a frame magic 8 bytes on whose frame has a valid CRC (or, for an
+    unknown message id, whose stamp is within a day of the last good one); ``len(data)`` if none."""
+    n = len(data)
+    k = i + 1
+    while True:
+        m = min((x for x in (data.find(b"\xfd", k + 8), data.find(b"\xfe", k + 8)) if x >= 0), default=-1)
+        if m < 0 or m + _HEAD > n:
+            return n
+        k = m - 8
+        ln = _frame_len(data, m)
+        if m + ln <= n:
+            ok = _crc_ok(data[m : m + ln])
+            if ok is None and last_t_us is not None:
+                ok = abs(_STAMP.unpack_from(data, k)[0] - last_t_us) < 86_400_000_000
+            if ok:
+                return k
+        k += 1
+
+
 def iter_frames(path: Path) -> Iterator[tuple[int, bytes]]:
-    """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written)."""
+    """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written).
+
+    Bytes that are not a record (a corrupt stretch) are skipped up to the next record whose frame checks
+    out; how many is logged once per file, and counted in ``skipped_bytes(path)``."""
     data = Path(path).read_bytes()
     i, n = 0, len(data)
     unpack = _STAMP.unpack_from
-    while i + 8 < n:
-        (t_us,) = unpack(data, i)
-        j = i + 8
-        ln = _frame_len(data, j)
-        if ln < 0 or j + ln > n:
-            break
-        yield t_us, data[j : j + ln]
-        i = j + ln
+    skipped, last_t = 0, None
+    try:
+        while i + 8 + _HEAD <= n:
+            j = i + 8
+            ln = _frame_len(data, j)
+            if ln < 0:
+                k = _resync(data, i, last_t)
+                skipped += k - i
+                i = k
+                continue
+            if j + ln > n:
+                break
+            (t_us,) = unpack(data, i)
+            last_t = t_us
+            yield t_us, data[j : j + ln]
+            i = j + ln
+    finally:
+        _SKIPPED[str(path)] = skipped
+        if skipped:
+            log.warning("%s: skipped %d corrupt bytes (not MAVLink records)", path, skipped)
+
+
+_SKIPPED: dict[str, int] = {}
+
+
+def skipped_bytes(path: Path) -> int:
+    """Corrupt bytes the last full read of ``path`` skipped."""
+    return _SKIPPED.get(str(path), 0)
 
 
 def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
