@@ -34,6 +34,7 @@ from firmware_sim.config_check import config_errors
 from firmware_sim.failsafe import FailsafeManager
 from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
+from firmware_sim.inproc_plant import PlantFailed
 from firmware_sim.params import default_table
 from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
 from firmware_sim.scheduler import Scheduler
@@ -371,6 +372,14 @@ class Sitl:
         hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # the firmware speaks first, as with an external plant
         plant.service()
         recv, handle, service = link.recv, hil.handle, plant.service
+        try:
+            self._inproc_loop(recv, handle, service, plant)
+        except PlantFailed as exc:  # the simulation itself broke: the flight ends as with a lost plant
+            log.error("%s", exc)
+            self.plant_lost = True
+            self._tell_ground_plant_lost(0.0, "the plant's simulation failed")
+
+    def _inproc_loop(self, recv, handle, service, plant) -> None:
         while not self.stop:
             msgs = recv()
             if not msgs:
@@ -430,10 +439,11 @@ class Sitl:
                 self._tell_ground_plant_lost(now - last_rx)
                 return
 
-    def _tell_ground_plant_lost(self, silent_s: float) -> None:
+    def _tell_ground_plant_lost(self, silent_s: float, why: str = "") -> None:
         """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
         v = self.vehicle
-        v._emit(0, f"plant lost: no sensor frames for {silent_s:.0f} s at {v.sample.altitude_m:.0f} m; stopping")
+        why = why or f"no sensor frames for {silent_s:.0f} s"
+        v._emit(0, f"plant lost: {why} at {v.sample.altitude_m:.0f} m; stopping")
         from mavlink_dialect import mavlink
 
         for g in self.ground:

@@ -28,6 +28,10 @@ class ConfigError(ValueError):
     """The scenario could not be loaded (one line)."""
 
 
+class PlantFailed(RuntimeError):
+    """The in-process plant's simulation raised (a state outside what its equations can integrate)."""
+
+
 def load(source: "Path | str | Scenario | None") -> "Scenario":
     """A validated scenario from a path, None (default scenario) or a Scenario object (returned as is)."""
     from plant import Scenario, ScenarioError, load_scenario
@@ -74,7 +78,13 @@ class InprocPlant:
     def service(self) -> int:
         """Handle the firmware's pending messages (steps the plant on an actuator answer)."""
         msgs = self._recv()
-        return self._handle(msgs) if msgs else 0
+        if not msgs:
+            return 0
+        try:
+            return self._handle(msgs)
+        except (ArithmeticError, ValueError) as exc:  # e.g. a math domain error deep in the physics
+            raise PlantFailed(f"plant failed at t={self.bridge.time_us * 1e-6:.1f} s: "
+                              f"{type(exc).__name__}: {exc}") from exc
 
     def lost_burst(self) -> bool:
         """A HIL loss fault took every frame of the last burst (so nothing is due from the plant)."""

@@ -106,3 +106,22 @@ def test_total_hil_loss_runs_the_plant_on_without_blocking(duration_s):
         assert sitl.hil.stats["frames"] > 2000 and sitl.clock.now_us >= 399e6  # flew on to the limit
     else:  # in lockstep the firmware's clock is the frames: it waits at 20 s while the plant runs on
         assert sitl.hil.stats["frames"] < 210 and bridge.time_us >= 400e6
+
+
+def test_a_plant_that_raises_ends_the_flight_as_a_lost_plant(monkeypatch):
+    """An exception inside the in-process physics: one error line, the GCS told, plant_lost, no traceback."""
+    from firmware_sim.app import Sitl, SitlConfig
+
+    sitl = Sitl(SitlConfig(until_done=False, max_sim_s=100.0))
+    plant = sitl.plant.bridge.plant
+    step = plant.step
+
+    def failing(dt_s, act):
+        if plant.state.time_s >= 30.0:
+            raise ValueError("math domain error")
+        step(dt_s, act)
+
+    monkeypatch.setattr(plant, "step", failing)
+    r = sitl.run()
+    assert r.plant_lost and 29.0 <= r.sim_s <= 31.0
+    assert any("plant lost: the plant's simulation failed" in text for _, _, text in r.events)
