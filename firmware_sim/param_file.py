@@ -11,7 +11,8 @@ Format: ``NAME VALUE`` (or ``NAME,VALUE``) per line, ``#`` comments, every line
 ending in a newline as written by ``ParamTable.save``. A bad file is refused as a
 whole with one line (:class:`ParamFileError`): not a regular text file, binary,
 a last line without its newline (the file was cut while being written), a line
-that is not NAME VALUE, or a value that is not a finite number in range.
+that is not NAME VALUE, a value that is not a finite number in range, or values
+that break a pair such as THR_MIN_N <= THR_MAX_N.
 Unknown names are only warned about (files written by a newer firmware).
 """
 
@@ -44,7 +45,7 @@ def read_param_file(path: Path | str) -> list[tuple[int, str, float]]:
     if b"\0" in data:
         raise ParamFileError(f"{path}: binary data, not a parameter file")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # a BOM (Windows editors) must not glue itself to the first name
     except UnicodeDecodeError:
         raise ParamFileError(f"{path}: not UTF-8 text, not a parameter file") from None
     lines = text.splitlines(keepends=True)
@@ -89,8 +90,11 @@ def apply_param_file(table, path: Path | str, protected: dict[str, float] | None
             kept.append(f"{name} {v:g} (scenario {protected[name]:g})")
             continue
         apply.append((name, v))
-    for name, v in apply:
-        table.set(name, v)
+    ok, reason = table.check_many(apply)  # pairs such as THR_MIN_N <= THR_MAX_N, on the file's result
+    if not ok:
+        line = max((n for n, name, _ in entries if reason.startswith(f"{name}:")), default=0)
+        raise ParamFileError(f"{path}:{line}: {reason}" if line else f"{path}: {reason}")
+    table.set_many(apply)
     warnings = []
     if kept:
         warnings.append(f"{path}: vehicle constants differ from the scenario, scenario kept: {', '.join(kept)}; "

@@ -49,13 +49,26 @@ class ParamDef:
 
 
 class ParamTable:
-    """Ordered, validated parameter values with change listeners."""
+    """Ordered, validated parameter values with change listeners.
 
-    def __init__(self, defs: Iterable[ParamDef]):
+    ``order``: pairs (LOW, HIGH) whose values must keep LOW <= HIGH (:data:`PARAM_ORDER`). :meth:`check`
+    judges one value alone (type, range); :meth:`set` and :meth:`set_many` also refuse a change that would
+    cross a pair, so that a limit can never be set beyond its partner (a thrust minimum above the maximum).
+    """
+
+    def __init__(self, defs: Iterable[ParamDef], order: Iterable[tuple[str, str]] = ()):
         self.defs: list[ParamDef] = list(defs)
         self._by_name = {d.name: d for d in self.defs}
         if len(self._by_name) != len(self.defs):
             raise ValueError("duplicate parameter names")
+        self._pairs: dict[str, list[tuple[str, str]]] = {}
+        for lo, hi in order:
+            if lo not in self._by_name or hi not in self._by_name:
+                raise ValueError(f"order pair ({lo}, {hi}) names an unknown parameter")
+            if self._by_name[lo].default > self._by_name[hi].default:
+                raise ValueError(f"defaults break {lo} <= {hi}")
+            self._pairs.setdefault(lo, []).append((lo, hi))
+            self._pairs.setdefault(hi, []).append((lo, hi))
         self._index = {d.name: i for i, d in enumerate(self.defs)}
         self._values = {d.name: float(d.default) for d in self.defs}
         self._listeners: list[Callable[[str, float], None]] = []
@@ -128,18 +141,59 @@ class ParamTable:
             return False, f"{name}: {v:g} outside [{d.min:g}, {d.max:g}] {d.units}".rstrip()
         return True, ""
 
+    def _order_error(self, changes: dict[str, float]) -> str:
+        """The first LOW <= HIGH pair that ``changes`` (applied to the current values) would break, or ''."""
+        values = self._values
+        for name in changes:
+            for lo, hi in self._pairs.get(name, ()):
+                a, b = changes.get(lo, values[lo]), changes.get(hi, values[hi])
+                if a > b:
+                    other = hi if name == lo else lo
+                    rel = "above" if name == lo else "below"
+                    units = f" {self._by_name[name].units}".rstrip()
+                    return f"{name}: {changes[name]:g}{units} is {rel} {other} ({changes.get(other, values[other]):g}{units})"
+        return ""
+
+    def check_many(self, items: Iterable[tuple[str, object]]) -> tuple[bool, str]:
+        """Would :meth:`set_many` accept ``items``? Each value alone, then the pairs on the combined result."""
+        changes = {}
+        for name, value in items:
+            ok, reason = self.check(name, value)
+            if not ok:
+                return False, reason
+            changes[name] = float(value)
+        reason = self._order_error(changes)
+        return not reason, reason
+
+    def set_many(self, items: Iterable[tuple[str, object]]) -> tuple[bool, str]:
+        """Set several values at once, all or nothing: a pair is judged on the result, whatever the order
+        (a file may raise THR_MIN_N above the current THR_MAX_N when it raises THR_MAX_N too)."""
+        items = list(items)
+        ok, reason = self.check_many(items)
+        if ok:
+            for name, value in items:
+                self._assign(name, float(value))
+        return ok, reason
+
     def set(self, name: str, value) -> tuple[bool, str]:
         ok, reason = self.check(name, value)
         if not ok:
             return False, reason
         v = float(value)
+        if name in self._pairs:
+            reason = self._order_error({name: v})
+            if reason:
+                return False, reason
+        self._assign(name, v)
+        return True, ""
+
+    def _assign(self, name: str, v: float) -> None:
         if self._values[name] != v:
             self._values[name] = v
             for holder in {id(o): o for o in self._write(self._by_name[name])}.values():
                 _changed(holder)
             for fn in self._listeners:
                 fn(name, v)
-        return True, ""
 
     def save(self, path: Path | str) -> None:
         lines = []
@@ -273,5 +327,15 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
 )
 
 
+#: (LOW, HIGH) pairs that must keep LOW <= HIGH (see ParamTable).
+PARAM_ORDER: tuple[tuple[str, str], ...] = (
+    ("THR_MIN_N", "THR_MAX_N"),
+    ("DP_BAND_MIN", "DP_BAND_MAX"),
+    ("ASC_VMIN_MPS", "ASC_VMAX_MPS"),
+    ("ASC_CEIL_M", "ASC_CEIL_MAX_M"),
+    ("PLS_T_MIN_K", "PLS_T_MAX_K"),
+)
+
+
 def default_table() -> ParamTable:
-    return ParamTable(PARAM_DEFS)
+    return ParamTable(PARAM_DEFS, PARAM_ORDER)

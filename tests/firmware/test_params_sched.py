@@ -93,7 +93,7 @@ def test_every_binding_reaches_its_attribute_now_and_on_change():
     from firmware_sim.hil_link import HilLink
     from firmware_sim.vehicle import Vehicle
 
-    t = default_table()
+    t = ParamTable(PARAM_DEFS)  # without the order pairs (THR_MIN_N <= THR_MAX_N): each extreme set alone
     owners = {"vehicle": Vehicle(t), "hil": HilLink(None, lambda s: None, params=t)}
     bound = [d for d in PARAM_DEFS if d.bind]
     assert len(bound) >= 25

@@ -124,3 +124,18 @@ def test_two_ground_stations_share_one_table(tmp_path):
         a.link.close()
         a.gcs.close()
         b.gcs.close()
+
+
+def test_set_that_would_cross_its_partner_is_refused(harness):
+    h = harness
+    mav = h.gcs.mav
+    h.gcs.send(mav.param_set_encode(1, 1, b"THR_MIN_N", 1500.0, M.MAV_PARAM_TYPE_REAL32))  # THR_MAX_N is 1000
+    m = h.wait_for("PARAM_VALUE", 5)
+    assert (m.param_id, m.param_value) == ("THR_MIN_N", 0.0)
+    h.step(2)
+    text = "".join(s.text for s in h.gcs.take("STATUSTEXT"))  # chunked at 50 bytes
+    assert "THR_MIN_N unchanged" in text and "THR_MAX_N" in text
+    h.gcs.send(mav.param_set_encode(1, 1, b"DP_BAND_MAX", 200.0, M.MAV_PARAM_TYPE_REAL32))  # below DP_BAND_MIN 300
+    assert h.wait_for("PARAM_VALUE", 5).param_value == 600.0
+    assert h.vehicle.params.get("THR_MIN_N") == 0.0 and h.vehicle.params.get("DP_BAND_MAX") == 600.0
+    assert h.link.stats["param_sets_rejected"] == 2
