@@ -370,7 +370,12 @@ def run(args: argparse.Namespace) -> int:
                 print(f"airship-plant hil: --port-file {args.port_file}: {exc.strerror or exc}", file=sys.stderr)
                 return 2
         bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
-        return _serve(bridge, link, args, time.monotonic)
+        try:
+            return _serve(bridge, link, args, time.monotonic)
+        except (ArithmeticError, ValueError) as exc:  # the physics could not integrate the state any further
+            print(f"airship-plant hil: plant failed at t={bridge.time_us * 1e-6:.1f} s: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
+            return 1
     finally:
         link.close()
 
