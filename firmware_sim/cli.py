@@ -12,9 +12,11 @@ PR_SET_PDEATHSIG; elsewhere a parent-pid watch), so a SITL started by a ground
 station never outlives it.
 
 Exit codes: 0 run finished (whatever the mission's outcome: the summary and the
-alarms say what happened), 1 the plant went silent mid-run, 2 bad input (unknown
-URL scheme, unreachable peer, bad scenario, parameter or parameter file) with one
-line on stderr, 128 + N after signal N (summary written).
+alarms say what happened), 1 the plant went silent mid-run, or the summary could not
+be written after the flight (it is printed to stderr instead), 2 bad input (unknown
+URL scheme, unreachable peer, bad scenario, parameter or parameter file, a
+--summary or --param-file path that cannot be written) with one line on stderr,
+128 + N after signal N (summary written).
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 from firmware_sim.alarms import describe
@@ -74,6 +78,27 @@ def _fail(msg: str) -> int:
     return 2
 
 
+def _unwritable(path: Path) -> str:
+    """Why a file cannot be written at ``path`` (atomically, beside itself), or '' when it can. Checked by
+    creating and removing a file in its folder: permission bits alone say nothing to root or on /proc."""
+    if str(path) in ("", "."):
+        return "an empty path is not a file"
+    if path.is_dir():
+        return "is a directory"
+    if path.exists() and not path.is_file():
+        return "not a regular file"
+    parent = path.parent
+    if not parent.is_dir():
+        return f"folder {parent} does not exist"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        return f"cannot create a file in {parent} ({exc.strerror or exc})"
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
@@ -93,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     key = None
     if args.auto and args.manual:
         return _fail("--auto and --manual contradict each other")
-    if args.signing_key is not None and gcs:
+    if args.signing_key is not None:  # checked without a ground link too: a bad key is bad input either way
         from firmware_sim.services import SigningKeyError, load_signing_key  # 32 raw bytes or 64 hex digits
 
         try:
@@ -101,6 +126,11 @@ def main(argv: list[str] | None = None) -> int:
         except (SigningKeyError, OSError, ValueError) as exc:
             return _fail(f"--signing-key: {str(exc).splitlines()[0] if str(exc) else exc}")
     param_file = None if str(args.param_file).lower() == "none" else Path(args.param_file)
+    # Both are written later (a PARAM_SET, the end of the flight): a path that cannot be written is refused now.
+    if param_file is not None and (why := _unwritable(param_file)):
+        return _fail(f"--param-file {args.param_file}: {why}")
+    if args.summary is not None and (why := _unwritable(args.summary)):
+        return _fail(f"--summary {args.summary}: {why}")
     cfg = SitlConfig(scenario=args.scenario, seed=args.seed, hil_url=args.hil, lockstep=args.lockstep,
                      speedup=args.speedup, until_done=args.until_done, max_sim_s=args.max_sim_s,
                      control_rate_hz=args.control_rate_hz, plant_dt_s=args.plant_dt_s, manual=not args.auto,
@@ -127,12 +157,20 @@ def main(argv: list[str] | None = None) -> int:
             result = sitl.run()
         except SitlError as exc:
             return _fail(str(exc).splitlines()[0])
+    failed = False
     if args.summary is not None:
-        args.summary.write_text(json.dumps(result.summary, indent=2) + "\n")
+        text = json.dumps(result.summary, indent=2) + "\n"
+        try:
+            args.summary.write_text(text)
+        except OSError as exc:  # the folder went away during the flight: the result goes to stderr instead
+            print(text, end="", file=sys.stderr)
+            print(f"airship-sitl: --summary {args.summary}: {exc.strerror or exc}; summary printed above",
+                  file=sys.stderr)
+            failed = True
     _print_human(result)
     if signals.caught:
         return 128 + signals.caught[0]
-    return 1 if getattr(result, "plant_lost", False) else 0
+    return 1 if failed or getattr(result, "plant_lost", False) else 0
 
 
 def banner(cfg) -> str:
