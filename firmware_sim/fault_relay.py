@@ -16,6 +16,7 @@ from mavlink_dialect import mavlink
 
 M = mavlink
 SEV_NOTICE = 5
+_CHUNKS_MAX = 8  # the longest plant answer joined (400 bytes)
 _TARGETS = frozenset(k for k in M.enums["AIRSHIP_FAULT_TARGET"] if k < max(M.enums["AIRSHIP_FAULT_TARGET"]))
 _KINDS = frozenset(k for k in M.enums["AIRSHIP_FAULT_KIND"] if k < max(M.enums["AIRSHIP_FAULT_KIND"]))
 
@@ -25,6 +26,7 @@ class FaultRelay:
         self.link = link  # the HIL link (mavlink_dialect.transport)
         self.emit = emit  # (severity, text) -> vehicle event
         self.forwarded = 0
+        self._chunks: tuple | None = None  # (id, severity, parts) of a chunked plant answer being joined
 
     def request(self, params: tuple) -> tuple[bool, str]:
         """COMMAND_LONG params p1..p7 of MAV_CMD_AIRSHIP_FAULT; (accepted, reason)."""
@@ -51,5 +53,29 @@ class FaultRelay:
         return True, ""
 
     def on_plant_text(self, msg) -> None:
-        text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
-        self.emit(int(msg.severity), "plant: " + text.rstrip("\x00"))
+        """One STATUSTEXT of the plant; MAVLink 2 chunks (id != 0) are joined until a chunk shorter than 50
+        bytes ends the text (at most _CHUNKS_MAX chunks; a new id flushes an unfinished text)."""
+        raw = msg.text if isinstance(msg.text, (bytes, bytearray)) else str(msg.text).encode("utf-8", "replace")
+        raw = bytes(raw).split(b"\x00", 1)[0]
+        text_id = getattr(msg, "id", 0) or 0
+        if not text_id:
+            self._flush_chunks()
+            self._say(int(msg.severity), raw)
+            return
+        if self._chunks is not None and self._chunks[0] != text_id:
+            self._flush_chunks()
+        if self._chunks is None:
+            self._chunks = (text_id, int(msg.severity), [])
+        parts = self._chunks[2]
+        parts.append(raw)
+        if len(raw) < 50 or len(parts) >= _CHUNKS_MAX:
+            self._flush_chunks()
+
+    def _flush_chunks(self) -> None:
+        if self._chunks is not None:
+            _, severity, parts = self._chunks
+            self._chunks = None
+            self._say(severity, b"".join(parts))
+
+    def _say(self, severity: int, raw: bytes) -> None:
+        self.emit(severity, "plant: " + raw.decode("utf-8", "replace"))

@@ -60,6 +60,7 @@ _FIELDS = 0x7 | (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)  # acc xyz, abs/dif
 #: Frames a HIL loss fault may take in a row before the plant stops to serve its link (60 s of plant time at
 #: 0.1 s frames); the next re-send goes on from there.
 MAX_LOST_BURST = 600
+_TEXT_CHUNK, _TEXT_MAX = 50, 400  # STATUSTEXT bytes per message; longest answer sent (8 chunks)
 
 
 class HilBridge:
@@ -89,6 +90,7 @@ class HilBridge:
         self.steps = 0
         self.resends = 0
         self.unsent = False  # a HIL loss fault took every frame of the last burst: nothing is out
+        self._text_id = 0  # STATUSTEXT id of the last chunked answer
         # The per-frame messages, built as the classes build them at half the cost (fastcodec.factory).
         self._hs = factory(mavlink.MAVLink_hil_sensor_message)
         self._gps = factory(mavlink.MAVLink_hil_gps_message)
@@ -220,8 +222,18 @@ class HilBridge:
 
     def _on_fault_request(self, m) -> None:
         for text in answer_fault_request(self.faults, m, self.time_us * 1e-6):
-            self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE,
-                                                               text.encode()[:50]))
+            data = text.encode()[:_TEXT_MAX]
+            if len(data) <= _TEXT_CHUNK:
+                self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE, data))
+                continue
+            # MAVLink 2 chunks: one id per text, chunk_seq counts; a chunk shorter than 50 bytes ends it
+            self._text_id = self._text_id % 0xFFFF + 1
+            chunks = [data[i:i + _TEXT_CHUNK] for i in range(0, len(data), _TEXT_CHUNK)]
+            if len(chunks[-1]) == _TEXT_CHUNK:
+                chunks.append(b"")
+            for k, chunk in enumerate(chunks):
+                self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE, chunk,
+                                                                   self._text_id, k))
 
     def send_heartbeat(self) -> None:
         mav = self.mav
@@ -299,7 +311,7 @@ def answer_fault_request(faults, m, now_s: float) -> List[str]:
     """Apply one AIRSHIP_FAULT message; returns the STATUSTEXT lines for the answer (each <= 50 bytes)."""
     if m.action == _mav.AIRSHIP_FAULT_ACTION_LIST:
         lines = faults.describe()
-        return [f"faults: {len(lines)}"] + [line[:50] for line in lines]
+        return [f"faults: {len(lines)}"] + lines
     if m.action == _mav.AIRSHIP_FAULT_ACTION_CLEAR:
         n = faults.clear(m.fault_id or None, now_s)
         return [f"cleared {n} fault(s)" if n else f"no fault #{m.fault_id} to clear"]
@@ -316,9 +328,9 @@ def answer_fault_request(faults, m, now_s: float) -> List[str]:
     try:
         spec = check_fault(raw, "fault")
     except FaultError as exc:
-        return [f"rejected: {str(exc).replace('fault.', '')}"[:50]]
+        return [f"rejected: {str(exc).replace('fault.', '')}"]
     fid = faults.add(spec, now_s)
-    return [f"fault #{fid} {spec.describe()}"[:50]]
+    return [f"fault #{fid} {spec.describe()}"]
 
 
 def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0) -> HilBridge:

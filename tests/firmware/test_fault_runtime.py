@@ -23,6 +23,30 @@ def test_relay_injects_lists_and_clears_in_the_plant():
     assert sitl.plant.bridge.faults.active[0].spec.magnitude == 25.0
 
 
+def test_a_long_plant_answer_arrives_whole():
+    """A rejection reason over 50 bytes goes in MAVLink 2 STATUSTEXT chunks and is joined again."""
+    sitl = Sitl(SitlConfig(until_done=False, max_sim_s=2.0))
+    relay = sitl.vehicle.fault_relay
+    assert relay.request((M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_VALVE,
+                          M.AIRSHIP_FAULT_KIND_STUCK_PARTIAL, 2.0, 0.0, 0.0, 0.0))[0]
+    r = sitl.run()
+    texts = [t for _, _, t in r.events if t.startswith("plant: ")]
+    assert len(texts) == 1 and len(texts[0]) > 60 and texts[0].endswith("in [0, 1]"), texts  # the range, whole
+
+
+def test_the_relay_joins_chunks_and_flushes_an_unfinished_text():
+    seen = []
+    from firmware_sim.fault_relay import FaultRelay
+
+    relay = FaultRelay(link=None, emit=lambda sev, text: seen.append(text))
+    st = M.MAVLink_statustext_message
+    relay.on_plant_text(st(5, b"a" * 50, 7, 0))
+    relay.on_plant_text(st(5, b"b" * 10, 7, 1))
+    relay.on_plant_text(st(5, b"c" * 50, 8, 0))  # never finished: flushed by the next text
+    relay.on_plant_text(st(5, b"plain"))
+    assert seen == ["plant: " + "a" * 50 + "b" * 10, "plant: " + "c" * 50, "plant: plain"]
+
+
 def test_scenario_fault_errors_name_the_key():
     with pytest.raises(FaultError, match=r"faults\[0\]\.kind = 'melt'.*allowed one of stuck\|bias"):
         parse_faults([{"target": "dp_pa", "kind": "melt"}])
