@@ -397,6 +397,16 @@ class Sitl:
             service()  # the plant steps on the answer and sends the next frame
 
     def _run_external(self) -> None:
+        from mavlink_dialect.transport import LinkError
+
+        try:
+            self._external_loop()
+        except LinkError as exc:  # the link itself failed (e.g. the serial line hung up)
+            log.error("plant link %s: %s", self.cfg.hil_url, exc)
+            self.plant_lost = True
+            self._tell_ground_plant_lost(0.0, f"link failed ({exc})")
+
+    def _external_loop(self) -> None:
         hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
         if cfg.lockstep:  # the plant's next frame comes within µs of the answer
             from mavlink_dialect.transport import watch_for_lockstep

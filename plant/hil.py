@@ -384,6 +384,9 @@ def run(args: argparse.Namespace) -> int:
         bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
         try:
             return _serve(bridge, link, args, time.monotonic)
+        except LinkError as exc:  # e.g. the serial line hung up
+            print(f"airship-plant hil: {exc}", file=sys.stderr)
+            return 1
         except (ArithmeticError, ValueError) as exc:  # the physics could not integrate the state any further
             print(f"airship-plant hil: plant failed at t={bridge.time_us * 1e-6:.1f} s: {type(exc).__name__}: {exc}",
                   file=sys.stderr)

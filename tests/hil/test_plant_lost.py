@@ -103,3 +103,24 @@ def test_traffic_that_completes_no_frame_does_not_hide_a_lost_plant():
     texts = [m.text for m in msgs if m.get_type() == "STATUSTEXT"]
     assert any(t.startswith("plant lost") for t in texts), texts
     assert any(m.get_type() == "HEARTBEAT" for m in msgs)
+
+
+def test_a_link_that_fails_ends_the_flight_as_a_lost_plant():
+    """A transport error (e.g. a serial line that hung up) on the plant link: one error line, the GCS told."""
+    from firmware_sim.app import Sitl, SitlConfig
+    from mavlink_dialect.transport import LinkError
+
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    try:
+        sitl = Sitl(SitlConfig(hil_url=f"udpout:127.0.0.1:{peer.getsockname()[1]}", param_file=None, manual=True))
+
+        def broken(*a, **k):
+            raise LinkError("serial link lost: [Errno 5] Input/output error")
+
+        sitl.link.recv = broken
+        r = sitl.run()
+    finally:
+        peer.close()
+    assert r.plant_lost
+    assert any("plant lost: link failed (serial link lost" in text for _, _, text in r.events)
