@@ -13,14 +13,17 @@ in ns), SYSTEM_TIME (UNIX time of the injected clock, boot time = sim time),
 STATUSTEXT for vehicle events (phase changes, alarms) and rejected requests,
 and a NAK to every MAVFTP request so clients fall back to the PARAM protocol.
 
-Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH``
-and handles them until ``RX_TIME_BUDGET_S`` of the injected clock or
-``RX_MSG_BUDGET`` messages are used; messages beyond the count are dropped
-(``rx_dropped``). If that tick saw a flood (``RX_FLOOD_MSGS`` or more messages),
-datagrams still pending are read and discarded unparsed, up to ``RX_DISCARD_BUDGET``
-(``rx_dropped_datagrams``), so the queue stays short and a request arriving during a
-flood waits about one tick; otherwise the rest simply waits for the next tick. A flood can lose
-requests but never stall the control loop that calls ``service``.
+Bounded work: one ``service`` call reads datagrams in batches of ``RX_BATCH`` and
+handles them until ``RX_TIME_BUDGET_S`` of the injected clock or ``RX_MSG_BUDGET``
+messages are used, checked before each message once ``RX_MIN_MSGS`` have been handled
+(a tick always makes that much progress). When the budget runs out with messages still
+pending, it is a flood if the tick handled ``RX_FLOOD_MSGS`` or more, or if the tick
+before also ran out with messages pending (the backlog outlived a whole budget): then
+the rest of the batch is dropped (``rx_dropped``) and pending datagrams are read and
+discarded unparsed, up to ``RX_DISCARD_BUDGET`` (``rx_dropped_datagrams``), so the
+queue stays short and a request arriving during a flood waits a tick or two. Otherwise
+(a slow tick, a descheduled process) the rest of the batch is kept for the next tick.
+A flood can lose requests but never stall the control loop that calls ``service``.
 
 Sends: what one ``service`` call sends leaves in one write (one datagram on UDP, split at the transport's
 size limit). When ticks come faster than ``HOLD_WALL_S`` of the injected clock apart (lockstep far faster
@@ -69,6 +72,7 @@ RX_MSG_BUDGET = 2048
 RX_TIME_BUDGET_S = 0.004
 RX_DISCARD_BUDGET = 4096
 RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a parameter fetch is ~35)
+RX_MIN_MSGS = 64  # handled in every tick before the clock is consulted (also spares the clock reads)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
 HOLD_WALL_S = 0.005
@@ -126,6 +130,8 @@ class GroundLink:
                                                             clock=_SimTime(self))
         self.mav = self.link.mav
         self._rx_ready = None  # poll(0) of a UDP link's socket: a tick with nothing pending skips recv()
+        self._rx_carry: list = []  # messages read but not handled when a slow tick ran out of budget
+        self._rx_overrun = False  # the last tick ran out of budget with messages pending
         if isinstance(self.link, UdpLink):
             poller = select.poll()
             poller.register(self.link.fileno(), select.POLLIN)
@@ -232,12 +238,13 @@ class GroundLink:
         if self.signing is not None:
             self.signing.tick(self.clock.unix_us())
         ready = self._rx_ready
-        if ready is None or ready(0) or self.link.impairment is not None:  # an impaired link releases on time
+        if ready is None or ready(0) or self._rx_carry or self.link.impairment is not None:  # impaired: on time
             self._receive()
             self.stats["rx_bad_frames"] = getattr(self.link, "bad_frames", 0)
             self.stats["rx_truncated"] = getattr(self.link, "truncated", 0)
-        if self.params.pending:
-            self.params.service()
+        params = self.params
+        if params.pending or params.dirty:
+            params.service()
         self.streams.service(self.time_us)
         tel = None
         if self.time_us >= self._next_reached_poll_us or self._vehicle_event:
@@ -250,36 +257,48 @@ class GroundLink:
 
     def _receive(self) -> None:
         """Handle what arrived, within the tick's budget (see module docstring)."""
-        stats, clock = self.stats, self.clock
+        stats, dispatch = self.stats, self._dispatch
+        msgs, self._rx_carry = self._rx_carry, []
         t_end = None
         handled = 0
         while True:
-            msgs = self.link.recv(max_packets=RX_BATCH)
             if not msgs:
-                return
+                msgs = self.link.recv(max_packets=RX_BATCH)
+                if not msgs:
+                    self._rx_overrun = False  # the queue is empty
+                    return
             if t_end is None:  # the clock is read only when something arrived (every frame in lockstep)
-                t_end = clock.monotonic_s() + RX_TIME_BUDGET_S
-            room = RX_MSG_BUDGET - handled
-            if len(msgs) > room:
-                stats["rx_dropped"] += len(msgs) - room
-                del msgs[room:]
-            for msg in msgs:
+                t_end = self.clock.monotonic_s() + RX_TIME_BUDGET_S
+            for i, msg in enumerate(msgs):
+                if handled >= RX_MIN_MSGS and (handled >= RX_MSG_BUDGET or self.clock.monotonic_s() >= t_end):
+                    self._out_of_budget(msgs[i:], handled)
+                    return
+                handled += 1
                 stats["rx_msgs"] += 1
-                handler = self._dispatch.get(msg.get_type())
+                handler = dispatch.get(msg.get_type())
                 if handler is not None:
                     try:
                         handler(msg)
                     except Exception:  # one malformed request must not take the link down
                         log.exception("handling %s", msg.get_type())
                     self._tel = None  # the handler may have changed the vehicle
-            handled += len(msgs)
-            if handled >= RX_MSG_BUDGET or clock.monotonic_s() >= t_end:
-                # Out of budget. A flood (hundreds of messages this tick) has its backlog discarded so the queue
-                # stays fresh; otherwise (a slow tick, a descheduled process) the rest waits for the next tick.
-                discard = getattr(self.link, "discard", None)
-                if handled >= RX_FLOOD_MSGS and discard is not None:
-                    stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
-                return
+            msgs = None
+
+    def _out_of_budget(self, rest: list, handled: int) -> None:
+        """A flood has its backlog discarded, so that the queue stays fresh; a slow tick keeps ``rest``."""
+        ready = self._rx_ready
+        if not rest and (ready is None or not ready(0)):
+            self._rx_overrun = False  # the budget ran out exactly as the queue emptied
+            return
+        flood = handled >= RX_FLOOD_MSGS or self._rx_overrun
+        self._rx_overrun = True
+        if not flood:
+            self._rx_carry = rest
+            return
+        self.stats["rx_dropped"] += len(rest)
+        discard = getattr(self.link, "discard", None)
+        if discard is not None:
+            self.stats["rx_dropped_datagrams"] += discard(RX_DISCARD_BUDGET)
 
     def telemetry(self):
         """vehicle.telemetry(), built at most once per service call."""
@@ -288,6 +307,8 @@ class GroundLink:
         return self._tel
 
     def close(self) -> None:
+        if not self._closed:
+            self.params.close()  # a change still waiting for its save (SAVE_INTERVAL_S) is kept
         if self._held and not self._closed:
             held, self._held = self._held, []
             self._write(held)

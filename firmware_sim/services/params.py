@@ -9,7 +9,10 @@
   current value) plus a STATUSTEXT saying why. A wrong ``param_type`` is
   rejected the same way. Unknown names get only a STATUSTEXT (there is no value
   to report).
-* Every accepted set is saved to ``param_file`` (atomically, .parm text format).
+* Every change is saved to ``param_file`` (atomically, .parm text format): at the end of
+  the service call that made it, and at most once per ``SAVE_INTERVAL_S`` of the link's
+  clock (a flood of PARAM_SETs must not spend the control loop rewriting the file);
+  a set to the value already held saves nothing. ``close`` saves what is still due.
   The SITL application reads the file itself at boot, whatever links exist
   (:mod:`firmware_sim.param_file` gives the precedence); a link made on its own
   (``load_file=True``) reads it when it starts.
@@ -37,6 +40,7 @@ M = mavlink
 log = logging.getLogger(__name__)
 
 LIST_BUDGET = 8
+SAVE_INTERVAL_S = 0.5
 _INT_TYPES = {
     M.MAV_PARAM_TYPE_UINT8, M.MAV_PARAM_TYPE_INT8, M.MAV_PARAM_TYPE_UINT16, M.MAV_PARAM_TYPE_INT16,
     M.MAV_PARAM_TYPE_UINT32, M.MAV_PARAM_TYPE_INT32,
@@ -66,6 +70,8 @@ class ParamService:
         self.table = gl.vehicle.params
         self.param_file = Path(param_file) if param_file is not None else None
         self.pending: list[int] = []  # indices whose PARAM_VALUE a list request still has to send
+        self.dirty = False  # a change not saved yet (see save_due)
+        self._saved_s = -math.inf  # the clock at the last save
         self._own_set: str | None = None
         if load_file and self.param_file is not None and self.param_file.exists():
             apply_param_file(self.table, self.param_file)  # ParamFileError: refused as a whole
@@ -86,6 +92,16 @@ class ParamService:
     def _send_value(self, name: str) -> None:
         self.gl.send(self.value_msg(self.table.index(name)))
 
+    def save_due(self, now_s: float, force: bool = False) -> None:
+        """Save a pending change if SAVE_INTERVAL_S has passed since the last save (or ``force``)."""
+        if self.dirty and (force or now_s - self._saved_s >= SAVE_INTERVAL_S):
+            self.dirty = False
+            self._saved_s = now_s
+            self.save()
+
+    def close(self) -> None:
+        self.save_due(0.0, force=True)
+
     def save(self) -> None:
         if self.param_file is None:
             return
@@ -105,13 +121,15 @@ class ParamService:
             self._send_value(name)
         except (KeyError, ValueError):
             return
-        self.save()
+        self.dirty = self.param_file is not None
 
     # --- protocol ---------------------------------------------------------------------
     def service(self) -> None:
         for _ in range(min(LIST_BUDGET, len(self.pending))):
             index = self.pending.pop(0)
             self.gl.send(self.value_msg(index))
+        if self.dirty:
+            self.save_due(self.gl.now_s)
 
     def handle(self, msg) -> None:
         if not self.gl.addressed_to_me(msg):
@@ -156,6 +174,7 @@ class ParamService:
         elif not math.isfinite(value):
             reason = "value is not finite"
         else:
+            before = self.table.get(name)
             self._own_set = name
             try:
                 ok, reason = self.table.set(name, value)
@@ -164,7 +183,8 @@ class ParamService:
             if ok:
                 reason = ""
                 self.gl.stats["param_sets"] += 1
-                self.save()
+                if self.table.get(name) != before:
+                    self.dirty = self.param_file is not None
             elif not reason:
                 reason = "rejected"
         if reason:
