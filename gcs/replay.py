@@ -8,6 +8,11 @@ from gcs.rerun_log import TelemetryLogger
 from gcs.tlog import read_tlog
 
 
+def has_vehicle_messages(tlog_path: Path, *, gcs_sysid: int = 255) -> bool:
+    """Whether replay would send anything (checked before a --rerun save target is truncated)."""
+    return any(m._header.srcSystem != gcs_sysid for _, m in read_tlog(tlog_path))
+
+
 def replay(tlog_path: Path, logger: TelemetryLogger, *, gcs_sysid: int = 255) -> int:
     n = 0
     for _, m in read_tlog(tlog_path):

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import logging
 import math
+import socket
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
@@ -53,6 +55,28 @@ class RerunError(ValueError):
     """Bad --rerun option; one line."""
 
 
+DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
+PROBE_TIMEOUT_S = 2.0
+
+
+def probe_viewer(url: str | None, timeout_s: float = PROBE_TIMEOUT_S) -> None:
+    """RerunError unless something accepts a TCP connection at ``url``: with nothing listening, rerun's
+    gRPC sink buffers everything and its flush then waits for ever."""
+    url = url or DEFAULT_GRPC_URL
+    parts = urlsplit(url.removeprefix("rerun+"))
+    try:
+        host, port = parts.hostname, parts.port or 9876
+    except ValueError as exc:
+        raise RerunError(f"--rerun connect {url}: {exc}") from None
+    if not host:
+        raise RerunError(f"--rerun connect {url}: invalid endpoint, expected rerun+http://HOST:PORT/proxy")
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as exc:
+        raise RerunError(f"--rerun connect {url}: no Rerun viewer at {host}:{port} "
+                         f"({exc.strerror or exc}); start one with `rerun` or use --rerun save FILE.rrd") from None
+
+
 def open_recording(
     mode: str, target: str | None = None, *, recording_id: str | None = None, also_save: Path | None = None
 ) -> rr.RecordingStream | None:
@@ -62,6 +86,8 @@ def open_recording(
     """
     if mode == "off":
         return None
+    if mode == "connect":
+        probe_viewer(target)
     try:
         return _open(mode, target, recording_id, also_save)
     except (RuntimeError, ValueError, OSError) as exc:  # rerun's own errors (bad endpoint, unwritable file)
