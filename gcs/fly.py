@@ -17,7 +17,6 @@ dropped. Exit 1 if the ceiling is not reached, dP leaves its band
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
@@ -32,7 +31,7 @@ from gcs.client import ClientError, VehicleClient, load_signing_key
 from gcs.clock import WallClock
 from gcs.commands import execute
 from gcs.flightdata import FlightRecorder
-from gcs.report import summarize, write_report
+from gcs.report import summarize, to_json, write_report
 from gcs.script import run_lines
 from gcs.session import Session
 from mavlink_dialect.transport import LinkError, open_link
@@ -157,7 +156,11 @@ def fly(a) -> int:
 
     out = Path(a.out)
     profile = trajectory.load_profile(a.profile)  # a bad profile leaves no output folder behind
+    if out.exists() and not out.is_dir():
+        print(f"airship-gcs fly: --out {out}: exists and is not a folder", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
+    _remove_stale_outputs(out)
     (out / "profile.toml").write_text(trajectory.to_toml(profile))
     clock = WallClock()
     impair = getattr(a, "link_impair", None)
@@ -183,11 +186,11 @@ def fly(a) -> int:
     progress = _Progress(client, estimate_ascent_s(profile), not a.no_progress)
     s.out = progress.write
     s.health_check = _health_check(sitl, client, clock)
-    failure = None
+    failure = interrupted = None
     t_start = clock.monotonic_s()
     s.extra["t_start"] = t_start
     try:
-        s.start_tlog(out / "flight.tlog")
+        s.start_tlog(out / "flight.tlog", append=False)  # one log per flight, never two mixed
         logger = make_logger(a, out / "flight.rrd", always_save=True)
         if logger is not None:
             s.attach_rerun(logger)
@@ -205,6 +208,8 @@ def fly(a) -> int:
                 failure = sitl.died()
     except ClientError as exc:
         failure = str(exc)
+    except KeyboardInterrupt:  # Ctrl-C: stop the SITL, close the tlog, still say what was flown
+        failure = interrupted = "interrupted (SIGINT)"
     finally:
         wall_s = clock.monotonic_s() - t_start
         progress.close()
@@ -217,7 +222,7 @@ def fly(a) -> int:
     cpu_sitl = resource.getrusage(resource.RUSAGE_CHILDREN)
     t_post = clock.monotonic_s()
     fd = recorder.flight()
-    if a.no_report:
+    if a.no_report or interrupted:
         summary = summarize(fd, ceiling_m=profile.ceiling_m)
     else:
         summary = write_report(out / "flight.tlog", out / "report", ceiling_m=profile.ceiling_m, flight=fd)
@@ -236,7 +241,7 @@ def fly(a) -> int:
         summary["ok"] = False
         summary["status"] = "FAILED"
         summary["failures"] = [failure] + summary.get("failures", [])
-    (out / "fly.json").write_text(json.dumps(summary, indent=2, default=float))
+    (out / "fly.json").write_text(to_json(summary))
     lost = client.seq.lost + client.envelope_gaps.missing
     status = summary.get("status", "OK" if summary["ok"] else "FAILED")
     print(f"flight {status}: sim {sim_s / 3600:.2f} h in {wall_s:.1f} s wall "
@@ -258,9 +263,23 @@ def fly(a) -> int:
     for sender in client.seq.frozen_senders:
         print(f"  warning: sender {sender} never advances its MAVLink sequence number, so sequence gaps "
               "cannot be counted for it; ENVELOPE_STATUS time gaps are counted instead")
+    if interrupted:
+        return 130
     if rc_sitl == 2 and client.seq.received == 0:
         return 2  # the SITL refused its input (bad scenario, URL ...): bad input, not a failed flight
     return EXIT_CODES[status]
+
+
+def _remove_stale_outputs(out: Path) -> None:
+    """A previous flight's report and fly.json in ``out`` would describe that flight beside this one's tlog."""
+    stale = [out / "fly.json"]
+    rep = out / "report"
+    if rep.is_dir():
+        stale += [*rep.glob("fig*.png"), rep / "summary.md", rep / "summary.json"]
+    for p in stale:
+        if p.is_file():
+            log.info("removing %s from an earlier flight", p)
+            p.unlink()
 
 
 def _wait_sim_time(c: VehicleClient, t_s: float, sitl: SitlProcess) -> str | None:
@@ -319,10 +338,7 @@ def _fly_script(s: Session, profile: trajectory.Profile, a, sitl: SitlProcess) -
         c.pump(0.05)
     marks["heartbeat"] = c.clock.monotonic_s() - t0
     streams = []
-    for spec in getattr(a, "stream", []):
-        name, sep, hz = spec.partition("=")
-        if not sep:
-            return f"--stream {spec!r}: expected MESSAGE=HZ"
+    for name, hz in getattr(a, "stream", []):  # checked by the argument parser
         streams.append(f"interval {name} {hz}")
     lines = [
         f"interval ENVELOPE_STATUS {a.envelope_rate:g}",

@@ -136,10 +136,33 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         "final_phase": PHASE_NAMES.get(int(phase[-1]), str(phase[-1])),
         "link": {"frames": fd.frames, "received": fd.seq.received, "lost": fd.seq.lost, "quality": fd.seq.quality,
                  "envelope_missing": env_missing, "envelope_gaps": len(gaps), "restarts": fd.seq.restarts,
-                 "seq_frozen_senders": fd.seq.frozen_senders, "gap_degraded_s": GAP_DEGRADED_S},
+                 "seq_frozen_senders": fd.seq.frozen_senders, "gap_degraded_s": GAP_DEGRADED_S,
+                 "corrupt_bytes_skipped": fd.skipped_bytes},
         "power_model": {"model": "actuator disk, axial climb: P = T (v + v_i) / FM", **asdict(propeller)},
         "paper_claims": PAPER_CLAIMS,
     }
+
+
+def json_safe(v):
+    """``v`` with numpy scalars as Python numbers and non-finite floats as None."""
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    if isinstance(v, (bool, int, str)) or v is None:
+        return v
+    if isinstance(v, (np.bool_, np.integer)):
+        return v.item()
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return f if math.isfinite(f) else None
+
+
+def to_json(obj) -> str:
+    """Strict JSON (other tools refuse a bare NaN): non-finite numbers become null."""
+    return json.dumps(json_safe(obj), indent=2, allow_nan=False)
 
 
 def _fmt(v, fmt="{:.1f}"):
@@ -171,6 +194,8 @@ def _markdown(s: dict) -> str:
     out += [f"- {x}" for x in s["failures"]]
     out += [f"- telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s ({g['duration_s']:.1f} s, {g['missing']} "
             f"ENVELOPE_STATUS missing)" for g in s["telemetry_gaps"]]
+    if s["link"].get("corrupt_bytes_skipped"):
+        out += [f"- the tlog holds {s['link']['corrupt_bytes_skipped']} corrupt bytes, skipped"]
     out += ["", "| quantity | this flight | paper |", "|---|---|---|"]
     out += [f"| {a} | {b} | {c} |" for a, b, c in _rows(s)]
     cmp = s.get("compare")
@@ -217,6 +242,8 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
     ``out``; ``compare``: a second flight's tlog set beside it (ReportError if it holds no flight)."""
     out = Path(out)
     other = read_flight(compare, "--compare") if compare is not None else None  # refused before anything is written
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"--out {out}: exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     fd = flight if flight is not None else load_flight(tlog_path)
     s = summarize(fd, ceiling_m=ceiling_m, propeller=propeller)
@@ -238,5 +265,5 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
         s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"], label=s["label"],
                                                      compare=plotted)]
         (out / "summary.md").write_text(_markdown(s))
-    (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
+    (out / "summary.json").write_text(to_json(s))
     return s

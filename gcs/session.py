@@ -25,9 +25,9 @@ class Session:
     quit_requested: bool = False
     extra: dict = field(default_factory=dict)
 
-    def start_tlog(self, path: Path) -> None:
+    def start_tlog(self, path: Path, *, append: bool = True) -> None:
         self.stop_tlog()
-        self.tlog_writer = tlog.TlogWriter(path, self.client.clock)
+        self.tlog_writer = tlog.TlogWriter(path, self.client.clock, append=append)
         tlog.attach(self.client.link, self.tlog_writer)
         self.client.tick_listeners.append(self.tlog_writer.tick)
 

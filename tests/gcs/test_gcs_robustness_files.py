@@ -74,3 +74,65 @@ def test_a_fresh_tlog_writer_starts_a_new_file_and_the_console_one_appends(tmp_p
     assert len(list(iter_frames(p))) == 5  # appended to
     TlogWriter(p, _Clock(), append=False).close()
     assert p.read_bytes() == b""
+
+
+def _strict(text: str):
+    def refuse(name):
+        raise AssertionError(f"bare {name} in JSON")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_report_out_is_a_file_is_one_line_exit_2(tmp_path, capsys):
+    p = tmp_path / "f.tlog"
+    write_tlog(p, 5)
+    target = tmp_path / "taken"
+    target.write_text("keep")
+    assert main(["report", str(p), "--out", str(target)]) == 2
+    assert "not a folder" in capsys.readouterr().err and target.read_text() == "keep"
+    assert main(["fly", "--out", str(target), "--no-progress"]) == 2
+    assert "not a folder" in capsys.readouterr().err and target.read_text() == "keep"
+
+
+def test_summary_json_is_strict_json(tmp_path):
+    p = tmp_path / "f.tlog"
+    write_tlog(p, 20)  # 20 s: no climb error after 10 min, so NaN numbers
+    assert main(["report", str(p), "--out", str(tmp_path / "rep")]) == 0
+    s = _strict((tmp_path / "rep" / "summary.json").read_text())
+    assert s["v_error_rms_mps"] is None
+
+
+def test_replay_of_an_empty_tlog_keeps_the_existing_recording(tmp_path, capsys):
+    keep = tmp_path / "keep.rrd"
+    keep.write_bytes(b"an earlier recording")
+    for content in (b"", bytes(range(256))):
+        (tmp_path / "e.tlog").write_bytes(content)
+        assert main(["replay", str(tmp_path / "e.tlog"), "--rerun", "save", str(keep)]) == 2
+        assert keep.read_bytes() == b"an earlier recording"
+
+
+def test_rerun_connect_with_no_viewer_fails_with_one_line(tmp_path, capsys):
+    import socket
+
+    p = tmp_path / "f.tlog"
+    write_tlog(p, 5)
+    with socket.socket() as sock:  # a port that was free a moment ago, with nothing listening on it
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    assert main(["replay", str(p), "--rerun", "connect", f"rerun+http://127.0.0.1:{port}/proxy"]) == 2
+    err = capsys.readouterr().err
+    assert "no Rerun viewer" in err and err.count("\n") == 1
+
+
+def test_ctrl_c_in_report_is_one_line_exit_130(tmp_path, capsys, monkeypatch):
+    import gcs.report
+
+    p = tmp_path / "f.tlog"
+    write_tlog(p, 5)
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(gcs.report, "load_flight", interrupted)
+    assert main(["report", str(p), "--out", str(tmp_path / "rep")]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "airship-gcs: interrupted"
