@@ -15,7 +15,7 @@ from gcs.client import ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
 from gcs.power import PropellerModel
-from gcs.report import ReportError
+from gcs.report import ReportError, json_safe
 from gcs.rerun_log import RerunError, TelemetryLogger, open_recording, parse_rerun_option
 from gcs.session import Session
 from gcs.trajectory import ProfileError
@@ -42,6 +42,21 @@ def _ranged(lo: float, hi: float, integer: bool = False):
 _MAV_ID = _ranged(1, 255, integer=True)  # 0 is the broadcast address, not an identity
 _LENGTH_M = _ranged(0.01, 1000.0)
 _TEMP_K = _ranged(0.0, 1000.0)
+
+
+def _stream_spec(text: str) -> tuple[str, str]:
+    """--stream MESSAGE=HZ, checked as the ``interval`` command checks it."""
+    from gcs import cmdargs
+
+    name, sep, hz = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected MESSAGE=HZ")
+    try:
+        cmdargs.message_id(name)
+        cmdargs.rate_hz(hz)
+    except ClientError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+    return name, hz
 
 
 def _common(p: argparse.ArgumentParser, *, link: bool = True, rerun_default: str = "off") -> None:
@@ -82,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--profile", default="paper", help="ascent profile: TOML/CSV file or built-in name (default paper)")
     f.add_argument("--out", type=Path, default=Path("flight-out"), help="output folder")
     f.add_argument("--envelope-rate", type=_ranged(0.01, 1000.0), default=10.0, help="ENVELOPE_STATUS rate (Hz, sim time)")
-    f.add_argument("--stream", action="append", default=[], metavar="MESSAGE=HZ",
+    f.add_argument("--stream", action="append", default=[], metavar="MESSAGE=HZ", type=_stream_spec,
                    help="also set this message's rate before the flight (repeatable; 0 = off, -1 = default)")
     f.add_argument("--timeout", type=_ranged(1.0, 1e6), default=900.0, help="wall-clock limit for the flight (s)")
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -147,7 +162,11 @@ def _open_session(a) -> Session:
 
 def _run_link_command(a) -> int:
     from gcs.commands import execute
+    from gcs.script import check_lines, read_script, run_lines
 
+    if a.cmd == "run":  # the whole script is checked before the link opens
+        lines = read_script(a.script)
+        check_lines(lines, f"script {a.script}: ")
     s = _open_session(a)
     try:
         if a.signing_key:
@@ -155,9 +174,7 @@ def _run_link_command(a) -> int:
             res = execute(s, f"signing setup {a.signing_key}")
             print(res.text)
         if a.cmd == "run":
-            from gcs.script import run_script
-
-            return run_script(s, a.script)
+            return run_lines(s, lines)
         from gcs.console import run_console
 
         return run_console(s, a.history)
@@ -185,16 +202,15 @@ def main(argv: list[str] | None = None) -> int:
 
             return fly(a)
         if a.cmd == "replay":
-            from gcs.replay import replay
+            from gcs.replay import has_vehicle_messages, replay
 
-            logger = make_logger(a, None)
-            if logger is None:
+            if parse_rerun_option(a.rerun, None)[0] == "off":
                 print("replay: --rerun off leaves nothing to do", file=sys.stderr)
                 return 2
-            n = replay(a.tlog, logger)
-            if n == 0:
+            if not has_vehicle_messages(a.tlog):  # before make_logger truncates a --rerun save FILE
                 print(f"replay: {a.tlog}: no vehicle messages in it (empty, or not a .tlog)", file=sys.stderr)
                 return 2
+            n = replay(a.tlog, make_logger(a, None))
             print(f"replayed {n} messages from {a.tlog}")
             return 0
         if a.cmd == "view":
@@ -214,10 +230,13 @@ def main(argv: list[str] | None = None) -> int:
             shown = {k: s.get(k) for k in keys}
             if "compare" in s:
                 shown["compare"] = {"label": s["compare"]["label"], **{k: s["compare"]["summary"].get(k) for k in keys}}
-            print(json.dumps(shown, default=float))
+            print(json.dumps(json_safe(shown), allow_nan=False))
             return 0
         ap.print_help()
         return 2
+    except KeyboardInterrupt:
+        print("airship-gcs: interrupted", file=sys.stderr)
+        return 130
     except ReportError as exc:
         print(f"airship-gcs report: {exc}", file=sys.stderr)
         return 2

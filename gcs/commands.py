@@ -12,16 +12,15 @@ from types import MappingProxyType
 
 import math
 import os
-import re
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from gcs import mission, trajectory
+from gcs import cmdargs, mission, trajectory
 from gcs.client import ClientError
 from gcs.session import Session
-from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, PHASE_VALUES, alarm_text
+from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, alarm_text
 from mavlink_dialect import mavlink, modes
 
 
@@ -44,14 +43,8 @@ def _cmd_result(r) -> Outcome:
     return Outcome(r.ok, f"{r.name}" + (f" (after {r.attempts} tries)" if r.attempts > 1 else ""))
 
 
-def _float(s: str, what: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise ClientError(f"{what}: not a number: {s!r}") from None
-    if not math.isfinite(v):  # a NaN timeout never expires; no vehicle value is infinite
-        raise ClientError(f"{what}: not a finite number: {s!r}")
-    return v
+_float = cmdargs.number
+parse_condition = cmdargs.parse_condition
 
 
 def status_text(s: Session) -> str:
@@ -102,9 +95,7 @@ def _abort(s, a):
 
 
 def _speed(s, a):
-    if not a:
-        return Outcome(False, "usage: speed V")
-    return _cmd_result(s.client.set_climb_speed(_float(a[0], "speed")))
+    return _cmd_result(s.client.set_climb_speed(cmdargs.speed(a)))
 
 
 def _dp_target(s, a):
@@ -113,34 +104,14 @@ def _dp_target(s, a):
     return _cmd_result(s.client.set_dp_target(_float(a[0], "dP"), _float(a[1], "tau") if len(a) > 1 else 0.0))
 
 
-_FAULT_TARGETS = {e.name[len("AIRSHIP_FAULT_TARGET_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_TARGET"].items()
-                  if not e.name.endswith("_ENUM_END")}
-_FAULT_KINDS = {e.name[len("AIRSHIP_FAULT_KIND_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_KIND"].items()
-                if not e.name.endswith("_ENUM_END")}
-_NO_MAGNITUDE = ("stuck", "dropout", "stuck_closed", "stuck_open", "lost")
-FAULT_USAGE = ("usage: fault TARGET KIND [MAGNITUDE] [DURATION_S] [in=DELAY_S] [at=ALTITUDE_M] | fault list | "
-               "fault clear [ID]")
+_FAULT_TARGETS = cmdargs.FAULT_TARGETS
+FAULT_USAGE = cmdargs.FAULT_USAGE
 
 
 def _fault(s, a):
     """Plant fault injection (MAV_CMD_AIRSHIP_FAULT); prints the plant's answer (STATUSTEXT "plant: ...")."""
-    if not a:
-        return Outcome(False, FAULT_USAGE)
     M = mavlink
-    if a[0] == "list":
-        params = (M.AIRSHIP_FAULT_ACTION_LIST, 0, 0, 0, 0, 0, 0)
-    elif a[0] == "clear":
-        params = (M.AIRSHIP_FAULT_ACTION_CLEAR, _float(a[1], "fault id") if len(a) > 1 else 0, 0, 0, 0, 0, 0)
-    else:
-        if len(a) < 2 or a[0] not in _FAULT_TARGETS or a[1] not in _FAULT_KINDS:
-            return Outcome(False, f"{FAULT_USAGE}; targets {'|'.join(_FAULT_TARGETS)}; kinds {'|'.join(_FAULT_KINDS)}")
-        opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a[2:] if "=" in x)}
-        nums = [_float(x, "number") for x in a[2:] if "=" not in x]
-        if a[1] in _NO_MAGNITUDE:
-            nums = [0.0] + nums
-        mag, dur = (nums + [0.0, 0.0])[:2]
-        params = (M.AIRSHIP_FAULT_ACTION_INJECT, _FAULT_TARGETS[a[0]], _FAULT_KINDS[a[1]], mag, dur,
-                  opts.get("in", 0.0), opts.get("at", 0.0))
+    params = cmdargs.fault_params(a)
     c = s.client
     before = len(c.statustexts)
     r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, *params)
@@ -169,11 +140,7 @@ def _listed(first: str) -> int:
 def _interval(s, a):
     if len(a) != 2:
         return Outcome(False, "usage: interval MESSAGE HZ")
-    name = a[0].upper()
-    msg_id = int(name) if name.isdigit() else getattr(mavlink, f"MAVLINK_MSG_ID_{name}", None)
-    if msg_id is None:
-        return Outcome(False, f"unknown message {a[0]}")
-    return _cmd_result(s.client.set_message_interval(msg_id, _float(a[1], "rate")))
+    return _cmd_result(s.client.set_message_interval(cmdargs.message_id(a[0]), cmdargs.rate_hz(a[1])))
 
 
 def _param(s, a):
@@ -239,9 +206,12 @@ def _signing(s, a):
         return Outcome(False, "signing setup needs a KEYFILE (or --signing-key)")
     created = not path.exists()
     if created:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(os.urandom(32))
-        path.chmod(0o600)
+        # A new key only beside existing files: a typo'd folder must not become a fresh key nobody else holds.
+        if not path.parent.is_dir():
+            return Outcome(False, f"signing setup: no folder {path.parent} for a new key {path.name}")
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)  # never readable by others
+        with os.fdopen(fd, "wb") as f:
+            f.write(os.urandom(32))
     s.client.setup_signing(load_signing_key(path))
     return Outcome(True, f"signing on with {'new ' if created else ''}key {path}")
 
@@ -259,27 +229,6 @@ def _log(s, a):
 
 BATCH_MIN = 64
 BATCH_SLEEP_S = 0.004
-
-_COND = re.compile(r"^([a-z_]+)\s*(>=|<=|==|!=|=|>|<)\s*(\S+)$")
-_OPS = MappingProxyType({
-    ">=": lambda x, y: x >= y, "<=": lambda x, y: x <= y, ">": lambda x, y: x > y, "<": lambda x, y: x < y,
-    "==": lambda x, y: x == y, "=": lambda x, y: x == y, "!=": lambda x, y: x != y,
-})
-
-
-def parse_condition(expr: str) -> tuple[str, Callable[[float, float], bool], float]:
-    m = _COND.match(expr.strip().lower())
-    if not m:
-        raise ClientError(f"bad condition {expr!r}: expected FIELD OP VALUE, e.g. altitude>=20000")
-    name, op, value = m.groups()
-    if name not in FIELD_NAMES:
-        raise ClientError(f"unknown field {name!r}; fields: {', '.join(FIELD_NAMES)}")
-    if name == "phase" and value.upper() in PHASE_VALUES:
-        v = float(PHASE_VALUES[value.upper()])
-    else:
-        v = _float(value, name)
-    return name, _OPS[op], v
-
 
 def field_value(s: Session, name: str) -> float:
     c = s.client
@@ -302,9 +251,7 @@ def _shown(name: str, value: float) -> str:
 
 
 def _wait(s, a):
-    opts = {k: _float(v, k) for k, _, v in (x.partition("=") for x in a if x.startswith(("timeout=", "sim_timeout=")))}
-    expr = " ".join(x for x in a if not x.startswith(("timeout=", "sim_timeout=")))
-    name, op, target = parse_condition(expr)
+    expr, (name, op, target), opts = cmdargs.wait_args(a)
     clock = s.client.clock
     deadline = clock.monotonic_s() + opts.get("timeout", 3600.0)
     t0 = s.client.telemetry.get("time")
@@ -334,7 +281,7 @@ def _wait(s, a):
 
 
 def _sleep(s, a):
-    s.client.wait_message(lambda m: False, _float(a[0], "seconds") if a else 1.0)
+    s.client.wait_message(lambda m: False, cmdargs.seconds(a[0], "seconds") if a else 1.0)
     return Outcome(True, "")
 
 
@@ -374,6 +321,25 @@ COMMANDS: tuple[Command, ...] = (
 _BY_NAME = MappingProxyType({c.name: c for c in COMMANDS})
 
 
+def check(line: str) -> str | None:
+    """Why ``line`` cannot run (unknown command, wrong arguments, bad number), or None; needs no vehicle."""
+    line = line.split("#", 1)[0].strip()
+    if not line:
+        return None
+    try:
+        words = shlex.split(line)
+    except ValueError as exc:
+        return f"parse error: {exc}"
+    cmd = _BY_NAME.get(words[0].lower())
+    if cmd is None:
+        return f"unknown command {words[0]!r} (try help)"
+    try:
+        cmdargs.CHECKS[cmd.name](words[1:])
+    except ClientError as exc:
+        return str(exc)
+    return None
+
+
 def execute(s: Session, line: str) -> Outcome:
     """Run one console/script line; errors become a failed Outcome, never an exception."""
     line = line.split("#", 1)[0].strip()
@@ -387,6 +353,7 @@ def execute(s: Session, line: str) -> Outcome:
     if cmd is None:
         return Outcome(False, f"unknown command {words[0]!r} (try help)")
     try:
+        cmdargs.CHECKS[cmd.name](words[1:])
         return cmd.run(s, words[1:])
     except (ClientError, trajectory.ProfileError, OSError) as exc:
         return Outcome(False, str(exc))

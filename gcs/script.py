@@ -1,11 +1,51 @@
-"""``airship-gcs run SCRIPT``: console commands one per line; the first failure stops with exit 1."""
+"""``airship-gcs run SCRIPT``: console commands one per line; the first failure stops with exit 1.
+
+Every line is checked (command name, arguments, numbers) before the first one runs, so a typo
+on line 3 does not leave the vehicle armed by line 2.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from gcs.commands import execute
+from gcs.client import ClientError
+from gcs.commands import check, execute
 from gcs.session import Session
+
+#: A script is a few hundred lines; anything this large is the wrong file.
+SCRIPT_MAX_BYTES = 1 << 20
+
+
+class ScriptError(ClientError):
+    """A script that cannot be read or has a bad line (one line for the user)."""
+
+
+def read_script(path: Path) -> list[str]:
+    """The script's lines, or ScriptError (not a regular file, too large, not UTF-8 text, unreadable)."""
+    path = Path(path)
+    try:
+        if not path.is_file():  # also /proc and device files, whose size says nothing
+            raise ScriptError(f"script {path}: {'not a regular file' if path.exists() else 'no such file'}")
+        if path.stat().st_size > SCRIPT_MAX_BYTES:
+            raise ScriptError(f"script {path}: larger than {SCRIPT_MAX_BYTES} bytes, not a command script")
+        with open(path, "rb") as f:
+            data = f.read(SCRIPT_MAX_BYTES + 1)
+    except OSError as exc:
+        raise ScriptError(f"script {path}: {exc.strerror or exc}") from None
+    if len(data) > SCRIPT_MAX_BYTES:
+        raise ScriptError(f"script {path}: larger than {SCRIPT_MAX_BYTES} bytes, not a command script")
+    try:
+        return data.decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ScriptError(f"script {path}: not UTF-8 text (byte {exc.start})") from None
+
+
+def check_lines(lines: list[str], where: str = "") -> None:
+    """ScriptError naming the first line that cannot run."""
+    for n, raw in enumerate(lines, 1):
+        why = check(raw)
+        if why is not None:
+            raise ScriptError(f"{where}line {n}: {why}: {raw.strip()}")
 
 
 def run_lines(s: Session, lines: list[str], *, echo: bool = True) -> int:
@@ -27,4 +67,6 @@ def run_lines(s: Session, lines: list[str], *, echo: bool = True) -> int:
 
 
 def run_script(s: Session, path: Path) -> int:
-    return run_lines(s, Path(path).read_text().splitlines())
+    lines = read_script(path)
+    check_lines(lines, f"script {path}: ")
+    return run_lines(s, lines)

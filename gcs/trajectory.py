@@ -44,14 +44,19 @@ class Profile:
         return self.segments[-1].top_altitude_m
 
     def validate(self) -> "Profile":
-        """The dialect's structural rules (the vehicle adds its parameter limits)."""
+        """The dialect's structural rules within SANE_LIMITS (the vehicle adds its parameter limits)."""
         try:
-            ascent.check_segments(self.segments)
+            ascent.check_segments(self.segments, SANE_LIMITS)
         except ascent.ProfileError as exc:
             raise ProfileError(f"profile {self.name!r}: {exc}", exc.result) from None
         return self
 
 
+#: What any airship profile stays within, checked before a value reaches the (float32) mission items:
+#: above 100 km is space, and 100 m/s is no balloon climb. The vehicle's own limits are tighter.
+SANE_LIMITS = ascent.Limits(climb_min_mps=1e-3, climb_max_mps=100.0, ceiling_max_m=100_000.0)
+TOML_KEYS = ("name", "segment")
+SEGMENT_KEYS = ("top_altitude_m", "climb_mps")
 #: A profile is a handful of segments; anything this large is the wrong file.
 PROFILE_MAX_BYTES = 1 << 20
 CSV_COLUMNS = ("top_altitude_m", "climb_mps")
@@ -88,7 +93,17 @@ def parse_toml(text: str, default_name: str) -> Profile:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProfileError(f"{default_name}: {exc}") from None
+    unknown = sorted(set(doc) - set(TOML_KEYS) - {"segments"})
+    if unknown:
+        raise ProfileError(f"{default_name}: unknown key {unknown[0]!r} (allowed: {', '.join(TOML_KEYS)}; "
+                           f"[[segment]] holds {', '.join(SEGMENT_KEYS)})")
     rows = doc.get("segment") or doc.get("segments") or []
+    if not isinstance(rows, list):
+        raise ProfileError(f"{default_name}: 'segment' must be an array of tables ([[segment]])")
+    for r in rows:
+        extra = sorted(set(r) - set(SEGMENT_KEYS)) if isinstance(r, dict) else []
+        if extra:
+            raise ProfileError(f"{default_name}: [[segment]]: unknown key {extra[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
     try:
         segs = tuple(Segment(float(r["top_altitude_m"]), float(r["climb_mps"])) for r in rows)
     except (KeyError, TypeError, ValueError) as exc:

@@ -65,6 +65,7 @@ def test_run_script_failure_exits_nonzero(vehicle, tmp_path):
 
 
 def test_bad_input_exits_2(tmp_path, capsys):
+    (tmp_path / "x.txt").write_text("status\n")  # the script is read (and checked) before the link opens
     assert main(["run", str(tmp_path / "x.txt"), "--connect", "tcp:1.2.3.4:5"]) == 2
     assert "unknown link URL" in capsys.readouterr().err
     assert main(["fly", "--profile", "no-such-profile", "--out", str(tmp_path / "o")]) == 2
