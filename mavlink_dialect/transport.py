@@ -9,11 +9,18 @@ URL                                    transport
 ``inproc:NAME``                        in-process pair; messages pass as objects,
                                        never serialised (for speed). Both ends use
                                        the same NAME within one ``InprocHub``.
-``udpin:HOST:PORT``                    bind HOST:PORT, reply to every peer heard
-                                       (port 0 binds an ephemeral port)
+``udpin:HOST:PORT``                    bind HOST:PORT, reply to the peers heard
+                                       (port 0 binds an ephemeral port; see below)
 ``udpout:HOST:PORT``                   send to HOST:PORT, receive its replies
-``serial:DEVICE[:BAUD]``               pyserial (default 57600 baud)
+``serial:DEVICE[:BAUD]``               pyserial (default 57600 baud, 50-4000000)
 =====================================  ==========================================
+
+``udpin`` answers at most ``MAX_PEERS`` peers, most recently heard first: an address becomes a peer only
+once a datagram of its own held a decodable message, the least recently heard one makes room for a new
+one, and one not heard during ``PEER_TTL_READS`` datagrams (+1/8) is forgotten (datagrams, not seconds: a
+transport reads no clock), so a burst of one-shot senders cannot multiply every send for good. A serial
+line that fails (the far end of a pty closed, a USB adapter pulled) raises :class:`LinkError`
+("serial link lost: ...") from ``recv`` and ``send``.
 
 A byte link URL may end in ``?OPTIONS`` that impair it (seeded loss, latency,
 jitter, duplication, reordering, bandwidth; :mod:`mavlink_dialect.impair`). Time-based
@@ -75,6 +82,9 @@ SPIN_BACKOFF = 256
 _DONTWAIT = socket.MSG_DONTWAIT
 _spin_clock_s = time.perf_counter  # the spin budget is wall time by nature: it stands in for a wake-up
 _TIMEVAL = struct.Struct("@ll").pack  # struct timeval {tv_sec; tv_usec}
+MAX_PEERS = 8
+PEER_TTL_READS = 512
+BAUD_RANGE = (50, 4_000_000)
 
 
 class LinkError(ValueError):
@@ -219,10 +229,10 @@ class UdpLink(_ByteLink):
         try:
             if mode == "udpin":
                 self.sock.bind((host, port))
-                self.peers: list[tuple[str, int]] = []
+                self.peers: dict[tuple[str, int], int] = {}  # address -> rx_reads when last heard, oldest first
             else:
                 self.sock.bind(("127.0.0.1" if host.startswith("127.") else "", 0))
-                self.peers = [(socket.gethostbyname(host), port)]
+                self.peers = {(socket.gethostbyname(host), port): 0}
         except OSError as exc:
             self.sock.close()
             raise LinkError(f"{mode}:{host}:{port}: {exc.strerror or exc}") from None
@@ -235,6 +245,8 @@ class UdpLink(_ByteLink):
         self._spin_misses = 0  # watches in a row that ended without a datagram
         self._spin_skip = 0  # waits left that go straight to the kernel (see SPIN_MISSES)
         self._scratch = bytearray(_MAX_DATAGRAM)
+        self._last_peer = None  # the newest peer: hearing it again needs no reordering
+        self._peer_sweep = PEER_TTL_READS // 8  # rx_reads at which peers not heard for PEER_TTL_READS are dropped
         poller = select.poll()
         poller.register(self.sock, select.POLLIN)
         self._poll = poller.poll
@@ -247,9 +259,24 @@ class UdpLink(_ByteLink):
     def fileno(self) -> int:
         return self.sock.fileno()
 
+    def _heard(self, addr) -> None:
+        """``addr`` sent a decodable message: it is (again) the newest peer (see the module docstring)."""
+        peers, now = self.peers, self.rx_reads
+        if addr != self._last_peer:
+            if peers.pop(addr, None) is None and len(peers) >= MAX_PEERS:
+                del peers[next(iter(peers))]  # the least recently heard
+            self._last_peer = addr
+        peers[addr] = now
+        if now >= self._peer_sweep:
+            self._peer_sweep = now + PEER_TTL_READS // 8  # O(MAX_PEERS) every 64 datagrams
+            for a in [a for a, t in peers.items() if now - t > PEER_TTL_READS]:
+                del peers[a]
+            if self._last_peer not in peers:
+                self._last_peer = None
+
     def _write(self, buf: bytes) -> None:
         sock = self.sock
-        for peer in self.peers:
+        for peer in reversed(self.peers) if len(self.peers) > 1 else self.peers:  # newest first
             try:
                 sock.sendto(buf, _DONTWAIT, peer)
             except (BlockingIOError, ConnectionRefusedError):
@@ -304,8 +331,7 @@ class UdpLink(_ByteLink):
             try:
                 if udpin:
                     data, addr = sock.recvfrom(_MAX_DATAGRAM, flags)
-                    if addr not in self.peers:
-                        self.peers.append(addr)
+                    n_before = len(out)
                 else:  # a fixed peer: the sender's address is not needed (no address object built)
                     data = sock.recv(_MAX_DATAGRAM, flags)
             except (BlockingIOError, ConnectionRefusedError):  # the wait timed out, or an ICMP error came back
@@ -315,6 +341,8 @@ class UdpLink(_ByteLink):
                 parse(data, append, bad)
             else:
                 self._parse_into(data, out)
+            if udpin and len(out) > n_before:
+                self._heard(addr)
             if mav.buf_index < len(mav.buf):
                 self._end_of_datagram()
             budget -= 1
@@ -334,8 +362,9 @@ class UdpLink(_ByteLink):
             except (BlockingIOError, ConnectionRefusedError):
                 break
             self.rx_reads += 1
-            if self.mode == "udpin" and addr not in self.peers:
-                self.peers.append(addr)
+            # Parsed only when the impairment releases it, so the frame is judged by its start and length here.
+            if self.mode == "udpin" and len(data) >= 12 and data[0] in (0xFD, 0xFE):
+                self._heard(addr)
             imp.push(data, self._now())
             budget -= 1
             ready = poll(0) if budget else None
@@ -368,25 +397,36 @@ class SerialLink(_ByteLink):
         super().__init__(source_system, source_component)
         import serial  # pyserial
 
+        self.device = device
         try:
             self.port = serial.Serial(device, baudrate=baud, timeout=0, write_timeout=2)
-        except (serial.SerialException, OSError) as exc:
-            raise LinkError(f"serial:{device}: {exc}") from None
+        except (serial.SerialException, OSError, ValueError, OverflowError) as exc:
+            raise LinkError(f"serial:{device}: {str(exc).splitlines()[0] if str(exc) else exc!r}") from None
 
     def fileno(self) -> int:
         return self.port.fileno()
 
+    def _lost(self, exc: Exception) -> LinkError:
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return LinkError(f"serial link lost: {self.device}: {text}")
+
     def _write(self, buf: bytes) -> None:
-        self.port.write(buf)
+        try:
+            self.port.write(buf)
+        except OSError as exc:  # pyserial's SerialException is an OSError: the line hung up or timed out
+            raise self._lost(exc) from None
 
     def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
         self._flush_tx()
-        if timeout_s > 0:
-            select.select([self.port.fileno()], [], [], timeout_s)
-        n = self.port.in_waiting or 0
-        if max_packets is not None:
-            n = min(n, max_packets * _SERIAL_READ)
-        data = self.port.read(n) if n else b""
+        try:
+            if timeout_s > 0:
+                select.select([self.port.fileno()], [], [], timeout_s)
+            n = self.port.in_waiting or 0
+            if max_packets is not None:
+                n = min(n, max_packets * _SERIAL_READ)
+            data = self.port.read(n) if n else b""
+        except (OSError, ValueError) as exc:  # EIO once the far end of a pty closes; ValueError: port closed
+            raise self._lost(exc) from None
         if data:
             self.rx_reads += 1
         imp = self._imp_rx
@@ -520,7 +560,7 @@ def _open(base: str, url: str, source_system: int, source_component: int, hub):
         return hub.open(rest, source_system, source_component)
     if scheme in ("udpin", "udpout"):
         host, _, port = rest.rpartition(":")
-        if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        if not host or not (port.isascii() and port.isdigit() and len(port) <= 5) or not 0 <= int(port) <= 65535:
             raise LinkError(f"bad {scheme} URL {url!r}: expected {scheme}:HOST:PORT")
         if scheme == "udpout" and int(port) == 0:  # udpin:HOST:0 binds an ephemeral port; nothing listens on 0
             raise LinkError(f"bad udpout URL {url!r}: port 0 is not a destination (1-65535)")
@@ -528,6 +568,9 @@ def _open(base: str, url: str, source_system: int, source_component: int, hub):
     device, _, baud = rest.partition(":") if rest.count(":") == 1 else (rest, "", "")
     if "," in device:  # also accept pymavlink's DEVICE,BAUD
         device, baud = device.split(",", 1)
-    if not device or (baud and not baud.isdigit()):
+    if not device or (baud and not (baud.isascii() and baud.isdigit())):
         raise LinkError(f"bad serial URL {url!r}: expected serial:DEVICE[:BAUD]")
+    lo, hi = BAUD_RANGE
+    if baud and not (len(baud) <= 8 and lo <= int(baud) <= hi):  # a 5000-digit baud must not reach int()
+        raise LinkError(f"bad serial URL {url!r}: baud {baud[:12]}{'...' if len(baud) > 12 else ''} outside {lo}-{hi}")
     return SerialLink(device, int(baud or 57600), source_system, source_component)

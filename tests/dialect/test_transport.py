@@ -1,6 +1,7 @@
 """Transports picked by URL: in-process, UDP, serial (the plant<->firmware boundary among them)."""
 
 import os
+import socket
 import time
 
 import pytest
@@ -141,3 +142,70 @@ def test_udp_garbage_datagram_is_read_counted_and_yields_no_message():
     finally:
         raw.close()
         link.close()
+
+
+@pytest.mark.parametrize("baud", ["0", "1", "49", "4000001", "2147483648", "9" * 40, "9" * 5000])
+def test_serial_baud_out_of_range_is_one_line_link_error(baud):
+    master, slave = os.openpty()
+    try:
+        with pytest.raises(LinkError) as err:
+            open_link(f"serial:{os.ttyname(slave)}:{baud}")
+        assert "\n" not in str(err.value) and "baud" in str(err.value)
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_serial_hang_up_raises_link_error_from_recv_and_send():
+    master, slave = os.openpty()
+    link = open_link(f"serial:{os.ttyname(slave)}:115200")
+    try:
+        os.close(master)  # the far end goes away mid-run
+        with pytest.raises(LinkError, match="serial link lost") as err:
+            link.recv(timeout_s=0.05)
+        assert "\n" not in str(err.value)
+        with pytest.raises(LinkError, match="serial link lost"):
+            link.send(_hil_sensor())
+    finally:
+        link.close()
+        os.close(slave)
+
+
+def _heartbeat_bytes():
+    return bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mavlink.MAVLink(None, 255, 190)))
+
+
+def test_udpin_peers_are_bounded_decodable_newest_first_and_expire():
+    from mavlink_dialect import transport
+
+    server = open_link("udpin:127.0.0.1:0")
+    addr = server.address
+    hb = _heartbeat_bytes()
+    socks = []
+    try:
+        def one_shot(data):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            socks.append(s)
+            s.sendto(data, addr)
+            while not server.recv(timeout_s=1.0, max_packets=1) and server.rx_reads < len(socks):
+                pass
+            return s.getsockname()
+
+        garbage = [one_shot(b"\x00not mavlink at all") for _ in range(3)]
+        assert not server.peers  # nothing decodable yet: nobody to answer
+        gcs = one_shot(hb)
+        strays = [one_shot(hb) for _ in range(3 * transport.MAX_PEERS)]
+        assert len(server.peers) == transport.MAX_PEERS
+        assert list(server.peers)[::-1] == strays[::-1][:transport.MAX_PEERS]  # newest first
+        assert gcs not in server.peers and not set(garbage) & set(server.peers)
+        # a peer that keeps talking stays; the others expire after PEER_TTL_READS datagrams
+        talker = socks[-1]
+        for _ in range(transport.PEER_TTL_READS + transport.PEER_TTL_READS // 8 + 2):
+            talker.sendto(hb, addr)
+            server.recv(timeout_s=1.0, max_packets=1)
+        assert list(server.peers) == [talker.getsockname()]
+    finally:
+        server.close()
+        for s in socks:
+            s.close()
