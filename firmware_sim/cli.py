@@ -104,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                         format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     from firmware_sim.app import Sitl, SitlConfig, SitlError
+    from mavlink_dialect.transport import LinkError
 
     if not (args.speedup > 0 and math.isfinite(args.speedup)):
         return _fail(f"--speedup must be > 0 (got {args.speedup})")
@@ -157,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
             result = sitl.run()
         except SitlError as exc:
             return _fail(str(exc).splitlines()[0])
+        except LinkError as exc:  # the plant's link failed mid-run (a serial line hung up): one line, not a traceback
+            print(f"airship-sitl: {str(exc).splitlines()[0]}", file=sys.stderr)
+            return 1
     failed = False
     if args.summary is not None:
         text = json.dumps(result.summary, indent=2) + "\n"

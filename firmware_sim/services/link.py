@@ -54,7 +54,7 @@ import struct
 from pathlib import Path
 
 from mavlink_dialect import mavlink
-from mavlink_dialect.transport import UdpLink, open_link
+from mavlink_dialect.transport import LinkError, UdpLink, open_link
 
 from firmware_sim.clock import WallClock
 from firmware_sim.services.commands import CommandService
@@ -103,6 +103,10 @@ _STAT_KEYS = (
     "mission_uploads_accepted", "mission_uploads_rejected", "mission_uploads_cancelled", "mission_rerequests",
     "mission_items_duplicate", "mission_items_out_of_order", "ftp_naks", "statustexts",
 ) + STAT_KEYS
+
+
+def _never(timeout_ms: float) -> bool:
+    return False
 
 
 class _SimTime:
@@ -257,13 +261,19 @@ class GroundLink:
 
     def _receive(self) -> None:
         """Handle what arrived, within the tick's budget (see module docstring)."""
+        if self._closed:  # the transport was lost (an impaired link still gets here every tick)
+            return
         stats, dispatch = self.stats, self._dispatch
         msgs, self._rx_carry = self._rx_carry, []
         t_end = None
         handled = 0
         while True:
             if not msgs:
-                msgs = self.link.recv(max_packets=RX_BATCH)
+                try:
+                    msgs = self.link.recv(max_packets=RX_BATCH)
+                except LinkError as exc:  # a serial ground link hung up: the firmware flies on without it
+                    self._link_lost(exc)
+                    return
                 if not msgs:
                     self._rx_overrun = False  # the queue is empty
                     return
@@ -307,8 +317,7 @@ class GroundLink:
         return self._tel
 
     def close(self) -> None:
-        if not self._closed:
-            self.params.close()  # a change still waiting for its save (SAVE_INTERVAL_S) is kept
+        self.params.close()  # a change still waiting for its save (SAVE_INTERVAL_S) is kept, link or not
         if self._held and not self._closed:
             held, self._held = self._held, []
             self._write(held)
@@ -357,6 +366,17 @@ class GroundLink:
         except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
             self.stats["tx_errors"] += 1
             log.debug("send failed: %s", exc)
+        except LinkError as exc:
+            self.stats["tx_errors"] += 1
+            self._link_lost(exc)
+
+    def _link_lost(self, exc: LinkError) -> None:
+        """The transport is gone for good: say so once, then neither read nor write it again."""
+        log.error("ground link %s", exc)
+        self._closed = True
+        self._rx_ready = _never
+        self._rx_carry = []
+        self._held = []
 
     def addressed_to_me(self, msg) -> bool:
         ts = getattr(msg, "target_system", 0)

@@ -142,3 +142,30 @@ def test_two_process_udp_with_an_impaired_link_flies_the_same(tmp_path, plant_pr
     for key in ("thrust_max_n", "air_exhausted_kg", "loop_overruns"):
         assert s[key] == clean[key], key
     assert "HIL frames 51 " in fw.stderr and " dup 0 " not in fw.stderr
+
+
+def test_serial_hang_up_mid_run_ends_with_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    from _hilutil import env
+
+    master, slave = os.openpty()
+    cmd = [sys.executable, "-m", "firmware_sim", "--gcs", "none", "--param-file", "none", "--auto", "--lockstep",
+           "--hil", f"serial:{os.ttyname(slave)}:115200", "--hil-timeout-s", "600"]
+    fw = subprocess.Popen(cmd, cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        r, _, _ = select.select([master], [], [], 120)  # the firmware's first heartbeat: it is running
+        assert r and os.read(master, 4096)
+        os.close(master)  # the plant's end of the line hangs up
+        master = None
+        _, err = fw.communicate(timeout=120)
+        assert fw.returncode == 1, err
+        assert "Traceback" not in err and "serial link lost" in err
+    finally:
+        if fw.poll() is None:
+            fw.kill()
+            fw.wait(timeout=10)
+        if master is not None:
+            os.close(master)
+        os.close(slave)

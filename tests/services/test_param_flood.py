@@ -90,3 +90,26 @@ def test_a_slow_tick_keeps_the_rest_of_its_batch(harness):
     acks = [m for m in h.gcs.take("COMMAND_ACK") if m.command == M.MAV_CMD_REQUEST_MESSAGE]
     assert len(acks) == n
     assert h.link.stats["rx_dropped"] == h.link.stats["rx_dropped_datagrams"] == 0
+
+
+def test_a_lost_serial_ground_link_stops_only_itself(tmp_path, caplog):
+    import os
+
+    from firmware_sim.services import GroundLink
+    from svc_kit import FakeVehicle
+
+    master, slave = os.openpty()
+    vehicle = FakeVehicle()
+    gl = GroundLink(f"serial:{os.ttyname(slave)}:115200", vehicle, param_file=tmp_path / "p.parm")
+    try:
+        gl.service(10_000)
+        os.close(master)  # the ground station's end hangs up
+        for t in range(2, 6):
+            gl.service(t * 10_000)  # no exception: the firmware keeps flying
+        vehicle.params.set("ECS_KD", 0.003)
+        gl.service(60_000)
+        assert sum("serial link lost" in r.getMessage() for r in caplog.records) == 1
+    finally:
+        gl.close()
+        os.close(slave)
+    assert "ECS_KD 0.003" in (tmp_path / "p.parm").read_text()  # saved though the link is gone
