@@ -106,8 +106,12 @@ class Sitl:
                 self.param_warnings = apply_param_file(self.params, cfg.param_file, constants)
             except ParamFileError as exc:
                 raise SitlError(str(exc)) from None
-        for name, value in cfg.param_overrides.items():
-            self._set_param(name, value)
+        unknown = [name for name in cfg.param_overrides if name not in self.params.names()]
+        if unknown:
+            raise SitlError(f"unknown parameter {unknown[0]}")
+        ok, why = self.params.set_many(cfg.param_overrides.items())  # a pair (THR_MIN_N/MAX) judged together
+        if not ok:
+            raise SitlError(why)
         if cfg.control_rate_hz is not None:
             self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
         self.vehicle = Vehicle(self.params)
@@ -157,8 +161,9 @@ class Sitl:
             values = vehicle_config(self.cfg.scenario)
         except ConfigError as exc:
             raise SitlError(str(exc)) from None
-        for name, value in values.items():
-            self._set_param(name, value)
+        ok, why = self.params.set_many(values.items())  # all at once: THR_MIN_N/THR_MAX_N judged together
+        if not ok:
+            raise SitlError(why)
         return {name: self.params.get(name) for name in values}
 
     def _open_links(self) -> None:

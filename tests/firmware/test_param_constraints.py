@@ -65,3 +65,22 @@ def test_a_byte_order_mark_does_not_hide_the_first_parameter(tmp_path, caplog):
     s = _sitl(tmp_path, "\ufeffECS_KP 0.02\nDP_REF_PA 360\n".encode("utf-8"))
     assert s.params.get("ECS_KP") == 0.02 and s.params.get("DP_REF_PA") == 360
     assert not s.param_warnings and "unknown" not in caplog.text
+
+
+def test_a_scenario_and_overrides_may_raise_both_ends_of_the_thrust_range():
+    """THR_MIN_N above the default THR_MAX_N is fine when the maximum rises with it (judged together)."""
+    from dataclasses import replace
+
+    from firmware_sim.app import Sitl, SitlConfig, SitlError
+    from plant import load_scenario
+
+    sc = load_scenario()
+    sc = replace(sc, thrust=replace(sc.thrust, min_n=1500.0, max_n=3000.0))
+    sitl = Sitl(SitlConfig(scenario=sc, max_sim_s=1.0))
+    assert sitl.params.get("THR_MIN_N") == 1500.0 and sitl.params.get("THR_MAX_N") == 3000.0
+    sitl.close()
+    sitl = Sitl(SitlConfig(max_sim_s=1.0, param_overrides={"THR_MIN_N": 1200.0, "THR_MAX_N": 1500.0}))
+    assert sitl.params.get("THR_MIN_N") == 1200.0
+    sitl.close()
+    with pytest.raises(SitlError, match="THR_MIN_N"):
+        Sitl(SitlConfig(max_sim_s=1.0, param_overrides={"THR_MIN_N": 1200.0}))
