@@ -2,7 +2,7 @@
 
 Subcommands: atmosphere, sun, budget, open-loop, hil and hil-check (delegated
 lazily to plant.hil and plant.hilcheck, imported only when used).  ``--json`` gives
-machine-readable output; bad arguments exit 2 with a one-line message.
+machine-readable output; bad arguments exit 2 with a one-line message, Ctrl-C 130 with one line.
 """
 from __future__ import annotations
 
@@ -35,6 +35,9 @@ def _aware_time(text: str) -> datetime:
         raise argparse.ArgumentTypeError(f"invalid time {text!r}; expected ISO-8601 with UTC offset") from None
     if t.tzinfo is None:
         raise argparse.ArgumentTypeError(f"time {text!r} has no UTC offset; e.g. 2026-09-23T12:00:00+08:00")
+    from plant.sun import VALID_TEXT, in_valid_range
+    if not in_valid_range(t):
+        raise argparse.ArgumentTypeError(f"time {text!r} outside {VALID_TEXT}, where the sun model holds")
     return t
 
 
@@ -128,6 +131,8 @@ def _open_loop(args) -> dict:
 
 def _hil(command: str, argv: List[str]) -> int:
     parser = _Parser(prog=f"{PROG} {command}")
+    # Imported now, before a link is open: a Ctrl-C during its first import (the plant's, later) is lost.
+    import numpy.random  # noqa: F401
     try:  # lazy: only these subcommands need the link and the dialect
         if command == "hil":
             from plant import hil as adapter
@@ -142,6 +147,14 @@ def _hil(command: str, argv: List[str]) -> int:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C is how an open-loop run or a HIL session is stopped: no traceback
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Optional[List[str]]) -> int:
     from plant.scenario import ScenarioError
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

@@ -21,6 +21,7 @@ from plant import atmosphere, convection
 from plant.gas import GasProperties
 from plant.model import VARIANTS
 from plant.state import SENSOR_NAMES
+from plant.sun import VALID_TEXT, in_valid_range
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 DEFAULT_SCENARIO_PATH = SCENARIO_DIR / "default.toml"
@@ -340,7 +341,7 @@ def _range_text(spec: tuple) -> str:
     if typ is str:
         return "one of " + "|".join(lo) if lo else "any string"
     if typ is datetime:
-        return "an ISO-8601 date-time with UTC offset"
+        return f"an ISO-8601 date-time with UTC offset, {VALID_TEXT} (the sun model's range)"
     return f"{typ.__name__} in [{lo:g}, {hi:g}]"
 
 
@@ -354,6 +355,8 @@ def _check(path: str, key: str, value: Any, spec: tuple) -> Any:
                 raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}") from None
         if not isinstance(value, datetime) or value.tzinfo is None:
             raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}")
+        if not in_valid_range(value):
+            raise _fail(path, f"{key} = {value.isoformat()} is out of range; allowed {_range_text(spec)}")
         return value
     if typ is str:
         if not isinstance(value, str) or (lo is not None and value not in lo):
@@ -405,19 +408,31 @@ def air_mass_eq10_kg(helium_kg: float, volume_m3: float, p_atm_0: float, dp_0: f
     return rho_air * (volume_m3 - helium_kg / rho_he)
 
 
+#: Real scenarios are a few kB; the cap only stops a device such as /dev/zero or a huge file eating memory.
+MAX_SCENARIO_BYTES = 16 << 20
+
+
 def load_scenario(path: Union[str, Path, None] = None) -> Scenario:
     """Load and validate a scenario TOML file (None -> plant/scenarios/default.toml)."""
     p = Path(path) if path is not None else DEFAULT_SCENARIO_PATH
     ps = str(p)
     try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+        if p.exists() and not p.is_file():
+            raise _fail(ps, "is not a regular file; allowed a TOML file")
+        with p.open("rb") as f:
+            data = f.read(MAX_SCENARIO_BYTES + 1)
+        if len(data) > MAX_SCENARIO_BYTES:
+            raise _fail(ps, f"larger than {MAX_SCENARIO_BYTES} bytes; allowed a TOML scenario file")
+        raw = tomllib.loads(data.decode("utf-8"))
+        return scenario_from_dict(raw, ps)
     except FileNotFoundError:
         raise _fail(ps, "file not found (value: none); allowed an existing TOML file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise _fail(ps, f"cannot read ({exc}); allowed a readable UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise _fail(ps, f"TOML syntax error ({exc}); allowed valid TOML") from None
-    return scenario_from_dict(raw, ps)
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise _fail(ps, "nested too deeply; allowed a scenario's tables and arrays") from None
 
 
 def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:

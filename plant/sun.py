@@ -17,6 +17,15 @@ _DEG = math.pi / 180.0
 JD_UNIX_EPOCH = 2_440_587.5
 J2000_JD = 2_451_545.0
 SIGMA_WM2K4 = 5.670374419e-8
+#: Instants [start, end) the model is used for: Meeus' series are fitted around J2000 and delta_t_s is today's
+#: (~69 s, -3 s in 1900); far outside, datetime arithmetic itself overflows (year 1 at +14:00).
+VALID_UTC = (datetime(1900, 1, 1, tzinfo=timezone.utc), datetime(2201, 1, 1, tzinfo=timezone.utc))
+VALID_TEXT = "1900-01-01T00:00:00Z to 2200-12-31T23:59:59Z"
+
+
+def in_valid_range(t: datetime) -> bool:
+    """Whether an aware datetime lies in VALID_UTC (compared without converting, which can overflow)."""
+    return VALID_UTC[0] <= t < VALID_UTC[1]
 
 
 def julian_day(utc: datetime) -> float:
