@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
 import sys
 import time
 from pathlib import Path
 
+from plant.argtypes import SEED, ranged
 from plant.hilcheck.report import Report
 
 HIL_CHECKS = ("handshake", "frames", "loss", "duplicate", "stale", "reset", "dp-step")
@@ -37,19 +38,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                "serial:DEVICE[:BAUD]")
     p.add_argument("--gcs", metavar="URL", default=None, help="the firmware's ground link (e.g. udpin:127.0.0.1:14550)")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML for the plant (default scenario)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--dt-s", type=float, default=0.1, help="plant frame period, simulated s")
-    p.add_argument("--rate-hz", type=float, default=10.0, help="frames per wall second (0: as fast as answered)")
-    p.add_argument("--frames", type=int, default=100, help="frames for the per-frame and timing checks")
-    p.add_argument("--answer-timeout-s", type=float, default=2.0, help="a frame unanswered this long fails")
-    p.add_argument("--answer-budget-ms", type=float, default=None,
+    p.add_argument("--seed", type=SEED, default=0)
+    # The ranges of airship-plant hil where they overlap; a NaN stimulus would make any verdict meaningless.
+    p.add_argument("--dt-s", type=ranged(1e-3, 10.0), default=0.1, help="plant frame period, simulated s")
+    p.add_argument("--rate-hz", type=ranged(0.0, 1e4), default=10.0,
+                   help="frames per wall second (0: as fast as answered)")
+    p.add_argument("--frames", type=ranged(1, 10**7, integer=True), default=100,
+                   help="frames for the per-frame and timing checks")
+    p.add_argument("--answer-timeout-s", type=ranged(1e-3, 1e6), default=2.0, help="a frame unanswered this long fails")
+    p.add_argument("--answer-budget-ms", type=ranged(1e-3, 1e9), default=None,
                    help="latency budget of an answer (default: the frame period, 100 ms when unpaced)")
-    p.add_argument("--wait-timeout-s", type=float, default=30.0, help="how long to wait for the firmware to speak")
-    p.add_argument("--dp-step-pa", type=float, default=100.0, help="size of the measured-ΔP step")
-    p.add_argument("--dp-step-s", type=float, default=5.0, help="simulated s before, during and after the step")
+    p.add_argument("--wait-timeout-s", type=ranged(0.1, 1e6), default=30.0,
+                   help="how long to wait for the firmware to speak")
+    # Only a rise in the measured dP must open the exhaust valve; a zero or negative step tests nothing.
+    p.add_argument("--dp-step-pa", type=ranged(1.0, 5000.0), default=100.0, help="size of the measured-ΔP step")
+    p.add_argument("--dp-step-s", type=ranged(1e-3, 86400.0), default=5.0,
+                   help="simulated s before, during and after the step")
     p.add_argument("--checks", default=",".join(ALL_CHECKS),
                    help=f"comma-separated subset of {','.join(ALL_CHECKS)} (gcs = the ground-link conformance)")
-    p.add_argument("--line-baud", type=int, default=None, help="line rate for the capacity figure (serial: its baud)")
+    p.add_argument("--line-baud", type=ranged(1, 10**9, integer=True), default=None,
+                   help="line rate for the capacity figure (serial: its baud)")
     p.add_argument("--json", type=Path, default=None, help="also write the report as JSON here")
     p.add_argument("--port-file", type=Path, default=None,
                    help='write the bound UDP ports here as JSON {"hil": P, "gcs": P} (for udpin:...:0)')
@@ -68,12 +76,10 @@ def run(args: argparse.Namespace) -> int:
     if not checks or checks - set(ALL_CHECKS):
         return _bad(f"--checks: unknown {', '.join(sorted(checks - set(ALL_CHECKS))) or '(empty)'}; "
                     f"choose from {','.join(ALL_CHECKS)}")
-    for name, v, lo in (("--dt-s", args.dt_s, 0.0), ("--answer-timeout-s", args.answer_timeout_s, 0.0),
-                        ("--rate-hz", args.rate_hz, -1.0), ("--dp-step-s", args.dp_step_s, 0.0)):
-        if not (math.isfinite(v) and v > lo):
-            return _bad(f"{name} must be {'> 0' if lo == 0 else '>= 0'} (got {v})")
-    if args.frames < 1:
-        return _bad(f"--frames must be >= 1 (got {args.frames})")
+    for flag, path in (("--json", args.json), ("--port-file", args.port_file)):
+        why = _unwritable(path) if path is not None else None
+        if why:
+            return _bad(f"{flag} {path}: {why}")
     try:
         scenario = load_scenario(args.scenario)
     except (ScenarioError, OSError) as exc:
@@ -90,10 +96,10 @@ def run(args: argparse.Namespace) -> int:
             except LinkError as exc:
                 return _bad(f"--gcs: {exc}")
         if args.port_file is not None:
-            ports = {"hil": _port(link), "gcs": _port(gcs)}
-            tmp = args.port_file.with_suffix(".tmp")
-            tmp.write_text(json.dumps(ports) + "\n")
-            tmp.replace(args.port_file)  # atomic: a reader never sees half of it
+            try:
+                _write_atomic(args.port_file, json.dumps({"hil": _port(link), "gcs": _port(gcs)}) + "\n")
+            except OSError as exc:
+                return _bad(f"--port-file {args.port_file}: {exc.strerror or exc}")
         report = check_firmware(link, gcs, scenario, args, checks, time.monotonic, time.sleep)
     finally:
         link.close()
@@ -101,8 +107,44 @@ def run(args: argparse.Namespace) -> int:
             gcs.close()
     print("\n".join(report.lines()))
     if args.json is not None:
-        args.json.write_text(json.dumps(report.as_dict(), indent=2) + "\n")
+        try:
+            _write_atomic(args.json, json.dumps(report.as_dict(), indent=2) + "\n")
+        except OSError as exc:  # the verdict is printed above; only its JSON copy is missing
+            return _bad(f"--json {args.json}: {exc.strerror or exc}; the report is not saved")
     return 0 if report.ok else 1
+
+
+def _unwritable(path: Path) -> str | None:
+    """Why ``path`` cannot be written (checked before any check runs, so a verdict is never lost to a typo)."""
+    parent = path.parent
+    if path.is_dir():
+        return "is a directory"
+    if path.exists() and not path.is_file():  # the rename below would replace a device such as /dev/null
+        return "is not a regular file"
+    if not parent.is_dir():
+        return f"folder {parent} does not exist"
+    probe = _tmp_beside(path)
+    try:  # the way it is written later: a temporary file beside it, renamed
+        probe.touch(exist_ok=False)
+        probe.unlink()
+    except OSError as exc:
+        return f"cannot write there ({exc.strerror or exc})"
+    return None
+
+
+def _tmp_beside(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write to a temporary file beside ``path`` and rename it: a reader never sees half of it."""
+    tmp = _tmp_beside(path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _port(link) -> int | None:
