@@ -48,6 +48,8 @@ FORMAT_VERSION = 1
 _TOP = ("name", "description", "scenario", "seed", "samples", "sampler", "vehicle_config", "max_sim_s",
         "track_period_s", "control_rate_hz", "plant_dt_s", "overrides", "params", "success", "inputs", "faults")
 _SUCCESS = ("ceiling_within_h", "dp_band_pa", "no_abort", "climb_error_max_mps")
+#: campaign files are a few kB; the cap stops a huge file eating memory before it is parsed
+MAX_CAMPAIGN_BYTES = 16 << 20
 
 
 class CampaignError(ValueError):
@@ -158,6 +160,8 @@ def resolve(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if p.is_file():
         return p
+    if p.exists():  # a folder, a device such as /dev/zero, a FIFO: reading it would fail or never end
+        raise CampaignError(f"{name_or_path}: not a regular file; allowed a campaign TOML file")
     ex = EXAMPLES_DIR / f"{name_or_path}.toml"
     if ex.is_file():
         return ex
@@ -170,11 +174,17 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     path = resolve(name_or_path)
     src = str(path)
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as f:
+            data = f.read(MAX_CAMPAIGN_BYTES + 1)
+        if len(data) > MAX_CAMPAIGN_BYTES:
+            raise _fail(src, f"larger than {MAX_CAMPAIGN_BYTES} bytes; not a campaign file")
+        raw = tomllib.loads(data.decode("utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise _fail(src, f"cannot read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise _fail(src, f"TOML syntax error ({exc})") from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise _fail(src, "nested too deeply; not a campaign file") from None
     return campaign_from_dict(raw, src, path.parent)
 
 
