@@ -188,13 +188,15 @@ def _plots(df: pd.DataFrame, tracks: pd.DataFrame, xs: dict, sobol: dict, out: P
 
 def summarise(dir_: Path) -> tuple[dict, pd.DataFrame, pd.DataFrame, dict]:
     meta = load_meta(dir_)
-    df = read_flights(dir_)
+    damaged: list[str] = []  # skipped parts: the summary names them, so no flight leaves the statistics unsaid
+    df = read_flights(dir_, damaged)
     if df.empty:
         from campaign.spec import CampaignError
 
-        raise CampaignError(f"{dir_}: no flights recorded yet")
+        raise CampaignError(f"{dir_}: no flights recorded yet" + (f" that can be read (damaged: {', '.join(damaged)})"
+                                                                  if damaged else ""))
     df = df[df["campaign_hash"] == meta["hash"]].reset_index(drop=True)
-    tracks = read_tracks(dir_, df)
+    tracks = read_tracks(dir_, df, damaged)
     counted = df[df["status"] != "lost"]
     k, n = int(counted["success"].sum()), int(len(counted))
     lo, hi = wilson_interval(k, n)
@@ -214,6 +216,7 @@ def summarise(dir_: Path) -> tuple[dict, pd.DataFrame, pd.DataFrame, dict]:
         "spearman": spearman, "sobol": _sobol(df, meta),
         "errors": sorted({str(e) for e in df.loc[df["status"] != "ok", "error"]})[:20],
         "flight_wall_s": _stats(df["wall_s"]),
+        "damaged_parts": damaged,
     }
     return summary, df, tracks, xs
 
@@ -224,6 +227,8 @@ def _markdown(s: dict, files: list[str]) -> str:
     lines = [f"# Campaign `{s['campaign']}` (hash {s['hash']})", "",
              f"{s['flights_recorded']} of {s['flights_planned']} flights recorded ({s['sampler']}, "
              f"{s['samples']} samples): {s['flights_ok']} ok, {s['flights_error']} errors, {s['flights_lost']} lost.", "",
+             *([f"**Damaged result parts, not counted:** {', '.join(s['damaged_parts'])}; rerun `airship-campaign "
+                "run` with this folder to fly their flights again.", ""] if s["damaged_parts"] else []),
              f"**Success: {sc['k']}/{sc['n']} = {f(sc['rate'], 3)}** (95 % Wilson interval "
              f"{sc['wilson95'][0]:.3f}–{sc['wilson95'][1]:.3f}); criteria: `{json.dumps(s['success_criteria'])}`.", "",
              "| criterion | pass rate |", "| --- | --- |"]

@@ -9,12 +9,15 @@ Layout of DIR::
 A part is written to a temporary name and renamed, tracks before flights, so a
 killed run leaves only whole parts; a flight counts as done once its row is in a
 flights part. Rows whose status is ``lost`` (the worker died on every retry) are
-flown again on resume; the newest row of a sample wins.
+flown again on resume; the newest row of a sample wins. A part that cannot be read
+(truncated, corrupt) is skipped with a warning naming it; on resume a damaged
+flights part is renamed to ``part-NNNNN.parquet.damaged`` and its flights are flown again.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 from dataclasses import asdict
 from pathlib import Path
@@ -24,6 +27,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from campaign.spec import CampaignError, CampaignSpec
+
+log = logging.getLogger(__name__)
 
 
 def _describe(spec: CampaignSpec) -> dict:
@@ -59,15 +64,21 @@ class ResultStore:
             tmp = meta.with_suffix(".json.tmp")
             tmp.write_text(json.dumps(_describe(spec), indent=2, default=str) + "\n")
             os.replace(tmp, meta)
-        self._next = 1 + max((int(p.stem.split("-")[1]) for p in self._parts("flights")), default=-1)
-        self._next = max(self._next, 1 + max((int(p.stem.split("-")[1]) for p in self._parts("tracks")), default=-1))
-
-    def _parts(self, sub: str) -> list[Path]:
-        return sorted((self.dir / sub).glob("part-*.parquet"))
+        # Numbers of damaged parts set aside are never reused: a new part cannot collide with one.
+        taken = [_part_number(p) for sub in ("flights", "tracks") for p in (self.dir / sub).glob("part-*.parquet*")]
+        self._next = 1 + max((n for n in taken if n is not None), default=-1)
 
     def completed(self) -> set[int]:
-        """Sample indices with a row that need not be flown again."""
-        df = read_flights(self.dir)
+        """Sample indices with a row that need not be flown again (a damaged flights part is set aside)."""
+        damaged: list[str] = []
+        df = read_flights(self.dir, damaged)
+        for rel in damaged:
+            part = self.dir / rel
+            try:
+                os.replace(part, part.with_name(part.name + ".damaged"))  # kept for inspection, out of the glob
+            except OSError as exc:
+                raise CampaignError(f"{part}: damaged and cannot be set aside ({exc.strerror or exc})") from None
+            log.warning("%s set aside as %s.damaged: its flights are flown again", rel, part.name)
         if df.empty:
             return set()
         df = df[(df["campaign_hash"] == self.spec.digest) & (df["status"] != "lost")]
@@ -93,11 +104,26 @@ def _write(table: pa.Table, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _read(dir_: Path, sub: str) -> pd.DataFrame:
+def _part_number(p: Path) -> int | None:
+    digits = p.name.split(".")[0].partition("-")[2]
+    return int(digits) if digits.isdigit() else None
+
+
+def _read(dir_: Path, sub: str, damaged: list[str] | None = None) -> pd.DataFrame:
+    """The parts of ``sub`` in one frame; an unreadable part is skipped, named in a warning and in ``damaged``."""
     frames = []
     for p in sorted((Path(dir_) / sub).glob("part-*.parquet")):
-        df = pq.read_table(p).to_pandas()
-        df["part"] = int(p.stem.split("-")[1])
+        n = _part_number(p)
+        if n is None:
+            continue
+        try:
+            df = pq.read_table(p).to_pandas()
+        except (pa.ArrowException, OSError) as exc:  # truncated (no footer), corrupt pages, unreadable
+            log.warning("%s/%s is damaged, skipped: %s", sub, p.name, str(exc).splitlines()[0] if str(exc) else exc)
+            if damaged is not None:
+                damaged.append(f"{sub}/{p.name}")
+            continue
+        df["part"] = n
         frames.append(df)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
@@ -115,19 +141,19 @@ def _normalise(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
-def read_flights(dir_: Path) -> pd.DataFrame:
-    """One row per sample (the newest), sorted by sample index."""
-    df = _read(dir_, "flights")
+def read_flights(dir_: Path, damaged: list[str] | None = None) -> pd.DataFrame:
+    """One row per sample (the newest readable), sorted by sample index; damaged parts are added to ``damaged``."""
+    df = _read(dir_, "flights", damaged)
     if df.empty:
         return df
     df = df.sort_values(["sample_index", "part"]).drop_duplicates("sample_index", keep="last")
     return _normalise(df.reset_index(drop=True))
 
 
-def read_tracks(dir_: Path, flights: pd.DataFrame | None = None) -> pd.DataFrame:
+def read_tracks(dir_: Path, flights: pd.DataFrame | None = None, damaged: list[str] | None = None) -> pd.DataFrame:
     """The time series of the kept flight rows (tracks of superseded parts dropped)."""
-    flights = read_flights(dir_) if flights is None else flights
-    tr = _read(dir_, "tracks")
+    flights = read_flights(dir_, damaged) if flights is None else flights
+    tr = _read(dir_, "tracks", damaged)
     if tr.empty or flights.empty:
         return pd.DataFrame()
     keep = flights[["sample_index", "part"]]

@@ -1,5 +1,7 @@
 """Campaign input from outside: the name that becomes a folder, damaged result parts."""
 
+import json
+
 import pytest
 
 from campaign.spec import CampaignError, campaign_from_dict
@@ -27,3 +29,69 @@ def test_cli_refuses_an_escaping_name_before_writing_anything(tmp_path, capsys, 
 
 def test_plain_names_still_load():
     assert campaign_from_dict({"name": "sweep 2026-09 v1.2", "samples": 1}, "c.toml").name == "sweep 2026-09 v1.2"
+
+
+def _deep_or_huge(tmp_path, kind):
+    p = tmp_path / f"{kind}.toml"
+    p.write_text('name = "t"\n' + ("x = " + "[" * 100000 + "]" * 100000 if kind == "deep" else "#" + "x" * (17 << 20))
+                 + "\n")
+    return p
+
+
+@pytest.mark.parametrize("kind, words", [("deep", "nested too deeply"), ("huge", "larger than")])
+def test_a_campaign_file_nested_too_deeply_or_huge_is_one_line(tmp_path, kind, words, capsys):
+    from campaign.cli import main as campaign_main
+
+    assert campaign_main(["check", str(_deep_or_huge(tmp_path, kind))]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+
+
+def test_a_campaign_file_that_is_not_a_regular_file_is_refused(capsys):
+    from campaign.cli import main as campaign_main
+
+    assert campaign_main(["check", "/dev/zero"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a regular file" in err[0]
+
+
+def _results(tmp_path):
+    """A results folder of two parts (samples 0-1, 2-3) of recorded (error) rows, written without a cluster."""
+    from campaign.store import ResultStore
+    from campaign.task import failed_row
+
+    spec = campaign_from_dict({"name": "t", "samples": 4, "sampler": "random"}, "t.toml")
+    store = ResultStore(tmp_path, spec)
+    draws = spec.draws()
+    for pair in (draws[:2], draws[2:]):
+        store.write([failed_row(spec, d, "error", "ValueError: drawn to fail", 0.1) for d in pair], [])
+    part = tmp_path / "flights" / "part-00000.parquet"
+    part.write_bytes(part.read_bytes()[:500])  # like head -c 500: no footer
+    return spec, part
+
+
+def test_resume_sets_a_damaged_part_aside_and_flies_its_flights_again(tmp_path, caplog):
+    from campaign.store import ResultStore
+
+    spec, part = _results(tmp_path)
+    head = part.read_bytes()
+    store = ResultStore(tmp_path, spec)
+    with caplog.at_level("WARNING", logger="campaign.store"):
+        assert store.completed() == {2, 3}  # samples 0 and 1 are flown again
+    assert "flights/part-00000.parquet" in caplog.text
+    assert not part.exists() and (part.parent / "part-00000.parquet.damaged").read_bytes() == head
+    store.write([{"campaign_hash": spec.digest, "sample_index": 0, "status": "ok"}], [])
+    assert (part.parent / "part-00002.parquet").exists()  # a new number: the damaged part is never overwritten
+
+
+def test_report_skips_a_damaged_part_and_says_so(tmp_path, caplog):
+    from campaign.cli import main as campaign_main
+
+    _results(tmp_path)
+    with caplog.at_level("WARNING", logger="campaign.store"):
+        assert campaign_main(["report", str(tmp_path)]) == 0
+    assert "flights/part-00000.parquet is damaged, skipped" in caplog.text
+    summary = json.loads((tmp_path / "report" / "summary.json").read_text())
+    assert summary["damaged_parts"] == ["flights/part-00000.parquet"] and summary["flights_recorded"] == 2
+    assert "Damaged result parts, not counted:** flights/part-00000.parquet" in (
+        tmp_path / "report" / "summary.md").read_text()
