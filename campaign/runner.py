@@ -42,7 +42,8 @@ class RunStats:
 #: event-loop tick (20 ms) and system monitor (0.5 s) wake a second thread that takes the GIL from the flight:
 #: work a flight does not need (bench/campaign_bench.py measures what a flight costs on a worker)
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
-                 "distributed.admin.system-monitor.interval": "5s"}
+                 "distributed.admin.system-monitor.interval": "5s",
+                 "distributed.worker.preload": ["campaign.worker_preload"]}  # Ctrl-C: see that module
 
 
 @contextmanager

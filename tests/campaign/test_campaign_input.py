@@ -95,3 +95,32 @@ def test_report_skips_a_damaged_part_and_says_so(tmp_path, caplog):
     assert summary["damaged_parts"] == ["flights/part-00000.parquet"] and summary["flights_recorded"] == 2
     assert "Damaged result parts, not counted:** flights/part-00000.parquet" in (
         tmp_path / "report" / "summary.md").read_text()
+
+
+def test_ctrl_c_from_the_terminal_is_one_line_while_workers_fly(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = tmp_path / "out"
+    # A session of its own: the terminal's Ctrl-C reaches every process of the group, the workers too.
+    p = subprocess.Popen([sys.executable, "-m", "campaign", "run", "quick", "--workers", "1", "--out", str(out),
+                          "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    try:
+        while not list((out / "flights").glob("part-*.parquet")):  # flights are flying on the worker
+            assert p.poll() is None, p.communicate()
+            time.sleep(0.05)
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+    assert p.returncode == 130 and err.strip().splitlines() == [
+        "airship-campaign: interrupted; rerun the same command to resume"], err
