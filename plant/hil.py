@@ -360,11 +360,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from mavlink_dialect.transport import LinkError, open_link
     from plant import ScenarioError, load_scenario
+    from plant.outfile import unwritable, write_atomic
 
     try:
         scenario = load_scenario(args.scenario)
     except (ScenarioError, OSError) as exc:
         print(f"airship-plant hil: {exc}", file=sys.stderr)
+        return 2
+    why = unwritable(args.port_file) if args.port_file is not None else None
+    if why:
+        print(f"airship-plant hil: --port-file {args.port_file}: {why}", file=sys.stderr)
         return 2
     try:
         link = open_link(args.url, source_system=1, source_component=200)
@@ -372,16 +377,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"airship-plant hil: {exc}", file=sys.stderr)
         return 2
     try:
-        if args.port_file is not None:
+        bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
+        if args.port_file is not None:  # written once the plant is built: the file existing means ready
             addr = getattr(link, "address", None)
-            tmp = args.port_file.with_suffix(".tmp")
             try:
-                tmp.write_text(f"{addr[1] if addr else 0}\n")
-                tmp.replace(args.port_file)  # atomic: a reader never sees a half-written port
+                write_atomic(args.port_file, f"{addr[1] if addr else 0}\n")
             except OSError as exc:
                 print(f"airship-plant hil: --port-file {args.port_file}: {exc.strerror or exc}", file=sys.stderr)
                 return 2
-        bridge = bridge_for_scenario(scenario, link, seed=args.seed, dt_s=args.dt_s, film_every_s=args.film_every_s)
         try:
             return _serve(bridge, link, args, time.monotonic)
         except LinkError as exc:  # e.g. the serial line hung up
@@ -415,11 +418,15 @@ def _serve(bridge: HilBridge, link, args, monotonic_s) -> int:
         now = monotonic_s()
         if msgs:
             heard = now
+            started = bridge.started
             if handle(msgs):
                 answered, ignored = now, 0
                 if limit_us is not None and bridge.time_us >= limit_us:
                     log.info("duration reached after %d steps", bridge.steps)
                     return 0
+                continue
+            if bridge.started and not started:  # the firmware spoke: frame 0 went out just now
+                answered = now
                 continue
             ignored += len(msgs)
         if not bridge.started:

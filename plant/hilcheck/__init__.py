@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
 from plant.argtypes import SEED, ranged
 from plant.hilcheck.report import Report
+from plant.outfile import unwritable, write_atomic
 
 HIL_CHECKS = ("handshake", "frames", "loss", "duplicate", "stale", "reset", "dp-step")
 GCS_CHECKS = ("gcs", "failsafe")
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         return _bad(f"--checks: unknown {', '.join(sorted(checks - set(ALL_CHECKS))) or '(empty)'}; "
                     f"choose from {','.join(ALL_CHECKS)}")
     for flag, path in (("--json", args.json), ("--port-file", args.port_file)):
-        why = _unwritable(path) if path is not None else None
+        why = unwritable(path) if path is not None else None
         if why:
             return _bad(f"{flag} {path}: {why}")
     try:
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
                 return _bad(f"--gcs: {exc}")
         if args.port_file is not None:
             try:
-                _write_atomic(args.port_file, json.dumps({"hil": _port(link), "gcs": _port(gcs)}) + "\n")
+                write_atomic(args.port_file, json.dumps({"hil": _port(link), "gcs": _port(gcs)}) + "\n")
             except OSError as exc:
                 return _bad(f"--port-file {args.port_file}: {exc.strerror or exc}")
         report = check_firmware(link, gcs, scenario, args, checks, time.monotonic, time.sleep)
@@ -108,43 +108,10 @@ def run(args: argparse.Namespace) -> int:
     print("\n".join(report.lines()))
     if args.json is not None:
         try:
-            _write_atomic(args.json, json.dumps(report.as_dict(), indent=2) + "\n")
+            write_atomic(args.json, json.dumps(report.as_dict(), indent=2) + "\n")
         except OSError as exc:  # the verdict is printed above; only its JSON copy is missing
             return _bad(f"--json {args.json}: {exc.strerror or exc}; the report is not saved")
     return 0 if report.ok else 1
-
-
-def _unwritable(path: Path) -> str | None:
-    """Why ``path`` cannot be written (checked before any check runs, so a verdict is never lost to a typo)."""
-    parent = path.parent
-    if path.is_dir():
-        return "is a directory"
-    if path.exists() and not path.is_file():  # the rename below would replace a device such as /dev/null
-        return "is not a regular file"
-    if not parent.is_dir():
-        return f"folder {parent} does not exist"
-    probe = _tmp_beside(path)
-    try:  # the way it is written later: a temporary file beside it, renamed
-        probe.touch(exist_ok=False)
-        probe.unlink()
-    except OSError as exc:
-        return f"cannot write there ({exc.strerror or exc})"
-    return None
-
-
-def _tmp_beside(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write to a temporary file beside ``path`` and rename it: a reader never sees half of it."""
-    tmp = _tmp_beside(path)
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _port(link) -> int | None:

@@ -73,3 +73,19 @@ def test_a_garbage_flood_after_the_start_is_silence():
     link, bridge = _Link(clock, ["garbage"] * 20000), _Bridge(started=True)  # 20 s of garbage
     assert _serve(bridge, link, _args(), clock) == 0
     assert 5.0 <= clock.t < 5.01 and link.script  # the idle time-out ended it during the garbage
+
+
+class _StartingBridge(_Bridge):
+    """Starts on the first message (the firmware's HEARTBEAT), then answers nothing."""
+
+    def handle(self, msgs) -> int:
+        self.started = True
+        return 0
+
+
+def test_frame_0_is_not_re_sent_before_resend_s_after_the_start():
+    clock = _Clock()
+    beat = mavlink.MAVLink_heartbeat_message(0, 8, 0, 0, 3, 3)
+    link, bridge = _Link(clock, ["garbage"] * 1500 + [beat]), _StartingBridge()  # the firmware speaks after 1.5 s
+    assert _serve(bridge, link, _args(idle_timeout_s=0.7), clock) == 0
+    assert bridge.resends == 1  # at 0.5 s after the start, not at once (the wait before it does not count)

@@ -70,6 +70,8 @@ def test_open_loop_final_state():
     ("hil", "udpin:127.0.0.1:0", "--resend-s", "inf"),
     ("hil", "udpout:127.0.0.1:0"),
     ("hil", "udpin:127.0.0.1:0", "--port-file", "/nonexistent-dir/port"),
+    ("hil", "udpin:127.0.0.1:0", "--port-file", "/dev/null"),  # would be replaced by the rename
+    ("hil", "udpin:127.0.0.1:0", "--port-file", "/tmp"),
     ("fly-to-the-moon",),
     (),
 ])
