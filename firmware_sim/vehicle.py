@@ -37,7 +37,7 @@ SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = (Severity.CRITICAL.value, Seve
                                                    Severity.NOTICE.value, Severity.INFO.value)
 SETTLE_CLIMB_MPS = 0.05
 #: The measured channels (not TIME, FRAME_SEQ): a rejected one is a stand-in value.
-_VALUE_CHANNELS = ~(SensorChannel.TIME | SensorChannel.FRAME_SEQ) & sum(c.value for c in SensorChannel)
+_VALUE_CHANNELS = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME.value | SensorChannel.FRAME_SEQ.value)  # an int: IntFlag ops are slow
 #: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
 PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),
                  ("T_air", "t_air_k", 150.0, 400.0), ("T_He", "t_he_k", 150.0, 400.0),
