@@ -27,9 +27,10 @@ def sitl_client(tmp_path):
     link = open_link("udpin:127.0.0.1:0", source_system=255, source_component=190)
     key = tmp_path / "key"
     key.write_bytes(bytes(range(1, 33)))
-    # Free-running once in ASCENT: the sim-time limit must outlast the rest of the test, and lockstep waits
-    # for the client's TIMESYNC answers (GCS_PACE_S) so that nothing is lost while the test code runs.
-    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "43200",
+    # Free-running once in ASCENT (about 1000x while the client answers TIMESYNC, GCS_PACE_S, so that nothing
+    # is lost while the test code runs): the sim-time limit (10 days, ~15 min of wall time) must outlast the
+    # rest of the test however loaded the machine is; 12 h ran out under bench/suite_under_load.sh.
+    cmd = [sys.executable, "-m", "firmware_sim", "--lockstep", "--max-sim-s", "864000",
            "--gcs", f"udpout:127.0.0.1:{link.address[1]}", "--param-file", str(tmp_path / "p.parm"),
            "--signing-key", str(key), "--allow-unsigned-heartbeat", "--set", "GCS_PACE_S=60"]
     log = open(tmp_path / "sitl.log", "wb")
