@@ -135,7 +135,7 @@ def _hil(command: str, argv: List[str]) -> int:
     import numpy.random  # noqa: F401
     try:  # lazy: only these subcommands need the link and the dialect
         if command == "hil":
-            from plant import hil as adapter
+            from plant import hil_serve as adapter
         else:
             from plant import hilcheck as adapter
     except ImportError as exc:

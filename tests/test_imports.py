@@ -2,8 +2,8 @@
 
 * firmware_sim never imports plant, except firmware_sim/inproc_plant.py (the stand-in for an external plant);
 * gcs imports neither plant nor firmware_sim;
-* plant imports mavlink_dialect only in its HIL adapter (plant/hil.py and the acceptance tests in
-  plant/hilcheck/), and never firmware_sim or gcs;
+* plant imports mavlink_dialect only in its HIL adapter (plant/hil.py, its serving loop plant/hil_serve.py and the
+  acceptance tests in plant/hilcheck/), and never firmware_sim or gcs;
 * mavlink_dialect (the contract) imports none of them.
 Every import counts, including those inside functions.
 """
@@ -33,7 +33,7 @@ def modules(pkg: str) -> list[Path]:
     return sorted((ROOT / pkg).rglob("*.py"))
 
 
-HIL_ADAPTER = ("plant/hil.py",)
+HIL_ADAPTER = ("plant/hil.py", "plant/hil_serve.py")
 ALLOWED = {
     "plant": lambda rel: ({"plant", "mavlink_dialect"} if rel in HIL_ADAPTER or rel.startswith("plant/hilcheck/")
                           else {"plant"}),

@@ -3,7 +3,7 @@
 import argparse
 
 from mavlink_dialect import mavlink
-from plant.hil import _serve
+from plant.hil_serve import _serve
 
 
 class _Clock:
