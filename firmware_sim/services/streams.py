@@ -29,7 +29,8 @@ import struct
 from operator import attrgetter
 from typing import Callable
 
-from firmware_sim.phases import ON_GROUND_M
+from firmware_sim.services.vehicle_state import (SYS_HEALTH_ALWAYS, SYS_PRESENT, landed_state, sensor_health,
+                                                 system_status)
 from mavlink_dialect import mavlink
 from mavlink_dialect.modes import custom_mode
 from mavlink_dialect.fastcodec import LinkCodec, factory, packer
@@ -58,59 +59,7 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
 MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
 
-_SYS_SENSORS = (
-    M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-    | M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
-    | M.MAV_SYS_STATUS_SENSOR_GPS
-    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-)
-_SYS_PRESENT = _SYS_SENSORS | M.MAV_SYS_STATUS_PREARM_CHECK
-#: Not present, never breached: without the health bit MAVProxy reports "fence breach".
-_SYS_HEALTH_ALWAYS = M.MAV_SYS_STATUS_GEOFENCE
 UINT16_UNKNOWN = 0xFFFF
-_FLYING = (M.AIRSHIP_PHASE_ASCENT, M.AIRSHIP_PHASE_DECELERATION, M.AIRSHIP_PHASE_HOLD)
-
-
-#: SYS_STATUS health bits each alarm clears (the failsafes' sensor report).
-_ALARM_UNHEALTHY = (
-    (M.AIRSHIP_ALARM_SENSOR_TIMEOUT, _SYS_SENSORS),
-    (M.AIRSHIP_ALARM_DP_SENSOR_FAULT, M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE),
-    (M.AIRSHIP_ALARM_ALT_MISMATCH, M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
-    (M.AIRSHIP_ALARM_TIME_JUMP, _SYS_SENSORS),
-    (M.AIRSHIP_ALARM_THRUST_INEFFECTIVE, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
-)
-
-
-def system_status(phase: int, alarms: int = 0) -> int:
-    """MAV_STATE: EMERGENCY in ABORT, CRITICAL while a failsafe is active, else ACTIVE in flight."""
-    if phase == M.AIRSHIP_PHASE_ABORT:
-        return M.MAV_STATE_EMERGENCY
-    if alarms & M.AIRSHIP_ALARM_FAILSAFE:
-        return M.MAV_STATE_CRITICAL
-    if phase in _FLYING:
-        return M.MAV_STATE_ACTIVE
-    return M.MAV_STATE_STANDBY
-
-
-def sensor_health(tel) -> int:
-    """SYS_STATUS onboard_control_sensors_health: all present sensors, less those an alarm condemns."""
-    if not tel.sensors_healthy:
-        return 0
-    alarms = int(tel.alarms)
-    health = _SYS_PRESENT
-    for bit, sensors in _ALARM_UNHEALTHY:
-        if alarms & bit:
-            health &= ~sensors
-    return health
-
-
-def landed_state(phase: int, altitude_agl_m: float) -> int:
-    """MAV_LANDED_STATE: in the air whenever a flying phase runs or the hull is off the ground."""
-    if phase in _FLYING:
-        return M.MAV_LANDED_STATE_IN_AIR
-    if phase == M.AIRSHIP_PHASE_ABORT and not altitude_agl_m <= ON_GROUND_M:
-        return M.MAV_LANDED_STATE_IN_AIR  # NaN altitude: assume the worst
-    return M.MAV_LANDED_STATE_ON_GROUND
 
 
 def _f(x) -> float:
@@ -341,7 +290,7 @@ class Streams:
         health = sensor_health(tel)
         load = min(1000, int(overruns or 0))  # overruns as a crude load figure
         return self._memo_keep(_SYS_STATUS, inputs, self._mk[_SYS_STATUS](
-            _SYS_PRESENT, _SYS_PRESENT, health | _SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
+            SYS_PRESENT, SYS_PRESENT, health | SYS_HEALTH_ALWAYS, load, UINT16_UNKNOWN, -1, -1, 0,
             bad & 0xFFFF, 0, 0, 0, 0,
         ))
 
