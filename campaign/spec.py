@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -42,6 +41,7 @@ from campaign.sampling import SAMPLERS, rows_for, unit_samples
 from firmware_sim.params import default_table
 from plant import DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, Scenario, ScenarioError, load_scenario
 from plant.overrides import check_key, scenario_to_dict, with_overrides
+from plant.tomlfile import TomlFileError, read_toml
 
 EXAMPLES_DIR = Path(__file__).resolve().parent / "examples"
 FORMAT_VERSION = 1
@@ -174,17 +174,9 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     path = resolve(name_or_path)
     src = str(path)
     try:
-        with path.open("rb") as f:
-            data = f.read(MAX_CAMPAIGN_BYTES + 1)
-        if len(data) > MAX_CAMPAIGN_BYTES:
-            raise _fail(src, f"larger than {MAX_CAMPAIGN_BYTES} bytes; not a campaign file")
-        raw = tomllib.loads(data.decode("utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise _fail(src, f"cannot read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _fail(src, f"TOML syntax error ({exc})") from None
-    except RecursionError:  # tomllib recurses once per nesting level
-        raise _fail(src, "nested too deeply; not a campaign file") from None
+        raw = read_toml(path, MAX_CAMPAIGN_BYTES)
+    except TomlFileError as exc:
+        raise _fail(src, f"{exc}; not a campaign file") from None
     return campaign_from_dict(raw, src, path.parent)
 
 

@@ -8,7 +8,6 @@ way. ``plant.scenario`` re-exports :func:`load_scenario` and :func:`scenario_fro
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
@@ -20,6 +19,7 @@ from plant.scenario import (_REQ, _SCHEMA, _SENSOR_KEYS, _TOP_KEYS, DEFAULT_SCEN
                             ScenarioError, SensorSpec, Site, SunConfig, Thrust, Valve)
 from plant.state import SENSOR_NAMES
 from plant.sun import VALID_TEXT, in_valid_range
+from plant.tomlfile import TomlFileError, read_toml
 
 
 def _fail(path: str, msg: str) -> ScenarioError:
@@ -86,24 +86,11 @@ MAX_SCENARIO_BYTES = 16 << 20
 def load_scenario(path: Union[str, Path, None] = None) -> Scenario:
     """Load and validate a scenario TOML file (None -> plant/scenarios/default.toml)."""
     p = Path(path) if path is not None else DEFAULT_SCENARIO_PATH
-    ps = str(p)
     try:
-        if p.exists() and not p.is_file():
-            raise _fail(ps, "is not a regular file; allowed a TOML file")
-        with p.open("rb") as f:
-            data = f.read(MAX_SCENARIO_BYTES + 1)
-        if len(data) > MAX_SCENARIO_BYTES:
-            raise _fail(ps, f"larger than {MAX_SCENARIO_BYTES} bytes; allowed a TOML scenario file")
-        raw = tomllib.loads(data.decode("utf-8"))
-        return scenario_from_dict(raw, ps)
-    except FileNotFoundError:
-        raise _fail(ps, "file not found (value: none); allowed an existing TOML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise _fail(ps, f"cannot read ({exc}); allowed a readable UTF-8 TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _fail(ps, f"TOML syntax error ({exc}); allowed valid TOML") from None
-    except RecursionError:  # tomllib recurses once per nesting level
-        raise _fail(ps, "nested too deeply; allowed a scenario's tables and arrays") from None
+        raw = read_toml(p, MAX_SCENARIO_BYTES)
+    except TomlFileError as exc:
+        raise _fail(str(p), f"{exc}; allowed a readable UTF-8 TOML scenario file") from None
+    return scenario_from_dict(raw, str(p))
 
 
 def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
