@@ -10,16 +10,7 @@ import pytest
 from gcs.cli import main
 from gcs.tlog import TlogWriter, iter_frames, read_tlog
 from mavlink_dialect import mavlink
-
-
-class _Clock:
-    t = 0.0
-
-    def monotonic_s(self):
-        return self.t
-
-    def epoch_us(self):
-        return 1_700_000_000_000_000 + int(self.t * 1e6)
+from test_report_compare import _Clock  # the tlog writer's clock, stepped by hand
 
 
 def _es(i: int, mav) -> bytes:
