@@ -106,14 +106,9 @@ class Sitl:
                 self.param_warnings = apply_param_file(self.params, cfg.param_file, constants)
             except ParamFileError as exc:
                 raise SitlError(str(exc)) from None
-        unknown = [name for name in cfg.param_overrides if name not in self.params.names()]
-        if unknown:
-            raise SitlError(f"unknown parameter {unknown[0]}")
-        ok, why = self.params.set_many(cfg.param_overrides.items())  # a pair (THR_MIN_N/MAX) judged together
-        if not ok:
-            raise SitlError(why)
+        self._set_params(cfg.param_overrides.items())
         if cfg.control_rate_hz is not None:
-            self._set_param("CTRL_RATE_HZ", cfg.control_rate_hz)
+            self._set_params([("CTRL_RATE_HZ", cfg.control_rate_hz)])
         self.vehicle = Vehicle(self.params)
         self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
         self.plausibility = PlausibilityMonitor(self.params)
@@ -142,10 +137,10 @@ class Sitl:
         self._open_links()
 
     # ------------------------------------------------------------- setup
-    def _set_param(self, name: str, value) -> None:
-        if name not in self.params.names():
-            raise SitlError(f"unknown parameter {name}")
-        ok, why = self.params.set(name, value)
+    def _set_params(self, items) -> None:
+        """Set (name, value) pairs all at once (an ordered pair such as THR_MIN_N/THR_MAX_N is judged on the
+        result, whatever the order); a refusal (unknown name, out of range) is a one-line SitlError."""
+        ok, why = self.params.set_many(items)
         if not ok:
             raise SitlError(why)
 
@@ -161,9 +156,7 @@ class Sitl:
             values = vehicle_config(self.cfg.scenario)
         except ConfigError as exc:
             raise SitlError(str(exc)) from None
-        ok, why = self.params.set_many(values.items())  # all at once: THR_MIN_N/THR_MAX_N judged together
-        if not ok:
-            raise SitlError(why)
+        self._set_params(values.items())
         return {name: self.params.get(name) for name in values}
 
     def _open_links(self) -> None:

@@ -90,11 +90,10 @@ def apply_param_file(table, path: Path | str, protected: dict[str, float] | None
             kept.append(f"{name} {v:g} (scenario {protected[name]:g})")
             continue
         apply.append((name, v))
-    ok, reason = table.check_many(apply)  # pairs such as THR_MIN_N <= THR_MAX_N, on the file's result
+    ok, reason = table.set_many(apply)  # all or nothing; pairs such as THR_MIN_N <= THR_MAX_N on the file's result
     if not ok:
         line = max((n for n, name, _ in entries if reason.startswith(f"{name}:")), default=0)
         raise ParamFileError(f"{path}:{line}: {reason}" if line else f"{path}: {reason}")
-    table.set_many(apply)
     warnings = []
     if kept:
         warnings.append(f"{path}: vehicle constants differ from the scenario, scenario kept: {', '.join(kept)}; "

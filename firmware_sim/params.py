@@ -176,16 +176,7 @@ class ParamTable:
         return ok, reason
 
     def set(self, name: str, value) -> tuple[bool, str]:
-        ok, reason = self.check(name, value)
-        if not ok:
-            return False, reason
-        v = float(value)
-        if name in self._pairs:
-            reason = self._order_error({name: v})
-            if reason:
-                return False, reason
-        self._assign(name, v)
-        return True, ""
+        return self.set_many(((name, value),))
 
     def _assign(self, name: str, v: float) -> None:
         if self._values[name] != v:
