@@ -114,14 +114,15 @@ class ParamService:
             self.gl.statustext(M.MAV_SEVERITY_ERROR, f"Param save failed: {exc.strerror or exc}")
 
     def _changed(self, name: str, value: float) -> None:
-        # Changes made elsewhere (another GCS link, the firmware) are announced and saved too.
+        # Every change is saved (the table calls this only when a value changed); changes made elsewhere
+        # (another GCS link, the firmware) are announced too.
+        self.dirty = self.param_file is not None
         if name == self._own_set:
             return
         try:
             self._send_value(name)
         except (KeyError, ValueError):
             return
-        self.dirty = self.param_file is not None
 
     # --- protocol ---------------------------------------------------------------------
     def service(self) -> None:
@@ -174,7 +175,6 @@ class ParamService:
         elif not math.isfinite(value):
             reason = "value is not finite"
         else:
-            before = self.table.get(name)
             self._own_set = name
             try:
                 ok, reason = self.table.set(name, value)
@@ -183,8 +183,6 @@ class ParamService:
             if ok:
                 reason = ""
                 self.gl.stats["param_sets"] += 1
-                if self.table.get(name) != before:
-                    self.dirty = self.param_file is not None
             elif not reason:
                 reason = "rejected"
         if reason:
