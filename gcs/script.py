@@ -11,6 +11,7 @@ from pathlib import Path
 from gcs.client import ClientError
 from gcs.commands import check, execute
 from gcs.session import Session
+from gcs.textfile import TextFileError, read_user_text
 
 #: A script is a few hundred lines; anything this large is the wrong file.
 SCRIPT_MAX_BYTES = 1 << 20
@@ -22,22 +23,10 @@ class ScriptError(ClientError):
 
 def read_script(path: Path) -> list[str]:
     """The script's lines, or ScriptError (not a regular file, too large, not UTF-8 text, unreadable)."""
-    path = Path(path)
     try:
-        if not path.is_file():  # also /proc and device files, whose size says nothing
-            raise ScriptError(f"script {path}: {'not a regular file' if path.exists() else 'no such file'}")
-        if path.stat().st_size > SCRIPT_MAX_BYTES:
-            raise ScriptError(f"script {path}: larger than {SCRIPT_MAX_BYTES} bytes, not a command script")
-        with open(path, "rb") as f:
-            data = f.read(SCRIPT_MAX_BYTES + 1)
-    except OSError as exc:
-        raise ScriptError(f"script {path}: {exc.strerror or exc}") from None
-    if len(data) > SCRIPT_MAX_BYTES:
-        raise ScriptError(f"script {path}: larger than {SCRIPT_MAX_BYTES} bytes, not a command script")
-    try:
-        return data.decode("utf-8").splitlines()
-    except UnicodeDecodeError as exc:
-        raise ScriptError(f"script {path}: not UTF-8 text (byte {exc.start})") from None
+        return read_user_text(path, SCRIPT_MAX_BYTES).splitlines()
+    except TextFileError as exc:
+        raise ScriptError(f"script {path}: {exc}, not a command script") from None
 
 
 def check_lines(lines: list[str], where: str = "") -> None:

@@ -19,6 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from gcs.mission import MissionItem
+from gcs.textfile import TextFileError, read_user_text
 from mavlink_dialect import ascent, mavlink
 
 SPEED_TYPE_CLIMB = ascent.SPEED_TYPE_CLIMB
@@ -76,13 +77,9 @@ def load_profile(spec: str | Path) -> Profile:
             raise ProfileError(f"no profile file or built-in profile {name!r} (built-ins: {', '.join(builtin_names())})")
         return parse_toml(res.read_text(), name)
     try:
-        if path.stat().st_size > PROFILE_MAX_BYTES:
-            raise ProfileError(f"{path}: larger than {PROFILE_MAX_BYTES} bytes, not an ascent profile")
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ProfileError(f"{path}: not UTF-8 text, not an ascent profile") from None
-    except OSError as exc:
-        raise ProfileError(f"{path}: {exc.strerror or exc}") from None
+        text = read_user_text(path, PROFILE_MAX_BYTES)
+    except TextFileError as exc:
+        raise ProfileError(f"{path}: {exc}, not an ascent profile") from None
     if path.suffix.lower() == ".csv":
         return parse_csv(text, path.stem)
     return parse_toml(text, path.stem)

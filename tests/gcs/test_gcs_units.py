@@ -226,3 +226,9 @@ def test_a_rerun_target_rerun_refuses_is_a_one_line_rerun_error(mode, target, wo
     with pytest.raises(RerunError, match=words) as exc:
         open_recording(mode, target)
     assert "\n" not in str(exc.value)
+
+
+def test_a_device_as_profile_is_refused_without_reading_it():
+    """/dev/zero has size 0 to stat and no end: refused as not a regular file, not read into memory."""
+    with pytest.raises(trajectory.ProfileError, match="not a regular file"):
+        trajectory.load_profile("/dev/zero")
