@@ -10,12 +10,21 @@ Each case flies the in-process SITL (seed 0) and compares with ``tests/golden/*.
 
 A deliberate change of behaviour re-records the files (and says why in the commit):
 ``python tests/test_golden.py --record``.
+
+The last digits of a flight depend on the CPU's numeric kernels, not only on the code: OpenBLAS picks its
+dot-product kernel per CPU (a Haswell and a SkylakeX kernel sum in different orders), and NumPy picks
+AVX-512 code paths for its transcendental functions where the CPU has them. Each flight therefore runs in
+a child process with both pinned to the x86-64-v3 (AVX2 + FMA) kernels (``PINNED_NUMERICS``), which every
+x86-64 CPU since 2015 runs, AVX-512 ones included; the files are recorded the same way. On a CPU without
+them the cases are skipped with the reason.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -36,6 +45,8 @@ CASES = {
     "paper_full": (PAPER, 10 * 3600.0, True),
 }
 FAST = ("default_1h", "paper_1h")
+#: Environment of the child process that flies a case: the numeric kernels every x86-64-v3 CPU runs.
+PINNED_NUMERICS = {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
 SLOW = ("default_full", "paper_full")
 
 
@@ -76,10 +87,34 @@ def fly(name: str) -> dict:
             "state_sha256": digest, "state_readable": samples[::READABLE_EVERY]}
 
 
+def _pinned_kernels_missing() -> str:
+    """Why this CPU cannot run the pinned kernels, or "" when it can."""
+    import platform
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return f"golden flights are recorded with x86-64 numeric kernels; this is {platform.machine()}"
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    missing = [f for f in ("AVX2", "FMA3") if not __cpu_features__.get(f)]
+    return f"this CPU lacks {', '.join(missing)} (the pinned numeric kernels)" if missing else ""
+
+
+def fly_pinned(name: str) -> dict:
+    """``fly(name)`` in a child process whose numeric kernels are pinned (see the module docstring)."""
+    env = {**os.environ, **PINNED_NUMERICS}
+    p = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--fly", name], env=env, cwd=ROOT,
+                       capture_output=True, text=True, timeout=3600)
+    assert p.returncode == 0, f"{name}: the child flight failed:\n{p.stderr[-3000:]}"
+    return json.loads(p.stdout.splitlines()[-1])
+
+
 def _check(name: str) -> None:
+    why = _pinned_kernels_missing()
+    if why:
+        pytest.skip(why)
     path = GOLDEN / f"{name}.json"
     want = json.loads(path.read_text())
-    got = fly(name)
+    got = fly_pinned(name)
     for key in ("sim_s", "phase", "alarms_ever", "mission_done", "state_samples"):
         assert got[key] == want[key], f"{name}: {key} {got[key]!r} != golden {want[key]!r}"
     for key, value in want["summary"].items():
@@ -105,13 +140,16 @@ def test_golden_full_ascent(name):
 def _record(names) -> None:
     GOLDEN.mkdir(parents=True, exist_ok=True)
     for name in names:
-        rec = fly(name)
+        rec = fly_pinned(name)
         (GOLDEN / f"{name}.json").write_text(json.dumps(rec, indent=1) + "\n")
         print(f"recorded {name}: {rec['state_samples']} samples, sim {rec['sim_s']} s")
 
 
 if __name__ == "__main__":
     sys.path[0] = str(ROOT)  # not tests/: its plant/ folder would shadow the package
-    if sys.argv[1:2] != ["--record"]:
-        sys.exit("usage: python tests/test_golden.py --record [CASE ...]")
-    _record(sys.argv[2:] or list(CASES))
+    if sys.argv[1:2] == ["--fly"] and len(sys.argv) == 3 and sys.argv[2] in CASES:
+        print(json.dumps(fly(sys.argv[2])))  # the last line of stdout is the record (the flight may log)
+    elif sys.argv[1:2] == ["--record"] and set(sys.argv[2:]) <= set(CASES):
+        _record(sys.argv[2:] or list(CASES))
+    else:
+        sys.exit(f"usage: python tests/test_golden.py --record [CASE ...]   (cases: {', '.join(CASES)})")
