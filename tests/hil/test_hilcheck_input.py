@@ -1,8 +1,6 @@
 """`airship-plant hil-check` and `airship-plant hil` input from outside: stimuli, output paths, Ctrl-C."""
 
 import os
-import signal
-import subprocess
 import sys
 import time
 
@@ -77,19 +75,13 @@ def test_the_json_report_replaces_an_old_one_whole(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", ["hil", "hil-check"])
-def test_ctrl_c_while_waiting_for_the_firmware_is_one_line_and_130(command, tmp_path):
+def test_ctrl_c_while_waiting_for_the_firmware_is_one_line_and_130(command, tmp_path, interrupted):
     port_file = tmp_path / "ports.json"
-    p = subprocess.Popen([sys.executable, "-m", "plant", command, "udpin:127.0.0.1:0", "--port-file", str(port_file)],
-                         cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        while not (port_file.exists() and port_file.read_text().strip()):  # bound: now it waits for the firmware
+
+    def waiting(p):  # the port file is written once the link is open: from then on it waits for the firmware
+        while not (port_file.exists() and port_file.read_text().strip()):
             assert p.poll() is None, p.communicate()
             time.sleep(0.02)
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.communicate()
-    # -SIGINT: the interpreter's own exit after a Ctrl-C; a shell shows 130 for both
-    assert p.returncode in (130, -signal.SIGINT) and _one_line(err) == "airship-plant: interrupted", err
+
+    interrupted([sys.executable, "-m", "plant", command, "udpin:127.0.0.1:0", "--port-file", str(port_file)],
+                waiting, "airship-plant: interrupted", cwd=tmp_path, env=env())

@@ -1,8 +1,6 @@
 """Input from outside the plant: launch times the sun model cannot take, scenario files that are not
 files, are huge or nested too deeply, and Ctrl-C."""
 import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -93,7 +91,7 @@ def test_ctrl_c_in_open_loop_is_one_line_and_130(monkeypatch, capsys):
     assert _one_line(capsys.readouterr().err) == "airship-plant: interrupted"
 
 
-def test_sigint_in_a_long_open_loop_run_is_one_line_and_130():
+def test_sigint_in_a_long_open_loop_run_is_one_line_and_130(interrupted):
     # 'flying' once the first step is done: from then on the Ctrl-C lands inside main, in the run
     code = ("import sys, plant, plant.cli\n"
             "step = plant.Plant.step\n"
@@ -104,16 +102,9 @@ def test_sigint_in_a_long_open_loop_run_is_one_line_and_130():
             "plant.Plant.step = first\n"
             "sys.exit(plant.cli.main(sys.argv[1:]))\n")
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    p = subprocess.Popen([sys.executable, "-c", code, "open-loop", "--valve-opening", "0", "--thrust-n", "0",
-                          "--duration-s", "172800", "--dt-s", "0.001"], cwd=ROOT, env=env,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+
+    def flying(p):
         assert p.stdout.readline() == "flying\n"
-        p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-            p.communicate()
-    # -SIGINT: the interpreter's own exit after a Ctrl-C; a shell shows 130 for both
-    assert p.returncode in (130, -signal.SIGINT) and _one_line(err) == "airship-plant: interrupted", err
+
+    interrupted([sys.executable, "-c", code, "open-loop", "--valve-opening", "0", "--thrust-n", "0",
+                 "--duration-s", "172800", "--dt-s", "0.001"], flying, "airship-plant: interrupted", cwd=ROOT, env=env)
