@@ -25,13 +25,7 @@ queue stays short and a request arriving during a flood waits a tick or two. Oth
 (a slow tick, a descheduled process) the rest of the batch is kept for the next tick.
 A flood can lose requests but never stall the control loop that calls ``service``.
 
-Sends: what one ``service`` call sends leaves in one write (one datagram on UDP, split at the transport's
-size limit). When ticks come faster than ``HOLD_WALL_S`` of the injected clock apart (lockstep far faster
-than real time), a tick that produced only stream messages holds them, and the next ticks add theirs, until
-the oldest is ``HOLD_SIM_US`` of sim time or ``HOLD_WALL_S`` old, or a reply or event (anything not a stream)
-is sent: the byte stream, its order and its sequence numbers stay the same, only fewer datagrams carry it (a
-ground station's wake-up per datagram costs more than the bytes). In real time every tick sends at once.
-``close`` sends what is held.
+Sends are batched, and in lockstep held across calls: see ``firmware_sim.services.sending``.
 
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
 
@@ -60,6 +54,7 @@ from firmware_sim.clock import WallClock
 from firmware_sim.services.commands import CommandService
 from firmware_sim.services.missions import MissionService
 from firmware_sim.services.params import ParamService
+from firmware_sim.services.sending import BatchedSends
 from firmware_sim.services.signing import STAT_KEYS, SigningGuard
 from mavlink_dialect.signing_key import check_key
 from firmware_sim.services.streams import Streams
@@ -75,11 +70,6 @@ RX_FLOOD_MSGS = 256  # more than any ground station sends in one tick (a paramet
 RX_MIN_MSGS = 64  # handled in every tick before the clock is consulted (also spares the clock reads)
 LINK_SIM_S = 5.0
 LINK_WALL_S = 3.0
-HOLD_WALL_S = 0.005
-# A held datagram spans at most this much sim time, so that a lost one costs little: at 30 % loss a GCS's
-# 5 s telemetry gap (DEGRADED) needs about 18 losses in a row (with 0.5 s it needed 9: once a flight or so).
-HOLD_SIM_US = 200_000
-HOLD_MAX_MSGS = 64
 #: MISSION_ITEM_REACHED is checked after every vehicle event (a segment reached is one) and on this
 #: sim-time grid, which the default 2 Hz streams share: the telemetry snapshot built for them serves the
 #: check too, and frames between them build none.
@@ -119,7 +109,7 @@ class _SimTime:
         return self.gl.time_us * 1e-6
 
 
-class GroundLink:
+class GroundLink(BatchedSends):
     def __init__(self, url, vehicle, *, sysid: int = 1, compid: int = 1, signing_key: bytes | None = None,
                  allow_unsigned_heartbeat: bool = False, param_file: Path | None = None,
                  load_param_file: bool = True, clock=None, link=None, hub=None):
@@ -158,12 +148,7 @@ class GroundLink:
         # Lockstep pacing state, kept by the SITL loop (firmware_sim.app, GCS_PACE_S).
         self.pace_next_request_us = 0
         self.pace_given_up = False
-        self._batch: list | None = None  # messages of the current service() call, sent at its end
-        self._urgent = False  # the current call sent something that is not a stream: write at its end
-        self._held: list = []  # stream messages held across calls (see the module docstring)
-        self._held_since: tuple[float, int] | None = None  # (clock s, sim µs) of the oldest held message
-        self._last_call_s: float | None = None
-        self.now_s = self.clock.monotonic_s()  # the clock at the start of the current service() call
+        self._init_sends(self.clock.monotonic_s())
         self.streams = Streams(self)
         self.params = ParamService(self, param_file, load_param_file)
         self.commands = CommandService(self)
@@ -201,9 +186,7 @@ class GroundLink:
         return (self.time_us // 1000) & 0xFFFFFFFF
 
     def service(self, time_us: int) -> None:
-        # What this tick sends leaves in one write (one datagram on UDP): one wake-up of the ground station
-        # instead of one per message. An impaired link keeps one datagram per message, so that its loss,
-        # duplication and reordering act on messages.
+        # What this tick sends leaves in one write, or is held (firmware_sim.services.sending).
         self._batch = [] if getattr(self.link, "impairment", None) is None else None
         self._urgent = False
         self.now_s = self.clock.monotonic_s()  # this call's wall time, for the streams and the holding
@@ -213,28 +196,6 @@ class GroundLink:
             batch, self._batch = self._batch, None
             if batch or (batch is not None and self._held):
                 self._flush(batch)
-
-    def _flush(self, batch: list) -> None:
-        """Write the held messages and ``batch``, or hold a stream-only batch (see the module docstring)."""
-        held = self._held
-        now = self.now_s
-        if batch:  # the pace of the calls that send: does the next one come within HOLD_WALL_S?
-            last, self._last_call_s = self._last_call_s, now
-        else:
-            last = now
-        if not self._urgent and last is not None and now - last < HOLD_WALL_S:
-            since = self._held_since
-            if since is None:
-                since = self._held_since = (now, self.time_us)
-            if (now - since[0] < HOLD_WALL_S and self.time_us - since[1] < HOLD_SIM_US
-                    and len(held) + len(batch) <= HOLD_MAX_MSGS):
-                held += batch
-                return
-        if held:
-            batch = held + batch
-            self._held = []
-        self._held_since = None
-        self._write(batch)
 
     def _service(self, time_us: int) -> None:
         self.time_us = int(time_us)
@@ -325,51 +286,6 @@ class GroundLink:
         self.link.close()
 
     # --- helpers for the services -----------------------------------------------------
-    def send(self, msg) -> None:
-        if self._closed:
-            return
-        self.stats["tx_msgs"] += 1
-        if self._batch is not None:
-            self._batch.append(msg)
-            self._urgent = True  # a reply or an event: no holding
-        else:
-            if self._held:  # after what is held, in order
-                held, self._held, self._held_since = self._held, [], None
-                self._write(held)
-            self._write([msg])
-
-    def send_all(self, msgs: list) -> None:
-        """Stream messages, in order (within ``service`` they may be held, see the module docstring)."""
-        if self._closed or not msgs:
-            return
-        self.stats["tx_msgs"] += len(msgs)
-        if self._batch is not None:
-            self._batch += msgs
-            return
-        if self._held:
-            msgs = self._held + msgs
-            self._held, self._held_since = [], None
-        if getattr(self.link, "impairment", None) is None:
-            self._write(msgs)
-        else:
-            for m in msgs:  # impaired: one datagram per message (see service)
-                self._write([m])
-
-    def _write(self, msgs: list) -> None:
-        if self._closed:
-            return
-        try:
-            if len(msgs) == 1:
-                self.link.send(msgs[0])
-            else:
-                self.link.send_many(msgs)
-        except OSError as exc:  # e.g. network unreachable: a ground link must never stop the firmware
-            self.stats["tx_errors"] += 1
-            log.debug("send failed: %s", exc)
-        except LinkError as exc:
-            self.stats["tx_errors"] += 1
-            self._link_lost(exc)
-
     def _link_lost(self, exc: LinkError) -> None:
         """The transport is gone for good: say so once, then neither read nor write it again."""
         log.error("ground link %s", exc)
