@@ -1,11 +1,14 @@
 """Relay of run-time fault-injection requests: ground station -> vehicle -> plant, and the plant's answers back.
 
 MAV_CMD_AIRSHIP_FAULT (params: action, target or fault id, kind, magnitude, duration_s,
-start delay s, onset altitude m with 0 = none) is checked for known enum values and
-forwarded to the plant over the HIL link as AIRSHIP_FAULT; the command is ACCEPTED once
-forwarded. The plant's STATUSTEXT answers come back over the HIL link and go to every
-ground link as vehicle events prefixed "plant: ". The plant owns the faults, so this
-works the same for the in-process plant and an external ``airship-plant hil`` process.
+start delay s, onset altitude m with 0 = none) is checked against the fault contract
+(:mod:`mavlink_dialect.faults`: the kinds of each target, the magnitude range of each kind,
+the limits of duration, delay and onset altitude), so a request the plant would reject is
+DENIED here with its reason instead of ACCEPTED and refused later. A valid one is forwarded
+to the plant over the HIL link as AIRSHIP_FAULT and ACCEPTED. The plant's STATUSTEXT answers
+come back over the HIL link and go to every ground link as vehicle events prefixed "plant: ".
+The plant owns the faults, so this works the same for the in-process plant and an external
+``airship-plant hil`` process.
 """
 
 from __future__ import annotations
@@ -13,12 +16,11 @@ from __future__ import annotations
 import math
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.faults import check_command, onset_altitude
 
 M = mavlink
 SEV_NOTICE = 5
 _CHUNKS_MAX = 8  # the longest plant answer joined (400 bytes)
-_TARGETS = frozenset(k for k in M.enums["AIRSHIP_FAULT_TARGET"] if k < max(M.enums["AIRSHIP_FAULT_TARGET"]))
-_KINDS = frozenset(k for k in M.enums["AIRSHIP_FAULT_KIND"] if k < max(M.enums["AIRSHIP_FAULT_KIND"]))
 
 
 class FaultRelay:
@@ -30,24 +32,18 @@ class FaultRelay:
 
     def request(self, params: tuple) -> tuple[bool, str]:
         """COMMAND_LONG params p1..p7 of MAV_CMD_AIRSHIP_FAULT; (accepted, reason)."""
-        if not all(math.isfinite(p) for p in params[:6]):
-            return False, "fault: parameters must be finite"
+        why = check_command(params)
+        if why:
+            return False, why
         action, p2, kind, mag, dur, delay, alt = params
         if action == M.AIRSHIP_FAULT_ACTION_INJECT:
-            if int(p2) != p2 or int(p2) not in _TARGETS or int(kind) != kind or int(kind) not in _KINDS:
-                return False, f"fault: target {p2:g} / kind {kind:g} unknown"
-            if dur < 0 or delay < 0:
-                return False, "fault: duration and start delay must be >= 0"
+            alt = onset_altitude(alt)
             msg = M.MAVLink_airship_fault_message(int(action), int(p2), int(kind), 0, mag, dur, delay,
-                                                  alt if math.isfinite(alt) and alt != 0 else math.nan)
+                                                  math.nan if alt is None else alt)
         elif action == M.AIRSHIP_FAULT_ACTION_CLEAR:
-            if not (p2 == int(p2) and 0 <= p2 <= 0xFFFF):
-                return False, f"fault clear: id {p2:g} invalid"
             msg = M.MAVLink_airship_fault_message(int(action), 0, 0, int(p2), 0.0, 0.0, 0.0, math.nan)
-        elif action == M.AIRSHIP_FAULT_ACTION_LIST:
+        else:  # list
             msg = M.MAVLink_airship_fault_message(int(action), 0, 0, 0, 0.0, 0.0, 0.0, math.nan)
-        else:
-            return False, f"fault: action {action:g} unknown (0 inject, 1 clear, 2 list)"
         self.link.send(msg)
         self.forwarded += 1
         return True, ""

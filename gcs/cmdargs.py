@@ -14,6 +14,7 @@ from typing import Callable
 
 from gcs.client import ClientError
 from gcs.telemetry import FIELD_NAMES, PHASE_VALUES
+from mavlink_dialect import faults as fault_contract
 from mavlink_dialect import mavlink, modes
 
 #: The largest float32: COMMAND_LONG params and PARAM_SET values are float32 on the wire.
@@ -87,17 +88,24 @@ def wait_args(a: list[str]) -> tuple[str, tuple, dict[str, float]]:
     return expr, parse_condition(expr), opts
 
 
-FAULT_TARGETS = {e.name[len("AIRSHIP_FAULT_TARGET_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_TARGET"].items()
-                 if not e.name.endswith("_ENUM_END")}
-FAULT_KINDS = {e.name[len("AIRSHIP_FAULT_KIND_"):].lower(): v for v, e in mavlink.enums["AIRSHIP_FAULT_KIND"].items()
-               if not e.name.endswith("_ENUM_END")}
-_NO_MAGNITUDE = ("stuck", "dropout", "stuck_closed", "stuck_open", "lost")
+FAULT_TARGETS = dict(fault_contract.TARGET_VALUES)
+FAULT_KINDS = dict(fault_contract.KIND_VALUES)
+_NO_MAGNITUDE = frozenset(FAULT_KINDS) - set(fault_contract.MAGNITUDE_RANGE)  # typed without one
 FAULT_USAGE = ("usage: fault TARGET KIND [MAGNITUDE] [DURATION_S] [in=DELAY_S] [at=ALTITUDE_M] | fault list | "
                "fault clear [ID]")
 
 
 def fault_params(a: list[str]) -> tuple:
-    """The seven MAV_CMD_AIRSHIP_FAULT params of ``fault ...``."""
+    """The seven MAV_CMD_AIRSHIP_FAULT params of ``fault ...``, checked against the fault contract (the
+    vehicle would DENY them; refusing here tells the operator why before anything is sent)."""
+    params = _fault_params(a)
+    why = fault_contract.check_command(params)
+    if why:
+        raise ClientError(f"fault: {why}")
+    return params
+
+
+def _fault_params(a: list[str]) -> tuple:
     M = mavlink
     if not a:
         raise ClientError(FAULT_USAGE)

@@ -115,8 +115,9 @@ def _fault(s, a):
     c = s.client
     before = len(c.statustexts)
     r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, *params)
-    if not r.ok:
-        return _cmd_result(r)
+    if not r.ok:  # the vehicle's reason comes as STATUSTEXT just before its ACK
+        why = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("Fault denied")]
+        return Outcome(False, _cmd_result(r).text + (f": {why[-1]}" if why else ""))
     lines: list[str] = []
     deadline = c.clock.monotonic_s() + 2.0
     while c.clock.monotonic_s() < deadline:

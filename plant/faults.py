@@ -47,6 +47,9 @@ from plant.state import SENSOR_NAMES, ActuatorInput, SensorFrame
 
 log = logging.getLogger(__name__)
 
+# The fault contract, as mavlink_dialect/faults.py states it for run-time requests (MAV_CMD_AIRSHIP_FAULT):
+# the plant may import the dialect only in its HIL adapter, so scenario files are checked against this copy
+# and a test (tests/firmware/test_fault_contract.py) keeps the two equal.
 SENSOR_KINDS = ("stuck", "bias", "drift", "noise", "dropout", "nan", "spike")
 KINDS: Dict[str, tuple] = {
     **{name: SENSOR_KINDS for name in SENSOR_NAMES},
@@ -63,6 +66,12 @@ MAGNITUDE_RANGE: Dict[str, tuple] = {
     "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (1e-6, 1.0),
     "delay": (0.0, 60.0), "time_offset": (-1e7, 1e7), "seq_jump": (-1e9, 1e9),
 }
+POSITIVE_MAGNITUDE = frozenset({"leak", "delay"})  # magnitude also > 0
+INTEGER_MAGNITUDE = frozenset({"seq_jump"})  # magnitude a non-zero integer
+IGNORED_MAGNITUDE_RANGE = (-1e9, 1e9)  # kinds that ignore the magnitude
+DURATION_RANGE_S = (0.0, 1e7)
+ONSET_TIME_RANGE_S = (0.0, 1e7)
+ONSET_ALTITUDE_RANGE_M = (-500.0, 50_000.0)
 #: HIL message -> the SensorFrame channels it carries (a dropout of all of them omits the message).
 HIL_SENSOR_CHANNELS = ("p_atm_pa", "dp_pa", "accel_up_mps2")
 HIL_GPS_CHANNELS = ("gps_altitude_m", "gps_climb_mps")
@@ -118,19 +127,19 @@ def check_fault(raw: Any, where: str = "faults") -> FaultSpec:
     if at_s is not None and at_alt is not None:
         raise FaultError(f"{where}.at_altitude_m = {at_alt!r} given with at_s; allowed one onset, at_s or "
                          "at_altitude_m")
-    at_s = None if at_s is None else _number(where, "at_s", at_s, 0.0, 1e7)
-    at_alt = None if at_alt is None else _number(where, "at_altitude_m", at_alt, -500.0, 50_000.0)
-    duration = _number(where, "duration_s", raw.get("duration_s", 0.0), 0.0, 1e7)
+    at_s = None if at_s is None else _number(where, "at_s", at_s, *ONSET_TIME_RANGE_S)
+    at_alt = None if at_alt is None else _number(where, "at_altitude_m", at_alt, *ONSET_ALTITUDE_RANGE_M)
+    duration = _number(where, "duration_s", raw.get("duration_s", 0.0), *DURATION_RANGE_S)
     mag = raw.get("magnitude", 0.0)
     if kind in MAGNITUDE_RANGE:
         lo, hi = MAGNITUDE_RANGE[kind]
         mag = _number(where, "magnitude", mag, lo, hi)
-        if kind == "seq_jump" and (mag != int(mag) or mag == 0):
-            raise FaultError(f"{where}.magnitude = {mag!r} is not valid; allowed a non-zero integer for seq_jump")
-        if kind in ("leak", "delay") and mag <= 0.0:
+        if kind in INTEGER_MAGNITUDE and (mag != int(mag) or mag == 0):
+            raise FaultError(f"{where}.magnitude = {mag!r} is not valid; allowed a non-zero integer for {kind}")
+        if kind in POSITIVE_MAGNITUDE and mag <= 0.0:
             raise FaultError(f"{where}.magnitude = {mag!r} is not valid; allowed a number in (0, {hi:g}] for {kind}")
     else:
-        mag = _number(where, "magnitude", mag, -1e9, 1e9)
+        mag = _number(where, "magnitude", mag, *IGNORED_MAGNITUDE_RANGE)
     return FaultSpec(kind, target, at_s, at_alt, duration, mag)
 
 

@@ -32,11 +32,12 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
-from typing import Dict, List
+from typing import List, Mapping
 
 import numpy as np
 
 from mavlink_dialect import HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the firmware
+from mavlink_dialect import faults as fault_contract
 from mavlink_dialect import mavlink as _mav
 from plant.faults import HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS, FaultError, check_fault
 
@@ -284,13 +285,11 @@ def _int_field(x: float, limit: int) -> int:
 
 # -- run-time fault requests: dialect AIRSHIP_FAULT <-> plant.faults --------------------------------------
 # Target and kind travel as the dialect's AIRSHIP_FAULT_TARGET / AIRSHIP_FAULT_KIND enums, whose entry
-# names are the plant's target and kind names in upper case.
-FAULT_TARGET_BY_VALUE: Dict[int, str] = {
-    v: e.name[len("AIRSHIP_FAULT_TARGET_"):].lower() for v, e in _mav.enums["AIRSHIP_FAULT_TARGET"].items()
-    if e.name.startswith("AIRSHIP_FAULT_TARGET_") and not e.name.endswith("_ENUM_END")}
-FAULT_KIND_BY_VALUE: Dict[int, str] = {
-    v: e.name[len("AIRSHIP_FAULT_KIND_"):].lower() for v, e in _mav.enums["AIRSHIP_FAULT_KIND"].items()
-    if e.name.startswith("AIRSHIP_FAULT_KIND_") and not e.name.endswith("_ENUM_END")}
+# names are the plant's target and kind names in upper case. A request is checked against the dialect's
+# fault contract, the one the vehicle DENIES by (so the plant's reason is the vehicle's, for a firmware
+# that forwards without checking); check_fault then builds the spec (and bounds the onset time, now + delay).
+FAULT_TARGET_BY_VALUE: Mapping[int, str] = fault_contract.TARGET_NAMES
+FAULT_KIND_BY_VALUE: Mapping[int, str] = fault_contract.KIND_NAMES
 
 
 def answer_fault_request(faults, m, now_s: float) -> List[str]:
@@ -306,9 +305,13 @@ def answer_fault_request(faults, m, now_s: float) -> List[str]:
     target, kind = FAULT_TARGET_BY_VALUE.get(m.target), FAULT_KIND_BY_VALUE.get(m.kind)
     if target is None or kind is None:
         return [f"fault rejected: target {m.target} kind {m.kind} unknown"]
+    alt = None if math.isnan(m.at_altitude_m) else m.at_altitude_m  # NaN = none; inf is refused
+    why = fault_contract.check_inject(target, kind, m.magnitude, m.duration_s, m.start_delay_s, alt)
+    if why:
+        return [f"rejected: {why}"]
     raw = {"target": target, "kind": kind, "magnitude": m.magnitude, "duration_s": m.duration_s}
-    if math.isfinite(m.at_altitude_m):
-        raw["at_altitude_m"] = m.at_altitude_m
+    if alt is not None:
+        raw["at_altitude_m"] = alt
     elif m.start_delay_s > 0:
         raw["at_s"] = now_s + m.start_delay_s
     try:

@@ -1,5 +1,7 @@
 """Run-time fault injection: MAV_CMD_AIRSHIP_FAULT params -> vehicle relay -> AIRSHIP_FAULT to the plant -> STATUSTEXT."""
 
+import math
+
 import pytest
 
 from firmware_sim.app import Sitl, SitlConfig
@@ -24,14 +26,34 @@ def test_relay_injects_lists_and_clears_in_the_plant():
 
 
 def test_a_long_plant_answer_arrives_whole():
-    """A rejection reason over 50 bytes goes in MAVLink 2 STATUSTEXT chunks and is joined again."""
+    """A rejection reason over 50 bytes goes in MAVLink 2 STATUSTEXT chunks and is joined again. The vehicle
+    denies such a request itself, so it goes to the plant directly, as from a firmware that does not check."""
     sitl = Sitl(SitlConfig(until_done=False, max_sim_s=2.0))
-    relay = sitl.vehicle.fault_relay
-    assert relay.request((M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_VALVE,
-                          M.AIRSHIP_FAULT_KIND_STUCK_PARTIAL, 2.0, 0.0, 0.0, 0.0))[0]
+    sitl.link.send(M.MAVLink_airship_fault_message(M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_HELIUM,
+                                                   M.AIRSHIP_FAULT_KIND_BIAS, 0, 1.0, 0.0, 0.0, math.nan))
     r = sitl.run()
     texts = [t for _, _, t in r.events if t.startswith("plant: ")]
-    assert len(texts) == 1 and len(texts[0]) > 60 and texts[0].endswith("in [0, 1]"), texts  # the range, whole
+    assert texts == ["plant: rejected: kind 'bias' is not valid for target helium; allowed leak"], texts  # whole
+
+
+def test_the_plant_refuses_by_the_same_contract_as_the_vehicle():
+    from plant.faults import FaultInjector
+    from plant.hil import answer_fault_request
+
+    fi = FaultInjector()
+
+    def req(target, kind, mag, delay=0.0, alt=math.nan):  # an AIRSHIP_FAULT at t = 100 s
+        m = M.MAVLink_airship_fault_message(M.AIRSHIP_FAULT_ACTION_INJECT, target, kind, 0, mag, 0.0, delay, alt)
+        return answer_fault_request(fi, m, 100.0)
+
+    V, H = M.AIRSHIP_FAULT_TARGET_VALVE, M.AIRSHIP_FAULT_TARGET_HIL
+    assert req(V, M.AIRSHIP_FAULT_KIND_STUCK_PARTIAL, 2.0) == ["rejected: magnitude 2 outside [0, 1] for stuck_partial"]
+    assert req(H, M.AIRSHIP_FAULT_KIND_DELAY, 1.0, delay=-5.0) == ["rejected: start delay -5 s outside [0, 1e+07]"]
+    assert req(H, M.AIRSHIP_FAULT_KIND_DELAY, 1.0, delay=5.0, alt=900.0)[0].endswith("allowed one onset")
+    assert req(H, M.AIRSHIP_FAULT_KIND_DELAY, 1.0, alt=math.inf) == [
+        "rejected: onset altitude inf m outside [-500, 50000]"]
+    assert not fi.pending and not fi.active
+    assert req(V, M.AIRSHIP_FAULT_KIND_STUCK_PARTIAL, 0.5, delay=5.0) == ["fault #1 valve stuck_partial 0.5 at 105 s"]
 
 
 def test_the_relay_joins_chunks_and_flushes_an_unfinished_text():

@@ -14,6 +14,7 @@ from gcs.client import VehicleClient
 from gcs.clock import WallClock
 from gcs.commands import execute
 from gcs.session import Session
+from mavlink_dialect import mavlink as M
 from mavlink_dialect.transport import open_link
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,3 +51,46 @@ def test_fault_inject_list_clear(session):
     assert not r.ok and "usage: fault" in r.text
     r = execute(session, "fault valve stuck_partial 2")
     assert not r.ok and "magnitude" in r.text, r.text
+
+
+@pytest.mark.parametrize("line, reason", [
+    ("fault valve stuck_partial 2", "fault: magnitude 2 outside [0, 1] for stuck_partial"),
+    ("fault helium bias 1", "fault: kind 'bias' is not valid for target helium; allowed leak"),
+    ("fault hil seq_jump 2.5", "fault: magnitude 2.5 is not a non-zero integer for seq_jump"),
+    ("fault dp_pa bias 5 in=10 at=1000", "fault: both a start delay and an onset altitude given; allowed one onset"),
+    ("fault clear 70000", "fault: clear: fault id 70000 invalid; allowed 0 (all) to 65535"),
+])
+def test_the_console_refuses_what_the_vehicle_would_deny_before_sending(line, reason):
+    from gcs.client import ClientError
+    from gcs.cmdargs import fault_params
+
+    with pytest.raises(ClientError) as exc:
+        fault_params(line.split()[1:])
+    assert str(exc.value) == reason
+    assert fault_params("helium leak 0.01 60 in=5".split()) == (
+        M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_HELIUM, M.AIRSHIP_FAULT_KIND_LEAK, 0.01, 60.0, 5.0, 0.0)
+
+
+def test_the_vehicle_denies_a_bad_request_with_its_reason(session):
+    """A ground station that does not check (MAVSDK, QGC, pymavlink) gets DENIED and the reason, not ACCEPTED."""
+    c = session.client
+    before = len(c.statustexts)
+    r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_HELIUM,
+                       M.AIRSHIP_FAULT_KIND_BIAS, 1.0)
+    assert r.result == M.MAV_RESULT_DENIED
+    c.pump(0.2)
+    texts = [t for _, t in list(c.statustexts)[before:]]
+    assert "Fault denied: kind 'bias' is not valid for target helium; allowed leak" in texts, texts
+    r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, M.AIRSHIP_FAULT_ACTION_INJECT, M.AIRSHIP_FAULT_TARGET_VALVE,
+                       M.AIRSHIP_FAULT_KIND_STUCK_PARTIAL, 0.25)
+    assert r.result == M.MAV_RESULT_ACCEPTED
+    for _ in range(40):  # the plant's answer follows the ACK
+        c.pump(0.05)
+        texts = [t for _, t in list(c.statustexts)[before:] if t.startswith("plant: ")]
+        if texts:
+            break
+    assert texts == ["plant: fault #1 valve stuck_partial 0.25 now"], texts
+    # a leak of 1e-50 kg/s passes the console's check but is 0 as the float32 the vehicle receives: its reason
+    # is shown with the DENIED
+    r = execute(session, "fault helium leak 1e-50")
+    assert not r.ok and r.text == "DENIED: Fault denied: magnitude 0 outside (0, 100] for leak", r.text
