@@ -19,7 +19,6 @@ from mavlink_dialect import mavlink
 from mavlink_dialect.faults import check_command, onset_altitude
 
 M = mavlink
-SEV_NOTICE = 5
 _CHUNKS_MAX = 8  # the longest plant answer joined (400 bytes)
 
 

@@ -239,7 +239,7 @@
         <param index="7">Reserved (0)</param>
       </entry>
       <entry value="52502" name="MAV_CMD_AIRSHIP_FAULT" hasLocation="false" isDestination="false">
-        <description>Inject, clear or list a plant fault (failure injection, as SIM_* failures in ArduPilot). The vehicle forwards the request to the plant over the HIL link as AIRSHIP_FAULT; ACCEPTED means forwarded, the plant reports the outcome with STATUSTEXT ("plant: ...").</description>
+        <description>Inject, clear or list a plant fault (failure injection, as SIM_* failures in ArduPilot). The vehicle forwards the request to the plant over the HIL link as AIRSHIP_FAULT; A request outside the limits of mavlink_dialect/faults.py is DENIED with the reason in STATUSTEXT and not forwarded; ACCEPTED means forwarded, the plant reports the outcome with STATUSTEXT ("plant: ...").</description>
         <param index="1" label="Action" enum="AIRSHIP_FAULT_ACTION">Inject, clear or list.</param>
         <param index="2" label="Target" enum="AIRSHIP_FAULT_TARGET">Inject: what the fault acts on. Clear: fault id, 0 = all.</param>
         <param index="3" label="Kind" enum="AIRSHIP_FAULT_KIND">Kind of fault (inject).</param>

@@ -48,11 +48,12 @@ KINDS: Mapping[str, tuple] = MappingProxyType({t: _OTHER_KINDS.get(t, SENSOR_KIN
 #: (low, high) of the magnitude per kind (its unit: AIRSHIP_FAULT_KIND); kinds not listed ignore it.
 MAGNITUDE_RANGE: Mapping[str, tuple] = MappingProxyType({
     "bias": (-1e7, 1e7), "drift": (-1e5, 1e5), "noise": (0.0, 1e7), "spike": (-1e9, 1e9), "nan": (-1.0, 1.0),
-    "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (1e-6, 1.0),
+    "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (0.0, 1.0),
     "delay": (0.0, 60.0), "time_offset": (-1e7, 1e7), "seq_jump": (-1e9, 1e9),
 })
-#: Kinds whose magnitude must also be > 0 (a leak or delay of 0 would be no fault at all).
-POSITIVE_MAGNITUDE = frozenset({"leak", "delay"})
+#: Kinds whose magnitude must also be > 0 (a leak, delay or loss of 0 would be no fault at all; any
+#: positive loss probability is kept, so that one that crossed the link as a float32 is not refused).
+POSITIVE_MAGNITUDE = frozenset({"leak", "delay", "loss"})
 #: Kinds whose magnitude must be a non-zero integer (frames).
 INTEGER_MAGNITUDE = frozenset({"seq_jump"})
 #: The magnitude of a kind that ignores it must still be a number in this range.

@@ -63,10 +63,10 @@ TARGETS = tuple(KINDS)
 #: (low, high) of the magnitude per kind; kinds not listed ignore it.
 MAGNITUDE_RANGE: Dict[str, tuple] = {
     "bias": (-1e7, 1e7), "drift": (-1e5, 1e5), "noise": (0.0, 1e7), "spike": (-1e9, 1e9), "nan": (-1.0, 1.0),
-    "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (1e-6, 1.0),
+    "stuck_partial": (0.0, 1.0), "capped": (0.0, 1e6), "leak": (0.0, 100.0), "loss": (0.0, 1.0),
     "delay": (0.0, 60.0), "time_offset": (-1e7, 1e7), "seq_jump": (-1e9, 1e9),
 }
-POSITIVE_MAGNITUDE = frozenset({"leak", "delay"})  # magnitude also > 0
+POSITIVE_MAGNITUDE = frozenset({"leak", "delay", "loss"})  # magnitude also > 0
 INTEGER_MAGNITUDE = frozenset({"seq_jump"})  # magnitude a non-zero integer
 IGNORED_MAGNITUDE_RANGE = (-1e9, 1e9)  # kinds that ignore the magnitude
 DURATION_RANGE_S = (0.0, 1e7)

@@ -133,3 +133,18 @@ def test_a_valid_request_is_accepted_and_reaches_the_plant(sitl_gcs):
     r = sitl.run()
     assert [t for _, _, t in r.events if t.startswith("plant: ")] == ["plant: fault #1 helium leak 0.01 now"]
     assert sitl.plant.bridge.faults.active[0].spec.magnitude == 0.01
+
+
+def test_every_loss_probability_a_float32_field_can_carry_is_accepted_and_zero_is_refused():
+    import struct
+
+    def over_the_wire(x: float) -> float:  # COMMAND_LONG and AIRSHIP_FAULT carry the magnitude as float32
+        return struct.unpack("<f", struct.pack("<f", x))[0]
+
+    for p in (1e-6, 1e-9, 0.3, 1.0):
+        assert over_the_wire(p) != p or p == 1.0
+        assert contract.check_inject("hil", "loss", over_the_wire(p)) == "", p
+        assert _plant_accepts("hil", "loss", over_the_wire(p)), p
+    for p in (0.0, -0.1, 1.01, math.nan):
+        assert contract.check_inject("hil", "loss", p) != "", p
+        assert not _plant_accepts("hil", "loss", p), p
