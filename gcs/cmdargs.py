@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from types import MappingProxyType
 from typing import Callable
 
@@ -99,10 +100,15 @@ def fault_params(a: list[str]) -> tuple:
     """The seven MAV_CMD_AIRSHIP_FAULT params of ``fault ...``, checked against the fault contract (the
     vehicle would DENY them; refusing here tells the operator why before anything is sent)."""
     params = _fault_params(a)
-    why = fault_contract.check_command(params)
+    why = fault_contract.check_command(tuple(_as_float32(x) for x in params))  # as the vehicle will read them
     if why:
         raise ClientError(f"fault: {why}")
     return params
+
+
+def _as_float32(x: float) -> float:
+    """``x`` as a float32 COMMAND_LONG param carries it (``number`` has already refused what float32 cannot hold)."""
+    return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
 def _fault_params(a: list[str]) -> tuple:

@@ -90,7 +90,15 @@ def test_the_vehicle_denies_a_bad_request_with_its_reason(session):
         if texts:
             break
     assert texts == ["plant: fault #1 valve stuck_partial 0.25 now"], texts
-    # a leak of 1e-50 kg/s passes the console's check but is 0 as the float32 the vehicle receives: its reason
-    # is shown with the DENIED
+    # the console judges a number as the float32 the vehicle receives: a leak of 1e-50 kg/s is 0 there
     r = execute(session, "fault helium leak 1e-50")
-    assert not r.ok and r.text == "DENIED: Fault denied: magnitude 0 outside (0, 100] for leak", r.text
+    assert not r.ok and r.text == "fault: magnitude 0 outside (0, 100] for leak", r.text
+
+
+def test_the_console_shows_the_vehicles_reason_for_a_denied_fault(session, monkeypatch):
+    # a console whose own check passes what this vehicle denies (an older or another contract)
+    import gcs.cmdargs
+
+    monkeypatch.setattr(gcs.cmdargs.fault_contract, "check_command", lambda params: "")
+    r = execute(session, "fault helium leak 500")
+    assert not r.ok and r.text == "DENIED: Fault denied: magnitude 500 outside [0, 100] for leak", r.text
