@@ -10,7 +10,7 @@ import numpy as np
 
 from gcs.linkstats import SequenceTracker
 from gcs.statustext import StatusTextAssembler
-from gcs.tlog import iter_frames, skipped_bytes
+from gcs.tlog import TlogReader
 from mavlink_dialect import mavlink
 
 _ES = mavlink.MAVLink_envelope_status_message.fieldnames
@@ -101,7 +101,8 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
     rec = FlightRecorder(SequenceTracker())
     update, add_row = rec.seq.update, rec.add_envelope_row
     n = 0
-    for _, f in iter_frames(path):
+    reader = TlogReader(path)
+    for _, f in reader.frames():
         n += 1
         if f[0] == 0xFD:
             mlen, s_seq, sysid, compid, msgid = f[1], f[4], f[5], f[6], f[7] | (f[8] << 8) | (f[9] << 16)
@@ -127,5 +128,5 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
         add_row(row)
     rec.frames = n
     fd = rec.flight()
-    fd.skipped_bytes = skipped_bytes(path)
+    fd.skipped_bytes = reader.skipped_bytes
     return fd

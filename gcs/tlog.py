@@ -114,58 +114,70 @@ def _resync(data: bytes, i: int, last_t_us: int | None) -> int:
         k += 1
 
 
-def iter_frames(path: Path) -> Iterator[tuple[int, bytes]]:
-    """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written).
+class TlogReader:
+    """One read of a tlog: the file's bytes, read once at construction, and what iterating them found.
 
     Bytes that are not a record (a corrupt stretch) are skipped up to the next record whose frame checks
-    out; how many is logged once per file, and counted in ``skipped_bytes(path)``."""
-    data = Path(path).read_bytes()
-    i, n = 0, len(data)
-    unpack = _STAMP.unpack_from
-    skipped, last_t = 0, None
-    try:
-        while i + 8 + _HEAD <= n:
-            j = i + 8
-            ln = _frame_len(data, j)
-            if ln < 0:
-                k = _resync(data, i, last_t)
-                skipped += k - i
-                i = k
-                continue
-            if j + ln > n:
-                break
-            (t_us,) = unpack(data, i)
-            last_t = t_us
-            yield t_us, data[j : j + ln]
-            i = j + ln
-    finally:
-        _SKIPPED[str(path)] = skipped
-        if skipped:
-            log.warning("%s: skipped %d corrupt bytes (not MAVLink records)", path, skipped)
+    out; ``skipped_bytes`` says how many (final once :meth:`frames` or :meth:`messages` has run to the
+    end) and the count is logged once per pass. Each reader keeps its own count, so readers of the same
+    file, or in other threads, do not see each other's.
+    """
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._data = self.path.read_bytes()
+        self.skipped_bytes = 0
+
+    def frames(self) -> Iterator[tuple[int, bytes]]:
+        """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written)."""
+        data = self._data
+        i, n = 0, len(data)
+        unpack = _STAMP.unpack_from
+        skipped, last_t = 0, None
+        try:
+            while i + 8 + _HEAD <= n:
+                j = i + 8
+                ln = _frame_len(data, j)
+                if ln < 0:
+                    k = _resync(data, i, last_t)
+                    skipped += k - i
+                    i = k
+                    continue
+                if j + ln > n:
+                    break
+                (t_us,) = unpack(data, i)
+                last_t = t_us
+                yield t_us, data[j : j + ln]
+                i = j + ln
+        finally:
+            self.skipped_bytes = skipped
+            if skipped:
+                log.warning("%s: skipped %d corrupt bytes (not MAVLink records)", self.path, skipped)
+
+    def messages(self) -> Iterator[tuple[int, object]]:
+        """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
+        from mavlink_dialect.fastcodec import LinkCodec
+
+        mav = mavlink.MAVLink(None)
+        mav.robust_parsing = True
+        fast = LinkCodec(mav).decode
+        for t_us, frame in self.frames():
+            # The codec takes unsigned MAVLink 2 frames with known ids; pymavlink the rest.
+            msg = fast(frame) if frame[0] == 0xFD and not frame[2] else NotImplemented
+            if msg is NotImplemented:
+                try:
+                    msg = mav.decode(bytearray(frame))
+                except mavlink.MAVError:
+                    msg = None
+            if msg is not None:
+                yield t_us, msg
 
 
-_SKIPPED: dict[str, int] = {}
-
-
-def skipped_bytes(path: Path) -> int:
-    """Corrupt bytes the last full read of ``path`` skipped."""
-    return _SKIPPED.get(str(path), 0)
+def iter_frames(path: Path) -> Iterator[tuple[int, bytes]]:
+    """:meth:`TlogReader.frames` of a fresh reader (for callers that do not need the skipped count)."""
+    return TlogReader(path).frames()
 
 
 def read_tlog(path: Path) -> Iterator[tuple[int, object]]:
-    """Yield (epoch µs, message) for each decodable frame; much faster than mavutil for big logs."""
-    from mavlink_dialect.fastcodec import LinkCodec
-
-    mav = mavlink.MAVLink(None)
-    mav.robust_parsing = True
-    fast = LinkCodec(mav).decode
-    for t_us, frame in iter_frames(path):
-        # The codec takes unsigned MAVLink 2 frames with known ids; pymavlink the rest.
-        msg = fast(frame) if frame[0] == 0xFD and not frame[2] else NotImplemented
-        if msg is NotImplemented:
-            try:
-                msg = mav.decode(bytearray(frame))
-            except mavlink.MAVError:
-                msg = None
-        if msg is not None:
-            yield t_us, msg
+    """:meth:`TlogReader.messages` of a fresh reader (for callers that do not need the skipped count)."""
+    return TlogReader(path).messages()

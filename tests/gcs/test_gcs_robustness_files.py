@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from gcs.cli import main
-from gcs.tlog import TlogWriter, iter_frames, read_tlog
+from gcs.tlog import TlogReader, TlogWriter, iter_frames, read_tlog
 from mavlink_dialect import mavlink
 from test_report_compare import _Clock  # the tlog writer's clock, stepped by hand
 
@@ -56,6 +56,21 @@ def test_one_corrupt_byte_loses_one_record_and_is_counted(tmp_path, caplog):
     s = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert s["samples"] == 49 and s["link"]["corrupt_bytes_skipped"] == ends[10] - ends[9]
     assert "corrupt bytes" in (tmp_path / "rep" / "summary.md").read_text()
+
+
+def test_each_tlog_reader_keeps_its_own_skipped_count(tmp_path):
+    p = tmp_path / "f.tlog"
+    ends = write_tlog(p, 20)
+    clean = p.read_bytes()
+    data = bytearray(clean)
+    data[ends[4] + 8] = 0x55  # the magic of record 5
+    p.write_bytes(bytes(data))
+    damaged = TlogReader(p)
+    p.write_bytes(clean)  # the same path, now whole, read by a second reader
+    whole = TlogReader(p)
+    assert len(list(whole.frames())) == 20 and len(list(damaged.frames())) == 19
+    assert whole.skipped_bytes == 0 and damaged.skipped_bytes == ends[5] - ends[4]
+    assert len(list(whole.messages())) == 20 and whole.skipped_bytes == 0  # not the other reader's count
 
 
 def test_a_fresh_tlog_writer_starts_a_new_file_and_the_console_one_appends(tmp_path):
