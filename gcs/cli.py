@@ -202,15 +202,16 @@ def main(argv: list[str] | None = None) -> int:
 
             return fly(a)
         if a.cmd == "replay":
-            from gcs.replay import has_vehicle_messages, replay
+            from gcs.replay import replay, vehicle_messages
 
             if parse_rerun_option(a.rerun, None)[0] == "off":
                 print("replay: --rerun off leaves nothing to do", file=sys.stderr)
                 return 2
-            if not has_vehicle_messages(a.tlog):  # before make_logger truncates a --rerun save FILE
+            msgs = vehicle_messages(a.tlog)
+            if msgs is None:  # before make_logger truncates a --rerun save FILE
                 print(f"replay: {a.tlog}: no vehicle messages in it (empty, or not a .tlog)", file=sys.stderr)
                 return 2
-            n = replay(a.tlog, make_logger(a, None))
+            n = replay(msgs, make_logger(a, None))
             print(f"replayed {n} messages from {a.tlog}")
             return 0
         if a.cmd == "view":

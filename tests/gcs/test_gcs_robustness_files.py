@@ -116,6 +116,42 @@ def test_replay_of_an_empty_tlog_keeps_the_existing_recording(tmp_path, capsys):
         assert keep.read_bytes() == b"an earlier recording"
 
 
+def test_replay_reads_and_parses_the_tlog_once(tmp_path, monkeypatch):
+    import gcs.tlog
+
+    p = tmp_path / "f.tlog"
+    write_tlog(p, 30)
+    reads, frames = [], []
+    read_bytes, frames_of = Path.read_bytes, gcs.tlog.TlogReader.frames
+
+    def counted_read(self):
+        if self == p:
+            reads.append(self)
+        return read_bytes(self)
+
+    def counted_frames(self):
+        for rec in frames_of(self):
+            frames.append(rec)
+            yield rec
+
+    monkeypatch.setattr(Path, "read_bytes", counted_read)
+    monkeypatch.setattr(gcs.tlog.TlogReader, "frames", counted_frames)
+    assert main(["replay", str(p), "--rerun", "save", str(tmp_path / "r.rrd")]) == 0
+    assert len(reads) == 1 and len(frames) == 30
+
+
+def test_replay_of_a_tlog_of_only_gcs_messages_keeps_the_existing_recording(tmp_path, capsys):
+    mav, clock = mavlink.MAVLink(None, 255, 190), _Clock()
+    w = TlogWriter(tmp_path / "g.tlog", clock)
+    for i in range(5):
+        w.record(bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(mav)))
+    w.close()
+    keep = tmp_path / "keep.rrd"
+    keep.write_bytes(b"an earlier recording")
+    assert main(["replay", str(tmp_path / "g.tlog"), "--rerun", "save", str(keep)]) == 2
+    assert "no vehicle messages" in capsys.readouterr().err and keep.read_bytes() == b"an earlier recording"
+
+
 def test_rerun_connect_with_no_viewer_fails_with_one_line(tmp_path, capsys):
     import socket
 
