@@ -90,7 +90,7 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
     """Parse the tlog; sequence gaps are recounted for every sender except the GCS itself.
 
     ENVELOPE_STATUS rows (the bulk) are unpacked straight from the frame bytes: the
-    live link already checked their CRC before they were logged.
+    tlog reader has checked their CRC.
     """
     es_cls = mavlink.MAVLink_envelope_status_message
     es_id, unpacker, size = es_cls.id, es_cls.unpacker, es_cls.unpacker.size

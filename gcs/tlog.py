@@ -12,14 +12,17 @@ import struct
 from pathlib import Path
 from typing import Iterator
 
+from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC (a declared dependency; pymavlink uses it too)
+
 from mavlink_dialect import mavlink
-from mavlink_dialect.fastcodec import crc16
 
 log = logging.getLogger(__name__)
 
 _STAMP = struct.Struct(">Q")
 #: Bytes a frame needs before its length can be read (magic, length, MAVLink 2 flags).
 _HEAD = 3
+#: How far from the last good stamp a record with an unknown message id may be and still count as one.
+_DAY_US = 86_400_000_000
 
 
 class TlogWriter:
@@ -88,10 +91,14 @@ def _crc_ok(frame: bytes) -> bool | None:
         msgid, body_end = frame[7] | frame[8] << 8 | frame[9] << 16, 10 + frame[1]
     else:
         msgid, body_end = frame[5], 6 + frame[1]
-    cls = mavlink.mavlink_map.get(msgid)
-    if cls is None:
+    extra = _CRC_EXTRA.get(msgid)
+    if extra is None:
         return None
-    return crc16(frame[1:body_end], cls.crc_extra) == (frame[body_end] | frame[body_end + 1] << 8)
+    return mcrf4xx(extra, mcrf4xx(frame[1:body_end], 0xFFFF)) == frame[body_end] | frame[body_end + 1] << 8
+
+
+#: CRC_EXTRA by message id, as the byte the CRC ends with (checked for every record read).
+_CRC_EXTRA = {msgid: bytes((cls.crc_extra,)) for msgid, cls in mavlink.mavlink_map.items()}
 
 
 def _resync(data: bytes, i: int, last_t_us: int | None) -> int:
@@ -108,10 +115,21 @@ def _resync(data: bytes, i: int, last_t_us: int | None) -> int:
         if m + ln <= n:
             ok = _crc_ok(data[m : m + ln])
             if ok is None and last_t_us is not None:
-                ok = abs(_STAMP.unpack_from(data, k)[0] - last_t_us) < 86_400_000_000
+                ok = abs(_STAMP.unpack_from(data, k)[0] - last_t_us) < _DAY_US
             if ok:
                 return k
         k += 1
+
+
+def _unknown_ok(data: bytes, i: int, end: int, last_t_us: int | None) -> bool:
+    """Whether a record at ``i`` whose message id is unknown (so its CRC cannot be checked) is whole: its
+    stamp is near the last good one and, unless a record start follows at ``end``, no valid record
+    starts inside it (else its length byte was corrupt)."""
+    if last_t_us is not None and abs(_STAMP.unpack_from(data, i)[0] - last_t_us) >= _DAY_US:
+        return False
+    if end + 8 + _HEAD > len(data) or data[end + 8] in (0xFD, 0xFE):
+        return True
+    return _resync(data, i, last_t_us) >= end
 
 
 class TlogReader:
@@ -129,7 +147,11 @@ class TlogReader:
         self.skipped_bytes = 0
 
     def frames(self) -> Iterator[tuple[int, bytes]]:
-        """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written)."""
+        """Yield (epoch µs, raw MAVLink frame) records; stops at a truncated tail (log still being written).
+
+        A record is kept only if its frame's CRC checks out (the CRC covers the length byte, so a corrupt
+        length fails it too). After a bad record the search for the next one starts at the byte after the
+        bad record's start, not at where its length says it ends: exactly the bad record is lost."""
         data = self._data
         i, n = 0, len(data)
         unpack = _STAMP.unpack_from
@@ -138,17 +160,23 @@ class TlogReader:
             while i + 8 + _HEAD <= n:
                 j = i + 8
                 ln = _frame_len(data, j)
-                if ln < 0:
-                    k = _resync(data, i, last_t)
-                    skipped += k - i
-                    i = k
-                    continue
-                if j + ln > n:
-                    break
-                (t_us,) = unpack(data, i)
-                last_t = t_us
-                yield t_us, data[j : j + ln]
-                i = j + ln
+                end = j + ln
+                if ln >= 0 and end <= n:
+                    frame = data[j:end]
+                    ok = _crc_ok(frame)
+                    if ok is None:  # unknown id, no CRC to check: a valid record must not start inside it
+                        ok = _unknown_ok(data, i, end, last_t)
+                    if ok:
+                        (t_us,) = unpack(data, i)
+                        last_t = t_us
+                        yield t_us, frame
+                        i = end
+                        continue
+                k = _resync(data, i, last_t)
+                if k == n and ln >= 0 and end > n:
+                    break  # the last record, cut short by the end of the file: not corrupt, just unfinished
+                skipped += k - i
+                i = k
         finally:
             self.skipped_bytes = skipped
             if skipped:

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from gcs.cli import main
+from gcs.flightdata import load_flight
 from gcs.tlog import TlogReader, TlogWriter, iter_frames, read_tlog
 from mavlink_dialect import mavlink
 from test_report_compare import _Clock  # the tlog writer's clock, stepped by hand
@@ -56,6 +57,45 @@ def test_one_corrupt_byte_loses_one_record_and_is_counted(tmp_path, caplog):
     s = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert s["samples"] == 49 and s["link"]["corrupt_bytes_skipped"] == ends[10] - ends[9]
     assert "corrupt bytes" in (tmp_path / "rep" / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("record, length", [(10, 0), (10, 5), (10, 74), (10, 76), (10, 255), (48, 255), (0, 200)])
+def test_a_corrupt_length_byte_loses_only_its_record(tmp_path, caplog, record, length):
+    """Longer (into the next record, or past the end of the file) or shorter than it was: that record's
+    CRC fails and the search for the next one starts right after its start, so the next record is kept."""
+    p = tmp_path / "f.tlog"
+    ends = write_tlog(p, 50)
+    start = ends[record - 1] if record else 0
+    data = bytearray(p.read_bytes())
+    assert data[start + 9] != length  # the payload length byte (75: ENVELOPE_STATUS, trailing zeros cut)
+    data[start + 9] = length
+    p.write_bytes(bytes(data))
+    reader = TlogReader(p)
+    assert [m.altitude_m for _, m in reader.messages()] == [float(i) for i in range(50) if i != record]
+    assert reader.skipped_bytes == ends[record] - start
+    assert f"skipped {ends[record] - start} corrupt bytes" in caplog.text
+    fd = load_flight(p)
+    assert len(fd) == 49 and fd.skipped_bytes == ends[record] - start
+    assert list(fd.es["altitude_m"]) == [float(i) for i in range(50) if i != record]
+
+
+def test_a_record_of_an_unknown_message_is_kept_unless_a_valid_record_starts_inside_it(tmp_path):
+    """No CRC can be checked without the message's CRC_EXTRA: a corrupt length that runs into the next
+    record is caught by that record's being valid."""
+    p = tmp_path / "f.tlog"
+    ends = write_tlog(p, 20)
+    plain = [f for _, f in iter_frames(p)]
+    data = p.read_bytes()
+    foreign = bytes([0xFD, 20, 0, 0, 7, 1, 1, 0x40, 0x42, 0x0F]) + bytes(range(20)) + b"\x12\x34"  # id 1000000
+    assert 1_000_000 not in mavlink.mavlink_map
+    spliced = bytearray(data[: ends[4]] + data[ends[4] : ends[4] + 8] + foreign + data[ends[4] :])
+    p.write_bytes(bytes(spliced))
+    reader = TlogReader(p)
+    assert [f for _, f in reader.frames()] == plain[:5] + [foreign] + plain[5:] and reader.skipped_bytes == 0
+    spliced[ends[4] + 9] = 200  # its length: now it would end deep inside the records after it
+    p.write_bytes(bytes(spliced))
+    reader = TlogReader(p)
+    assert [f for _, f in reader.frames()] == plain and reader.skipped_bytes == 8 + len(foreign)
 
 
 def test_each_tlog_reader_keeps_its_own_skipped_count(tmp_path):
