@@ -31,6 +31,7 @@ from gcs.blueprint import (
 )
 from gcs.linkstats import TimeGapTracker
 from gcs.power import PropellerModel
+from gcs.rerun_flush import FLUSH_TIMEOUT_S, BoundedFlush
 from gcs.statustext import StatusTextAssembler
 from mavlink_dialect import mavlink
 
@@ -149,7 +150,8 @@ class TelemetryLogger:
     a tuple append here; colours and columns are computed per batch at ``flush``. The
     ``.rrd`` is written as it goes (flushed every ``flush_period_s`` of wall time, so a
     killed GCS leaves a readable file); ``close`` finishes it and compacts it
-    (:mod:`gcs.rrd_file`).
+    (:mod:`gcs.rrd_file`). A live viewer that dies or hangs costs one bounded wait and one warning
+    (:mod:`gcs.rerun_flush`), not the flight.
     """
 
     def __init__(
@@ -164,6 +166,7 @@ class TelemetryLogger:
         envelope_rate_hz: float = 1.0,
         generic_rate_hz: float = 0.2,
         save_path: Path | None = None,
+        flush_timeout_s: float = FLUSH_TIMEOUT_S,
     ):
         self.rec = rec
         self.hull_geometry = hull_geometry
@@ -186,6 +189,7 @@ class TelemetryLogger:
         self._film = FilmMapBatcher(rec, hull_geometry, film_range_k)
         self._texts = StatusTextAssembler()
         self._next_flush_s = 0.0
+        self._sink = BoundedFlush(rec, timeout_s=flush_timeout_s)  # a dead viewer must not stall the flight
         self.messages = 0
         #: Optional () -> (received, lost) cumulative frame counts, sampled at each flush (set by the Session).
         self.link_source = None
@@ -273,6 +277,12 @@ class TelemetryLogger:
         )
 
     def flush(self) -> None:
+        if self._sink.stalled:  # a hung viewer: what is sent piles up in rerun until logging blocks
+            self._es_rows, self._link_rows = [], []
+            for _, rows, _ in self._generic.values():
+                rows.clear()
+            self._film.drop()
+            return
         if self.link_source is not None:
             self.link_sample(*self.link_source())
         if self._es_rows:
@@ -297,7 +307,7 @@ class TelemetryLogger:
             n = np.isfinite(a[:, 2])
             if n.any():
                 self._send("/link/lost", a[n, 0], a[n, 2])
-        self.rec.flush()  # to the file now: a killed GCS leaves everything up to here readable
+        self._sink.flush(self.sim_time_s)  # to the file now: a killed GCS leaves everything up to here readable
 
     def _flush_envelope(self, col: dict, t: np.ndarray) -> None:
         for f, path in ENVELOPE_PATHS.items():
@@ -316,8 +326,7 @@ class TelemetryLogger:
 
     def close(self) -> None:
         self.flush()
-        self.rec.flush()
-        self.rec.disconnect()  # finishes the .rrd (footer) / ends the stream
+        self._sink.close()  # finishes the .rrd (footer) / ends the stream
         if self.save_path is not None and Path(self.save_path).exists():
             rrd_file.optimize(Path(self.save_path))
 
@@ -360,6 +369,9 @@ class FilmMapBatcher:
         fmt = rr.components.ImageFormat(width=cols, height=rows, channel_datatype="F32")
         self.rec.log(FILM_MAP_PATH, rr.DepthImage.from_fields(format=fmt, colormap="inferno", depth_range=(lo, hi),
                                                               meter=1.0), static=True)
+
+    def drop(self) -> None:
+        self._t, self._maps = [], []
 
     def flush(self) -> None:
         if not self._t or self.mesh is None:
