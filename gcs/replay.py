@@ -13,8 +13,8 @@ from gcs.tlog import TlogReader
 def vehicle_messages(tlog_path: Path, *, gcs_sysid: int = 255) -> Iterator[object] | None:
     """The tlog's messages from anything but the GCS, read and parsed in one pass; None if it has none.
 
-    Only the first one is parsed here, so the caller can refuse an unusable tlog before a --rerun save
-    target is truncated and then replay the rest of the same pass."""
+    Parsing stops here at the first vehicle message, so the caller can refuse an unusable tlog before a
+    --rerun save target is truncated and then replay the rest of the same pass."""
     msgs = (m for _, m in TlogReader(tlog_path).messages() if m._header.srcSystem != gcs_sysid)
     first = next(msgs, None)
     return None if first is None else itertools.chain((first,), msgs)
