@@ -6,7 +6,8 @@ waits until the :class:`WallClock` reaches that time × speedup; the scheduler
 runs the due tasks (control at CTRL_RATE_HZ, optional recording); every ground
 link is serviced with the sim time; the actuator answer goes back to the plant.
 With the in-process plant (:mod:`firmware_sim.inproc_plant`) the plant is
-stepped right after the answer, over the same messages as an external plant.
+stepped right after the answer, over the same messages as an external plant
+(the loops that drive either plant: :mod:`firmware_sim.run_loops`).
 
 Loop overruns = control ticks missed: scheduler ticks skipped + the control
 periods lost whenever a paced frame is handled more than one period later than
@@ -19,13 +20,13 @@ ground station (``manual=True``) unless given ``--auto``.
 Parameters, lowest precedence first: defaults, the scenario's vehicle constants,
 the parameter file (read here, whatever links exist; :mod:`firmware_sim.param_file`),
 ``param_overrides`` (``--set``), ``control_rate_hz``.
+
+The run's configuration and result records are in :mod:`firmware_sim.sitl_config`.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from firmware_sim import phases
 from firmware_sim.alarms import DP_SENSOR_FAULT
@@ -34,10 +35,11 @@ from firmware_sim.config_check import config_errors
 from firmware_sim.failsafe import FailsafeManager
 from firmware_sim.fault_relay import FaultRelay
 from firmware_sim.hil_link import HilLink
-from firmware_sim.inproc_plant import PlantFailed
 from firmware_sim.params import default_table
 from firmware_sim.plausibility import MASK as PLAUSIBILITY_MASK, PlausibilityMonitor
+from firmware_sim.run_loops import run_external, run_inproc
 from firmware_sim.scheduler import Scheduler
+from firmware_sim.sitl_config import RunResult, SitlConfig, SitlError  # noqa: F401 - public here too
 from firmware_sim.summary import FlightRecorder
 from firmware_sim.vehicle import SEV_WARNING, Vehicle
 
@@ -46,48 +48,6 @@ log = logging.getLogger(__name__)
 #: (GCS_PACE_S), before it is no longer waited for.
 PACE_GIVE_UP_S = 5.0
 PACE_REASK_S = 0.25  # while waiting, the request is repeated this often (wall s): it or its answer may be lost
-
-
-class SitlError(Exception):
-    """Bad input or unreachable peer; one line for the user (exit code 2)."""
-
-
-@dataclass
-class SitlConfig:
-    scenario: Path | object | None = None  # a path, or a plant.Scenario object (resolved in inproc_plant)
-    seed: int = 0
-    hil_url: str | None = None  # None = in-process plant
-    lockstep: bool = True
-    speedup: float = 1.0
-    until_done: bool = True
-    max_sim_s: float | None = 12 * 3600.0
-    control_rate_hz: float | None = None
-    plant_dt_s: float | None = None  # in-process plant frame period; default min(0.1, 1/rate)
-    manual: bool = False
-    gcs_urls: list[str] = field(default_factory=list)
-    sysid: int = 1
-    compid: int = 1
-    signing_key: bytes | None = None
-    allow_unsigned_heartbeat: bool = False
-    param_file: Path | None = None
-    hil_timeout_s: float = 10.0
-    record_hz: float = 0.0  # >0: keep vehicle.telemetry() snapshots at this sim rate (tests)
-    param_overrides: dict = field(default_factory=dict)
-
-
-@dataclass
-class RunResult:
-    summary: dict
-    sim_s: float
-    wall_s: float
-    hil_stats: dict
-    phase: int
-    alarms: int
-    alarms_ever: int
-    events: list
-    records: list
-    mission_done: bool
-    plant_lost: bool = False
 
 
 class Sitl:
@@ -131,7 +91,7 @@ class Sitl:
         self.pace_overruns = 0
         self.plant_lost = False
         self._free_run = cfg.lockstep and not cfg.manual
-        self._max_sim_us = cfg.max_sim_s * 1e6 if cfg.max_sim_s is not None else float("inf")
+        self.max_sim_us = cfg.max_sim_s * 1e6 if cfg.max_sim_s is not None else float("inf")
         self.auto_started = False
         self.stop = False
         self._open_links()
@@ -300,7 +260,7 @@ class Sitl:
             self.hil.send_actuators(self.command)  # first: an external plant steps while the ground is served
             for g in self.ground:
                 g.service(t_us)
-        if t_us >= self._max_sim_us:
+        if t_us >= self.max_sim_us:
             self.stop = True
 
     def _pace(self, t_us: int) -> None:
@@ -358,106 +318,12 @@ class Sitl:
         self.wall = WallClock(self.cfg.speedup)  # wall_s counts the flight, not the plant's construction
         try:
             if self.plant is not None:
-                self._run_inproc()
+                run_inproc(self)
             else:
-                self._run_external()
+                run_external(self)
         finally:
             self.close()
         return self._result()
-
-    def _run_inproc(self) -> None:
-        hil, link, plant = self.hil, self.link, self.plant
-        hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # the firmware speaks first, as with an external plant
-        plant.service()
-        recv, handle, service = link.recv, hil.handle, plant.service
-        try:
-            self._inproc_loop(recv, handle, service, plant)
-        except PlantFailed as exc:  # the simulation itself broke: the flight ends as with a lost plant
-            log.error("%s", exc)
-            self.plant_lost = True
-            self._tell_ground_plant_lost(0.0, "the plant's simulation failed")
-
-    def _inproc_loop(self, recv, handle, service, plant) -> None:
-        while not self.stop:
-            msgs = recv()
-            if not msgs:
-                if plant.lost_burst():  # a HIL loss fault took a whole burst of frames: the plant ran on
-                    for g in self.ground:  # the ground stays served (a command may clear the fault) ...
-                        g.service(self.clock.now_us)
-                    service()  # ... and the plant reads what the firmware relayed to it
-                    plant.retry_lost()
-                    if plant.time_us >= self._max_sim_us:
-                        log.warning("every HIL frame lost up to the simulated time limit")
-                        self.stop = True
-                    continue
-                raise SitlError("in-process plant stopped answering")
-            handle(msgs)  # -> _on_frame: control, ground links, actuator answer
-            service()  # the plant steps on the answer and sends the next frame
-
-    def _run_external(self) -> None:
-        from mavlink_dialect.transport import LinkError
-
-        try:
-            self._external_loop()
-        except LinkError as exc:  # the link itself failed (e.g. the serial line hung up)
-            log.error("plant link %s: %s", self.cfg.hil_url, exc)
-            self.plant_lost = True
-            self._tell_ground_plant_lost(0.0, f"link failed ({exc})")
-
-    def _external_loop(self) -> None:
-        hil, link, wall, cfg = self.hil, self.link, self.wall, self.cfg
-        if cfg.lockstep:  # the plant's next frame comes within µs of the answer
-            from mavlink_dialect.transport import watch_for_lockstep
-
-            watch_for_lockstep(link)
-        recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
-        last_rx = last_idle = monotonic_s()
-        last_hb = -1e9
-        while not self.stop:
-            # One datagram per call: a frame is one datagram, read by the same system call that waited for it.
-            msgs = recv(0.02, 1)
-            now = monotonic_s()
-            if msgs:
-                if handle(msgs):
-                    last_rx = now
-                    continue
-                if now - last_idle < 0.02:
-                    continue  # traffic that completes no frame: the checks below still run every 20 ms
-            last_idle = now
-            if hil.stats["frames"] == 0:
-                if now - last_hb >= 0.5:
-                    hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)
-                    last_hb = now
-                if now - last_rx > cfg.hil_timeout_s:
-                    raise SitlError(f"no plant frames on {cfg.hil_url} within {cfg.hil_timeout_s:g} s")
-                for g in self.ground:
-                    g.service(self.clock.now_us)
-                continue
-            for g in self.ground:
-                g.service(self.clock.now_us)
-            if now - last_rx > 0.5 and now - last_hb >= 0.5:
-                hil.send_heartbeat(self.vehicle.armed, self.vehicle.phase)  # a restarted plant learns its peer again (its first frame carries RESET)
-                last_hb = now
-            if now - last_rx > self.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
-                self.vehicle.set_sensor_timeout(True)
-                self.failsafe.update(self.clock.now_us * 1e-6, self._gcs_silence_s)
-            if now - last_rx > cfg.hil_timeout_s:
-                log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
-                self.plant_lost = True
-                self._tell_ground_plant_lost(now - last_rx)
-                return
-
-    def _tell_ground_plant_lost(self, silent_s: float, why: str = "") -> None:
-        """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
-        v = self.vehicle
-        why = why or f"no sensor frames for {silent_s:.0f} s"
-        v._emit(0, f"plant lost: {why} at {v.sample.altitude_m:.0f} m; stopping")
-        from mavlink_dialect import mavlink
-
-        for g in self.ground:
-            g.service(self.clock.now_us)
-            g.streams.send_once(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
-            g.streams.send_once(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
 
     def _result(self) -> RunResult:
         wall_s = self.wall.elapsed_s()

@@ -1,4 +1,5 @@
-"""Plausibility checks in flight: each one a named alarm (dialect AIRSHIP_ALARM) with its own PLS_* parameters.
+"""The plausibility monitor: checks in flight, each one a named alarm (dialect AIRSHIP_ALARM) with its own
+PLS_* parameters, scheduled and debounced here (the actuator checks are in :mod:`firmware_sim.actuator_checks`).
 
 They run once per sensor frame, from measured values and configuration only (never
 the plant's thermal model):
@@ -32,34 +33,20 @@ the plant's thermal model):
 * TIME_JUMP: the frame time went backwards, jumped forward by more than PLS_TJUMP_S,
   or frame_seq and time disagree (Δseq frame periods != Δt). Held for ALM_DELAY_S.
   A backward jump re-anchors the control schedule so that control does not freeze.
-* VALVE_INEFFECTIVE: P_in changes by what the valve's commanded exhaust and the
-  measured gas temperatures predict, from P_in V = m_air R_air T_air + m_He R_He T_He:
-  dP_in = (R_air T_air dm_air + m_air R_air dT_air + m_He R_He dT_He) / V with
-  dm_air the ECS's commanded flow × dt. The measured minus the predicted change of P_in
-  over the last PLS_VLV_S beyond ±(PLS_VLV_RES_PA + PLS_VLV_REL × the predicted exhaust effect)
-  raises it: ΔP rising although the valve was
-  commanded open (stuck closed) or falling faster than commanded (stuck open, air leak).
-  Not judged while the ΔP sensor itself is in doubt (DP_SENSOR_FAULT, or its gas-state
-  residual above a quarter of PLS_DP_RES_PA: a valve fault leaves the ΔP sensor and the
-  gas state consistent, a sensor fault does not), nor below PLS_VLV_MIN_M3 of ballonet
-  air (there the ballonet-empty alarm speaks).
-* THRUST_INEFFECTIVE: in flight the B - D estimate (M a - T_commanded) changes only
-  slowly (venting ~0.5 N/s); when it departs from its own PLS_THR_S low-pass by more
-  than PLS_THR_RES_N, the commanded thrust did not act (lost or capped).
+* VALVE_INEFFECTIVE, THRUST_INEFFECTIVE: the commanded valve exhaust or thrust did not act
+  (:mod:`firmware_sim.actuator_checks`).
 Each alarm clears after its condition has been absent for ALM_DELAY_S.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 
-from firmware_sim import phases
+from firmware_sim.actuator_checks import R_HE, ThrustCheck, ValveCheck
 from firmware_sim.records import SensorChannel
 from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
                                  TIME_JUMP, VALVE_INEFFECTIVE)
 
-R_HE = 2078.0  # J/(kg K)
 EVAL_US = 500_000  # full evaluation period (sim time)
 K_MIN, K_MAX = 0.9, 1.1  # gas-state calibration range: a fill or T_He error, not a wrong vehicle
 ALT_STEP_M = 50.0  # an altitude step no airship makes in one frame: evaluate at once (a GPS spike)
@@ -123,7 +110,8 @@ class PlausibilityMonitor:
         self._cal_end_us: int | None = None  # end of the calibration window (set by the first trusted frame)
         self._cal_n = 0
         self._cal_t_us = 0
-        self.valve_residual_pa = 0.0
+        self.valve_check = ValveCheck()
+        self.thrust_check = ThrustCheck()
         self.frame_us: int | None = None  # learned frame period
         self._steady_us: int | None = None  # see _steady_period_us
         self._steady_s = 0.0
@@ -140,11 +128,7 @@ class PlausibilityMonitor:
         self.alt_substitute_m: float | None = None  # set while a GPS altitude step is held off
         self._last_t_us: int | None = None
         self._last_seq: int | None = None
-        self._prev: tuple | None = None  # (p_in, t_air, t_he, t_us)
-        self._win: deque = deque()  # (t_us, p_in, cumulative predicted change) over PLS_VLV_S
         self._res_env = 0.0  # decaying peak of |ΔP residual| (the ΔP sensor agrees with the gas state)
-        self._bd_slow: float | None = None  # B - D estimate low-passed with PLS_THR_S
-        self._bd_t = 0.0
         self._reload()
         params.add_listener(lambda name, value: self._reload())
 
@@ -153,22 +137,21 @@ class PlausibilityMonitor:
         g = self.params.get
         self.dp_res, self.dp_res_s = g("PLS_DP_RES_PA"), g("PLS_DP_RES_S")
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
-        self.tjump_s, self.vlv_res, self.vlv_s = g("PLS_TJUMP_S"), g("PLS_VLV_RES_PA"), g("PLS_VLV_S")
-        self.vlv_rel = g("PLS_VLV_REL")
-        self.thr_res, self.thr_s, self.delay_s = g("PLS_THR_RES_N"), g("PLS_THR_S"), g("ALM_DELAY_S")
+        self.tjump_s, self.delay_s = g("PLS_TJUMP_S"), g("ALM_DELAY_S")
         self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
-        self.m_he, self.volume, self.vlv_min_m3 = g("M_HE_KG"), g("HULL_VOL_M3"), g("PLS_VLV_MIN_M3")
-        self.r_air = g("R_AIR_JKGK")  # the vehicle's R_air, as the ECS and the estimator use it
+        self.m_he, self.volume = g("M_HE_KG"), g("HULL_VOL_M3")
         self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
+        self.valve_check.reload(g)
+        self.thrust_check.reload(g)
 
     def reset(self) -> None:
         """A new flight (plant reset)."""
         self.reported = -1
         for deb in self._deb.values():
             deb.on, deb.since, deb.off_since = False, None, None
-        self._last_t_us = self._last_seq = self._prev = None
-        self._bd_slow = None
-        self._win.clear()
+        self._last_t_us = self._last_seq = None
+        self.valve_check.reset()
+        self.thrust_check.reset()
         self._res_env = 0.0
         self.dp_k, self._cal_end_us, self._cal_n = 1.0, None, 0
         self.loss_share = 0.0
@@ -177,7 +160,6 @@ class PlausibilityMonitor:
         self._flow_t_us = None
         self.good_alt_m = self.alt_substitute_m = None
         self.frame_us = self._steady_us = None
-        self.valve_residual_pa = 0.0
 
     # ------------------------------------------------------------------ per frame
     def on_frame(self, smp, v) -> int:
@@ -299,11 +281,12 @@ class PlausibilityMonitor:
         env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.95 + 0.05 * abs(res)
         self._res_env = env if env == env else math.inf
         doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected or not env <= 0.25 * self.dp_res
-        bad = self._valve_check(smp, v, doubt)
+        dm_air, self._flow_kg = self._flow_kg, 0.0  # the exhaust commanded since the last evaluation
+        bad = self.valve_check.update(smp, v, doubt, dm_air)
         deb = d[VALVE_INEFFECTIVE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= VALVE_INEFFECTIVE
-        bad = self._thrust_check(smp, v, t)
+        bad = self.thrust_check.update(smp, v, t)
         deb = d[THRUST_INEFFECTIVE]
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= THRUST_INEFFECTIVE
@@ -353,64 +336,3 @@ class PlausibilityMonitor:
         if fu is None or dseq < 1:
             return dseq < 0 or (dseq == 0 and dt_us > 0)
         return abs(dt_us - dseq * fu) > max(fu // 2, 1000) and (dseq > 1 or dt_us > self.tjump_s * 1e6)
-
-    def _valve_check(self, smp, v, dp_doubt) -> bool:
-        """Windowed: (P_in now - P_in a window ago) - (predicted change over the window); sensor noise
-        enters only through the two end points, so it does not accumulate."""
-        t_us = smp.time_us
-        p_in, t_air, t_he = smp.p_atm_pa + smp.dp_pa, smp.t_air_k, smp.t_he_k
-        prev = self._prev
-        win = self._win
-        if dp_doubt or not (p_in > 0 and t_air > 0 and t_he > 0) or smp.ballonet_volume_m3 < self.vlv_min_m3:
-            self._prev = None  # start afresh once the data are trusted again
-            self._flow_kg = 0.0
-            win.clear()
-            self.valve_residual_pa = 0.0
-            return False
-        self._prev = (p_in, t_air, t_he, t_us)
-        if prev is None:
-            win.clear()
-            win.append((t_us, p_in, 0.0, 0.0))
-            self._flow_kg = 0.0
-            return False
-        dt = (t_us - prev[3]) * 1e-6
-        dm_air, self._flow_kg = self._flow_kg, 0.0
-        if not 0.0 < dt <= 2.0:
-            win.clear()
-            win.append((t_us, p_in, 0.0, 0.0))
-            return False
-        r_air = self.r_air
-        exhaust = r_air * t_air * dm_air / self.volume
-        pred = exhaust + (v.est.m_air_kg * r_air * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) / self.volume
-        last = win[-1]
-        cum, cum_exhaust = last[2] + pred, last[3] + exhaust
-        win.append((t_us, p_in, cum, cum_exhaust))
-        horizon = t_us - self.vlv_s * 1e6
-        while len(win) > 2 and win[1][0] <= horizon:
-            win.popleft()
-        t0, p0, c0, e0 = win[0]
-        r = (p_in - p0) - (cum - c0)
-        self.valve_residual_pa = r if math.isfinite(r) else 0.0
-        # The valve's true flow coefficient is known only roughly: a valve that vents within PLS_VLV_REL of
-        # its modelled effect over the window works; stuck shut, stuck open or a leak depart by far more.
-        tolerance = self.vlv_res + self.vlv_rel * abs(cum_exhaust - e0)
-        return t_us - t0 >= 0.5 * self.vlv_s * 1e6 and abs(self.valve_residual_pa) > tolerance
-
-    def _thrust_check(self, smp, v, t: float) -> bool:
-        if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= phases.ON_GROUND_M or not v.est.initialised \
-                or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
-            self._bd_slow = None
-            return False
-        bd = v.est.bd_n
-        if not math.isfinite(bd):
-            return True
-        slow = self._bd_slow
-        if slow is None:
-            self._bd_slow, self._bd_t = bd, t
-            return False
-        dt = t - self._bd_t
-        self._bd_t = t
-        if dt > 0.0:
-            slow += dt / (self.thr_s + dt) * (bd - slow)
-            self._bd_slow = slow
-        return abs(bd - slow) > self.thr_res

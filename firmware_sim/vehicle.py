@@ -9,121 +9,34 @@ phase logic, the references, ECS, FCS and the alarms, and returns an
 ground see the newest data. Alarms, the flight recorder and the ground services
 read the status (and :meth:`telemetry`), never controller internals. Parameters
 are bound to the objects that use them (see :mod:`firmware_sim.params`). Nothing
-here reads plant truth or the wall clock.
+here reads plant truth or the wall clock. The telemetry record is in
+:mod:`firmware_sim.telemetry`, the pre-arm checks in :mod:`firmware_sim.prearm`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, fields
-from operator import itemgetter
 from typing import Callable
 
 from firmware_sim import phases
-from firmware_sim.alarms import AlarmMonitor, ballonet_reads_empty, describe
+from firmware_sim.alarms import AlarmMonitor
 from firmware_sim.ecs import PressureController
 from firmware_sim.estimator import MassForceEstimator
 from firmware_sim.fcs import ClimbController
 from firmware_sim.mission import AscentProfile, ClimbReference, DpReference
 from firmware_sim.params import ParamTable, default_table
 from firmware_sim.phases import ABORT, ASCENT, DECELERATION, HOLD, IDLE, ON_GROUND_M
-from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorChannel, SensorSample, VehicleStatus
-from mavlink_dialect.contract import Alarm, Severity
+from firmware_sim.prearm import PREARM_CHECKS, arm_refusal, sensor_health  # noqa: F401 - PREARM_CHECKS re-exported
+from firmware_sim.records import NO_SAMPLE, ActuatorCommand, SensorSample, VehicleStatus
+from firmware_sim.telemetry import VehicleTelemetry, pick_fields, snapshot
+from mavlink_dialect.contract import Severity
 
 log = logging.getLogger(__name__)
 
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = (Severity.CRITICAL.value, Severity.WARNING.value,
                                                    Severity.NOTICE.value, Severity.INFO.value)
 SETTLE_CLIMB_MPS = 0.05
-#: The measured channels (not TIME, FRAME_SEQ): a rejected one is a stand-in value.
-_VALUE_CHANNELS = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME.value | SensorChannel.FRAME_SEQ.value)  # an int: IntFlag ops are slow
-#: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
-PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),
-                 ("T_air", "t_air_k", 150.0, 400.0), ("T_He", "t_he_k", 150.0, 400.0),
-                 ("T_atm", "t_atm_k", 150.0, 400.0), ("ballonet volume", "ballonet_volume_m3", 0.0, 1e6))
-
-
-@dataclass(frozen=True)
-class VehicleTelemetry:
-    """Snapshot for the ground link. mission_seq_* are mission item seq numbers:
-    segment i is items (2i: DO_CHANGE_SPEED, 2i+1: NAV_WAYPOINT); the current
-    item is the current segment's waypoint, -1 when nothing has been reached."""
-
-    time_us: int
-    phase: int
-    armed: bool
-    alarms: int
-    altitude_m: float
-    climb_mps: float
-    climb_ref_mps: float
-    dp_pa: float
-    dp_ref_pa: float
-    p_in_pa: float
-    p_atm_pa: float
-    t_air_k: float
-    t_he_k: float
-    t_atm_k: float
-    film_t_min_k: float
-    film_t_mean_k: float
-    film_t_max_k: float
-    m_air_kg: float
-    m_air_rate_kgps: float
-    valve_opening: float
-    thrust_n: float
-    thrust_max_n: float
-    lat_deg: float
-    lon_deg: float
-    accel_up_mps2: float
-    sensors_healthy: bool
-    mission_seq_current: int
-    mission_seq_reached: int
-    film_map_rows: int
-    film_map_cols: int
-    film_map_ck: tuple | None
-    loop_overruns: int
-
-
-
-
-def _compile_prearm() -> Callable:
-    """PREARM_CHECKS as one expression, s -> every value within its bounds (NaN is not): the fast path of
-    sensors_healthy, which loops over the table only to name a failure."""
-    terms = " and ".join(f"{lo!r} <= s.{field} <= {hi!r}" for _, field, lo, hi in PREARM_CHECKS)
-    ns: dict = {}
-    exec(f"def prearm_ok(s):\n    return {terms}\n", ns)  # noqa: S102 - from the module's own table
-    return ns["prearm_ok"]
-
-
-_prearm_ok = _compile_prearm()
-#: VehicleTelemetry from one tuple: the sample's fields, then _TEL_OWN (what the vehicle adds), picked in
-#: the telemetry's field order.
-_TEL_OWN = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa", "m_air_kg", "m_air_rate_kgps",
-            "valve_opening", "thrust_n", "thrust_max_n", "sensors_healthy", "mission_seq_current",
-            "mission_seq_reached", "film_map_rows", "film_map_cols", "film_map_ck", "loop_overruns")
-_TEL_KEYS = tuple(f.name for f in fields(VehicleTelemetry))
-_TEL_PICK = itemgetter(*(len(SensorSample._fields) + _TEL_OWN.index(k) if k in _TEL_OWN
-                         else SensorSample._fields.index(k) for k in _TEL_KEYS))
-
-
-class _TelemetryDraft:
-    """VehicleTelemetry's layout without its frozen ``__setattr__``: see _compile_snapshot."""
-
-
-def _compile_snapshot() -> Callable:
-    """values (VehicleTelemetry field order) -> VehicleTelemetry. The fields are filled in with plain attribute
-    stores on a draft, which then becomes the frozen dataclass (its __init__ would make 32 object.__setattr__
-    calls, and building its __dict__ from the values costs half again as much as these stores)."""
-    names = [f"v{i}" for i in range(len(_TEL_KEYS))]
-    src = (f"def snapshot(values):\n    {', '.join(names)}, = values\n    t = new__(draft__)\n"
-           + "".join(f"    t.{k} = {v}\n" for k, v in zip(_TEL_KEYS, names))
-           + "    t.__class__ = cls__\n    return t\n")
-    ns = {"new__": object.__new__, "draft__": _TelemetryDraft, "cls__": VehicleTelemetry}
-    exec(src, ns)  # noqa: S102 - from the dataclass's own fields
-    return ns["snapshot"]
-
-
-_snapshot = _compile_snapshot()
 
 
 class Vehicle:
@@ -191,23 +104,8 @@ class Vehicle:
         return t * 1e-6 if t >= 0 else 0.0
 
     def sensors_healthy(self) -> tuple[bool, str]:
-        smp = self.sample
-        if smp.time_us < 0:
-            return False, "no sensor frame yet"
-        if self.sensor_timeout:
-            return False, "sensor frames stale"
-        if smp.failed:
-            return False, "sensor values rejected"
-        if smp.rejected & _VALUE_CHANNELS:  # a stand-in value this frame (the last good one, or none yet)
-            names = ", ".join(c.name for c in SensorChannel if smp.rejected & _VALUE_CHANNELS & c.value)
-            return False, f"sensor values rejected ({names})"
-        if _prearm_ok(smp):
-            return True, ""
-        for name, field, lo, hi in PREARM_CHECKS:
-            v = getattr(smp, field)
-            if not lo <= v <= hi:  # also rejects NaN
-                return False, f"{name} implausible ({v:g})"
-        return True, ""
+        """(healthy, why not) of the latest sample: the pre-arm sensor checks."""
+        return sensor_health(self.sample, self.sensor_timeout)
 
     def observe(self, sample: SensorSample) -> None:
         """The latest sample, between control ticks (commands and telemetry see it)."""
@@ -241,13 +139,9 @@ class Vehicle:
     def arm(self) -> tuple[bool, str]:
         if self.phase != phases.IDLE:
             return (True, "") if self.phase == phases.ARMED else (False, f"cannot arm in {phases.NAMES[self.phase]}")
-        ok, why = self.sensors_healthy()
-        if not ok:
+        why = arm_refusal(self.sample, self.sensor_timeout, self.alarms)
+        if why:
             return False, f"pre-arm: {why}"
-        if ballonet_reads_empty(self.sample, self.alarms.bal_empty_m3):
-            return False, f"pre-arm: ballonet empty ({self.sample.ballonet_volume_m3:g} m3)"
-        if self.alarms.flags & Alarm.FAILSAFE:  # as ArduPilot refuses to arm in a failsafe
-            return False, f"pre-arm: failsafe active (alarms: {describe(self.alarms.flags & ~Alarm.FAILSAFE)})"
         self.ecs.reset()
         self.armed = True
         ok, why = self.machine.go(phases.ARMED, "armed")
@@ -449,10 +343,11 @@ class Vehicle:
         fm = smp.film_map
         rows, cols, ck = (fm.rows, fm.cols, fm.temperature_ck) if fm is not None else (0, 0, None)
         t = smp.time_us
-        # Built once per due stream tick: one tuple of the sample and the vehicle's own values, picked into field
-        # order in C, becomes the same frozen dataclass its __init__ would build (see _compile_snapshot).
+        # Built once per due stream tick: one tuple of the sample and the vehicle's own values (OWN_FIELDS order),
+        # picked into field order in C, becomes the same frozen dataclass its __init__ would build (see
+        # firmware_sim.telemetry).
         own = (t if t > 0 else 0, self.machine.phase, self.armed, self.alarms.flags, self.r_v, self.r_dp,
                self.est.m_air_kg, self.ecs.mdot, self.valve_opening, self.thrust_n, self.fcs.t_max_n,
-               self.sensors_healthy()[0], 2 * self.climb.segment + 1, self.seq_reached, rows, cols, ck,
-               self.loop_overruns)
-        return _snapshot(_TEL_PICK(smp + own))
+               sensor_health(self.sample, self.sensor_timeout)[0], 2 * self.climb.segment + 1, self.seq_reached,
+               rows, cols, ck, self.loop_overruns)
+        return snapshot(pick_fields(smp + own))
