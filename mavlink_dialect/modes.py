@@ -7,11 +7,16 @@ AIRSHIP_PHASE value. So MAVSDK reads HOLD as ``HOLD``, ASCENT as ``MISSION``,
 IDLE/ARMED as ``READY``, ABORT as ``LAND``, and a client that knows the airship
 (MAVProxy with ``--dialect airship``, this project's GCS) reads the phase itself.
 
-A mode request names its target either way: a phase number (< 256, sub mode 0),
-a PX4 ``(main, sub)`` pair (MAVSDK sends them as DO_SET_MODE param2/param3), or a
-whole custom_mode (MAVProxy's ``mode HOLD``). COMMAND_LONG carries a whole custom_mode
-as a float32, exact only to about 2^-24 of its value (and receivers may round it to 7
-significant digits): hence bits 8-15, not 0-7, and a tolerance of ``WHOLE_MODE_TOLERANCE``.
+A mode request names its target in one of this vehicle's own encodings: a whole
+custom_mode as HEARTBEAT reports it (MAVProxy's ``mode HOLD``, this project's GCS), or
+PX4's ``(main, sub)`` pair of AUTO.MISSION / AUTO.LOITER / AUTO.LAND, the modes a generic
+client reads in HEARTBEAT (MAVSDK sends them as DO_SET_MODE param2/param3, or whole in
+SET_MODE). A bare phase number is not accepted: it cannot be told apart from another
+autopilot's mode number (PX4 1 = MANUAL, 2 = ALTCTL; ArduPilot Blimp 1 = MANUAL,
+2 = VELOCITY), which would then arm or launch the vehicle. COMMAND_LONG carries a whole
+custom_mode as a float32, exact only to about 2^-24 of its value (and receivers may round
+it to 7 significant digits): hence bits 8-15, not 0-7, and a tolerance of
+``WHOLE_MODE_TOLERANCE``.
 """
 
 from __future__ import annotations
@@ -69,18 +74,34 @@ def phase_of_custom_mode(mode: int) -> int | None:
     return None
 
 
+def px4_custom_mode(px4: Px4Mode) -> int:
+    """A PX4 mode as a whole custom_mode (what a PX4 client sends in SET_MODE)."""
+    return (px4.sub << 24) | (px4.main << 16)
+
+
 def requested_phase(mode: int, sub_mode: int = 0) -> int | None:
     """Target phase of a mode request (see the module docstring); None if it names none."""
-    if mode < 0:
+    if mode < 0 or sub_mode < 0:
         return None
-    if mode < 256:
-        if sub_mode == 0 and mode < len(PHASE_NAMES):
-            return mode
+    if mode < 256:  # param2/param3 as PX4's (main, sub); never a bare phase number
         return PHASE_OF_PX4.get(Px4Mode(mode, sub_mode))
-    for phase in range(len(PHASE_NAMES)):  # phases sit 256 apart; a float32 round trip moves a value < 64
+    if sub_mode:  # a whole custom_mode has no sub mode beside it
+        return None
+    # phases sit 256 apart; a float32 round trip moves a value < 64
+    for phase in range(len(PHASE_NAMES)):
         if abs(custom_mode(phase) - mode) <= WHOLE_MODE_TOLERANCE:
             return phase
-    return PHASE_OF_PX4.get(Px4Mode((mode >> 16) & 0xFF, (mode >> 24) & 0xFF))
+    for px4, phase in PHASE_OF_PX4.items():
+        if abs(px4_custom_mode(px4) - mode) <= WHOLE_MODE_TOLERANCE:
+            return phase
+    return None
+
+
+def describe_request(mode: int, sub_mode: int = 0) -> str:
+    """A mode request's numbers as PX4's layout reads them, for a refusal text."""
+    if 0 <= mode < 256:
+        return f"{mode}/{sub_mode} (custom main {mode} sub {sub_mode})"
+    return f"{mode}/{sub_mode} (custom main {(mode >> 16) & 0xFF} sub {(mode >> 24) & 0xFF})"
 
 
 def mode_names() -> dict[int, str]:

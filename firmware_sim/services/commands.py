@@ -42,6 +42,8 @@ SPEED_TYPE_AIRSPEED, SPEED_TYPE_GROUNDSPEED, SPEED_TYPE_CLIMB, SPEED_TYPE_DESCEN
 SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0
 ARM_MAGIC_FORCE = 21196
 _INT32_MAX = 2**31 - 1
+#: base_mode without CUSTOM_MODE_ENABLED means MAV_MODE flags (MANUAL, GUIDED, AUTO...), which have no phase
+_NOT_CUSTOM = "Set mode: only custom modes (the airship phases); base_mode lacks CUSTOM_MODE_ENABLED"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -268,14 +270,17 @@ class CommandService:
         if not all(math.isfinite(x) for x in (base, mode, sub)):
             return M.MAV_RESULT_DENIED, "Set mode: parameters are not numbers", None
         if not int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            return M.MAV_RESULT_DENIED, "Set mode: only custom modes (the airship phases)", None
+            return M.MAV_RESULT_DENIED, _NOT_CUSTOM, None
+        if not (float(mode).is_integer() and float(sub).is_integer()):  # no mode is fractional: do not round to one
+            return M.MAV_RESULT_DENIED, f"Mode {mode:g}/{sub:g} is not a mode of this vehicle", None
         return self.set_mode(int(mode), int(sub))
 
     def set_mode(self, mode: int, sub_mode: int = 0):
         """Go to the phase a mode request names: (result, reason, after)."""
         target = modes.requested_phase(mode, sub_mode)
         if target is None:
-            return M.MAV_RESULT_DENIED, f"Set mode: {mode} is not an airship mode", None
+            return M.MAV_RESULT_DENIED, (f"Mode {modes.describe_request(mode, sub_mode)} is not a mode of "
+                                         f"this vehicle; modes: {' '.join(modes.PHASE_NAMES)}"), None
         v = self.gl.vehicle
         name = modes.PHASE_NAMES[target]
         if target == v.phase:
@@ -301,7 +306,7 @@ class CommandService:
                       msg.get_srcSystem(), msg.get_srcComponent(), False)
         self.gl.stats["commands"] += 1
         if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            result, reason = M.MAV_RESULT_DENIED, "Set mode: only custom modes (the airship phases)"
+            result, reason = M.MAV_RESULT_DENIED, _NOT_CUSTOM
         else:
             result, reason, _ = self.set_mode(int(msg.custom_mode))
         if result != M.MAV_RESULT_ACCEPTED:
