@@ -29,8 +29,9 @@ Sends are batched, and in lockstep held across calls: see ``firmware_sim.service
 
 Link URL options (loss, latency ...) run on sim time (``time_us`` of ``service``).
 
-``link_up``: a HEARTBEAT (or a command) from a peer arrived within the last ``LINK_SIM_S`` of sim
-time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
+``link_up``: a ground station's HEARTBEAT (type MAV_TYPE_GCS, as PX4 counts them: a camera's, a companion
+computer's or another vehicle's heartbeat does not keep the GCS failsafe quiet) or a command arrived within
+the last ``LINK_SIM_S`` of sim time OR within the last ``LINK_WALL_S`` of the injected monotonic clock. The
 second clause keeps the link up at a 1000x speed-up, where 5 sim seconds last 5
 wall milliseconds; the first keeps a replayed/fast-forwarded session sane.
 
@@ -87,6 +88,7 @@ _FTP_OPEN_FILE_RO = 4
 _FTP_ERR_FAIL = 1
 _FTP_ERR_FILE_NOT_FOUND = 10
 _STATUSTEXT_LEN = 50
+_MAV_TYPE_GCS = M.MAV_TYPE_GCS
 _STAT_KEYS = (
     "rx_msgs", "rx_dropped", "rx_dropped_datagrams", "rx_truncated", "tx_msgs", "tx_errors", "rx_bad_frames", "gcs_heartbeats", "commands", "acks", "commands_duplicate",
     "commands_rejected", "param_lists", "param_sets", "param_sets_rejected", "mission_uploads_started",
@@ -155,6 +157,7 @@ class GroundLink(BatchedSends):
         self.missions = MissionService(self)
         self._dispatch = {
             "HEARTBEAT": self._on_heartbeat,
+            "PING": self._on_ping,
             "PARAM_REQUEST_LIST": self.params.handle,
             "PARAM_REQUEST_READ": self.params.handle,
             "PARAM_SET": self.params.handle,
@@ -315,7 +318,7 @@ class GroundLink(BatchedSends):
     def autopilot_version(self):
         major, minor, patch = SW_VERSION
         sw = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
-        custom = list(b"airship\0")
+        custom = [0] * 8  # flight_custom_version: the first 8 bytes of a git hash by convention; none here
         uid = (0xA1 << 56) | (self.sysid << 8) | self.compid
         return self.mav.autopilot_version_encode(CAPABILITIES, sw, 0, 0, 0, custom, [0] * 8, [0] * 8, 0, 0, uid)
 
@@ -330,10 +333,15 @@ class GroundLink(BatchedSends):
         self._gcs_seen_wall_s = self.clock.monotonic_s()
 
     def _on_heartbeat(self, msg) -> None:
-        if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.compid):
-            return  # our own echo on a shared bus
+        if msg.type != _MAV_TYPE_GCS:
+            return  # another component (camera, companion computer, vehicle) or our own echo on a shared bus
         self.stats["gcs_heartbeats"] += 1
         self.note_peer()
+
+    def _on_ping(self, msg) -> None:
+        # A request has target 0/0; the answer echoes its seq and time, addressed to the sender.
+        if msg.target_system == 0 and msg.target_component == 0:
+            self.send(self.mav.ping_encode(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()))
 
     def request_timesync(self) -> None:
         """A TIMESYNC request stamped with the sim time (ts1, ns). Answered (tc1 != 0, ts1 echoed), it tells

@@ -109,3 +109,38 @@ def test_link_up_sim_or_wall(tmp_path):
     finally:
         h.link.close()
         h.gcs.close()
+
+
+def test_only_a_ground_stations_heartbeat_brings_the_link_up(tmp_path):
+    # As PX4 counts them: a camera, a companion computer or another vehicle on the same link must not keep
+    # the GCS-loss failsafe quiet once the ground station has gone.
+    h = make_harness()
+    try:
+        h.wait_for("HEARTBEAT")
+        for mav_type in (M.MAV_TYPE_CAMERA, M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_TYPE_AIRSHIP, M.MAV_TYPE_GENERIC):
+            h.gcs.send(h.gcs.mav.heartbeat_encode(mav_type, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
+            h.step()
+            assert not h.link.link_up, mav_type
+        assert h.link.stats["gcs_heartbeats"] == 0
+        h.gcs.heartbeat()
+        h.step()
+        assert h.link.link_up and h.link.stats["gcs_heartbeats"] == 1
+    finally:
+        h.link.close()
+        h.gcs.close()
+
+
+def test_ping_is_answered_to_its_sender_with_its_seq_and_time(harness):
+    h = harness
+    h.gcs.send(h.gcs.mav.ping_encode(123_456_789, 42, 0, 0))
+    pong = h.wait_for("PING")
+    assert (pong.time_usec, pong.seq, pong.target_system, pong.target_component) == (123_456_789, 42, 255, 190)
+    h.gcs.send(h.gcs.mav.ping_encode(1, 43, 1, 1))  # an answer addressed to us: not answered again
+    h.step(20)
+    assert not h.gcs.take("PING")
+
+
+def test_autopilot_version_carries_no_text_as_its_custom_version(harness):
+    h = harness
+    h.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    assert list(h.wait_for("AUTOPILOT_VERSION").flight_custom_version) == [0] * 8
