@@ -8,7 +8,8 @@ a GCS keeps the link while the simulation is stalled (for example waiting for a
 plant frame in lockstep).
 
 Message contents:
-SYS_STATUS (sensor health), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
+SYS_STATUS (sensor health), GPS_RAW_INT (the GPS fix a ground station's GPS indicator reads: 3D while
+the GPS channel is healthy, no fix otherwise; accuracy, speed and satellites "unknown"), GLOBAL_POSITION_INT (launch-site lat/lon, altitude,
 vz = -climb), VFR_HUD (climb, throttle = thrust / THR_MAX), SCALED_PRESSURE
 (press_abs = P_atm, press_diff = dP, hPa), ALTITUDE, ENVELOPE_STATUS,
 FILM_TEMPERATURE_MAP, MISSION_CURRENT, EXTENDED_SYS_STATE (landed state), HOME_POSITION
@@ -53,6 +54,7 @@ DEFAULT_INTERVALS_US: dict[int, int] = {
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: HZ,
     M.MAVLINK_MSG_ID_HOME_POSITION: 5 * HZ,
     M.MAVLINK_MSG_ID_BATTERY_STATUS: HZ,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: HZ,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: -1,
 }
 #: The fastest stream accepted by SET_MESSAGE_INTERVAL (1 kHz sim time).
@@ -87,6 +89,9 @@ _EXTENDED_SYS_STATE = M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 _HOME_POSITION = M.MAVLINK_MSG_ID_HOME_POSITION
 _BATTERY_STATUS = M.MAVLINK_MSG_ID_BATTERY_STATUS
 _SYSTEM_TIME = M.MAVLINK_MSG_ID_SYSTEM_TIME
+_GPS_RAW_INT = M.MAVLINK_MSG_ID_GPS_RAW_INT
+_GPS_HEALTHY = M.MAV_SYS_STATUS_SENSOR_GPS
+_FIX_3D, _NO_FIX = M.GPS_FIX_TYPE_3D_FIX, M.GPS_FIX_TYPE_NO_FIX
 _BASE_MODE = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 _BASE_MODE_ARMED = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_SAFETY_ARMED
 _MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version, as heartbeat_encode defaults it
@@ -156,6 +161,7 @@ class Streams:
             M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw_int,
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda tel: self.gl.autopilot_version(),
         }
 
@@ -339,6 +345,16 @@ class Streams:
         return self._mk[_GLOBAL_POSITION_INT](
             self.gl.time_boot_ms, lat, lon, alt_mm, alt_mm, 0, 0, max(-32768, min(32767, vz)), 0xFFFF
         )
+
+    def _gps_raw_int(self, tel):
+        lat, lon, alt = _floats((tel.lat_deg, tel.lon_deg, tel.altitude_m))
+        fix = _FIX_3D if sensor_health(tel) & _GPS_HEALTHY else _NO_FIX
+        if not (math.isfinite(lat) and math.isfinite(lon) and math.isfinite(alt)):
+            fix, lat, lon, alt = _NO_FIX, 0.0, 0.0, 0.0
+        # eph, epv, vel, cog UINT16_MAX and satellites UINT8_MAX: not measured (the HIL GPS gives a position only)
+        return self._mk[_GPS_RAW_INT](self.gl.time_us, fix, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                      max(-2**31, min(2**31 - 1, int(round(alt * 1000)))), UINT16_UNKNOWN,
+                                      UINT16_UNKNOWN, UINT16_UNKNOWN, UINT16_UNKNOWN, 0xFF, 0, 0, 0, 0, 0, 0)
 
     def _vfr_hud(self, tel):
         tmax, thrust, alt, climb = _HUD(tel)

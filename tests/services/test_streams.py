@@ -33,6 +33,19 @@ def test_message_contents(harness):
     assert h.wait_for("VFR_HUD").climb == pytest.approx(0.4)
 
 
+def test_gps_raw_int_reports_the_fix_a_gps_indicator_reads(harness):
+    h = harness
+    gps = h.wait_for("GPS_RAW_INT")
+    assert (gps.fix_type, gps.lat, gps.lon, gps.alt) == (M.GPS_FIX_TYPE_3D_FIX, 399000000, 1164000000,
+                                                         round(h.vehicle.altitude_m * 1000))
+    assert (gps.eph, gps.epv, gps.vel, gps.cog, gps.satellites_visible) == (0xFFFF, 0xFFFF, 0xFFFF, 0xFFFF, 0xFF)
+    first = h.gcs.take("GPS_RAW_INT")
+    h.step(100)  # 1 s of sim time at the 1 Hz default
+    assert len(h.gcs.take("GPS_RAW_INT")) + len(first) in (1, 2)
+    h.vehicle.sensors_ok = False  # the vehicle condemns its sensors: no fix
+    assert h.wait_for("GPS_RAW_INT").fix_type == M.GPS_FIX_TYPE_NO_FIX
+
+
 def test_set_get_interval_and_one_shot(harness):
     h = harness
     h.vehicle.film_map = (8, 12, tuple(range(28000, 28096)))
