@@ -288,7 +288,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("FS_SENS_REJ_S", "s", 0, 600, 2.0, "A sensor channel whose values keep failing validation (not finite, out of physical range, time or frame sequence broken) for this long raises SENSOR_REJECTED; meanwhile its last good value is used.", bind=[("hil.reject_alarm_us", _us)]),
     P("SENS_TJUMP_S", "s", 0.1, 3600, 60.0, "A frame whose time_usec jumps ahead of the last good frame by more than this (per frame sequence step) is taken as a time fault: its time is rejected and extrapolated.", bind=[("hil.time_jump_us", _us)]),
     # --- plausibility checks (firmware_sim.plausibility)
-    P("PLS_DP_RES_PA", "Pa", 1, 5000, 20, "DP_SENSOR_FAULT: largest difference between the measured dP and the dP from the calibrated gas state (k M_HE_KG, T_He, ballonet volume, P_atm); nominal flights stay below 1e-6 Pa with ideal sensors, so this covers sensor noise."),
+    P("PLS_DP_RES_PA", "Pa", 1, 5000, 20, "DP_SENSOR_FAULT: largest difference between the measured dP and the dP from the calibrated gas state (k M_HE_KG, T_He, ballonet volume, P_atm); below 1e-6 Pa with ideal sensors. T_He sensor noise moves the gas-state dP by P_in/T_He per K, about 35 Pa per 0.1 K (1 sigma) at sea level: with a noisy T_He sensor set at least 4 times that (150 Pa for 0.1 K)."),
     P("PLS_DP_RES_S", "s", 0, 600, 2, "DP_SENSOR_FAULT: the residual must persist this long."),
     P("PLS_DP_CAL_S", "s", 1, 3600, 60, "DP_SENSOR_FAULT: calibration window from the first trusted frame of a flight; the gas-state model's scale k (effective helium amount, sensor calibration) is the mean of P_in measured / P_in of the gas state over it."),
     P("PLS_DP_TRK_S", "s", 60, 1e6, 600, "DP_SENSOR_FAULT: time constant with which k follows slowly changing calibration errors after PLS_DP_CAL_S, only while the residual stays within a quarter of PLS_DP_RES_PA."),
@@ -298,7 +298,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("PLS_TJUMP_S", "s", 0.01, 60, 1.0, "TIME_JUMP: a frame time step larger than this (or any backward step, or frame_seq disagreeing with time)."),
     P("PLS_LOSS_PCT", "%", 0.1, 100, 5, "FRAME_LOSS: more than this share of the plant's frames lost over PLS_LOSS_S."),
     P("PLS_LOSS_S", "s", 1, 600, 10, "FRAME_LOSS: window of the lost-frame share."),
-    P("PLS_VLV_RES_PA", "Pa", 1, 5000, 10, "VALVE_INEFFECTIVE: largest difference between the P_in change and the change predicted from the commanded exhaust and the gas temperatures, summed over PLS_VLV_S (nominal: below 0.02 Pa)."),
+    P("PLS_VLV_RES_PA", "Pa", 1, 5000, 10, "VALVE_INEFFECTIVE: largest difference between the P_in change and the change predicted from the commanded exhaust and the gas temperatures, summed over PLS_VLV_S (nominal: below 0.02 Pa). T_air sensor noise enters through the window's two end points, about 50 Pa per 0.1 K (1 sigma): with a noisy T_air sensor set at least 4 times that (200 Pa for 0.1 K)."),
     P("PLS_VLV_REL", "", 0, 10, 0.5, "VALVE_INEFFECTIVE: share of the predicted exhaust effect that the P_in residual may also reach (the valve's true flow coefficient is known only roughly; 0.5 accepts a valve venting 50-150 % of its model)."),
     P("PLS_VLV_MIN_M3", "m^3", 0, 1e5, 20, "VALVE_INEFFECTIVE is not judged with less ballonet air than this (a nearly empty ballonet passes little air)."),
     P("PLS_VLV_S", "s", 0.5, 600, 10, "VALVE_INEFFECTIVE: window (leaky sum) of the P_in residual."),

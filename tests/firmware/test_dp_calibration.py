@@ -73,3 +73,20 @@ def test_a_valve_off_its_model_is_no_fault(cd):
                    max_sim_s=FLIGHT_S, until_done=False)
     assert s.alarms_ever == 0, hex(s.alarms_ever)
     assert s.phase == "ASCENT" and not s.aborted
+
+
+@pytest.mark.parametrize("channel, params", [
+    ("t_he_k", {"PLS_DP_RES_PA": 150.0}),
+    ("t_air_k", {"PLS_VLV_RES_PA": 200.0}),
+])
+def test_temperature_noise_needs_the_thresholds_its_parameters_describe(channel, params):
+    # 0.1 K (1 sigma) of noise: the default thresholds (ideal sensors) condemn the flight; the ones the
+    # descriptions of PLS_DP_RES_PA and PLS_VLV_RES_PA give for it fly clean
+    from plant import load_scenario
+    from plant.overrides import with_overrides
+
+    noisy = with_overrides(load_scenario(None), {f"sensors.{channel}.noise_std": 0.1})
+    default = run_flight(noisy, None, 7, max_sim_s=900)
+    assert default.alarms_ever != 0 and default.phase != "ASCENT"
+    widened = run_flight(noisy, params, 7, max_sim_s=900)
+    assert widened.alarms_ever == 0 and widened.phase == "ASCENT"
