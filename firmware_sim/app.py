@@ -9,9 +9,15 @@ With the in-process plant (:mod:`firmware_sim.inproc_plant`) the plant is
 stepped right after the answer, over the same messages as an external plant
 (the loops that drive either plant: :mod:`firmware_sim.run_loops`).
 
-Loop overruns = control ticks missed: scheduler ticks skipped + the control
-periods lost whenever a paced frame is handled more than one period later than
-real time × speedup (a 1 s stall at 10 Hz counts 10, not 1).
+Loop overruns = control ticks missed: ticks the scheduler skipped of the control
+task (a recording task's are not counted) + the control periods lost whenever a
+paced frame is handled more than one period later than real time × speedup (a 1 s
+stall at 10 Hz counts 10, not 1).
+
+The in-process plant's frame period (``plant_dt_s``, default min(0.1 s, 1/CTRL_RATE_HZ))
+may not exceed what the firmware's timing checks take for one frame step: PLS_TJUMP_S
+(TIME_JUMP), SENS_TIMEOUT_S (SENSOR_TIMEOUT) and the plausibility monitor's 1 s limit on
+integrating the commanded valve flow (VALVE_INEFFECTIVE); a longer one is refused.
 
 Boot: with ``manual=False`` (the library default, for batch runs) the vehicle
 arms and takes off by itself at t = 0; the CLI boots disarmed and waits for a
@@ -48,6 +54,8 @@ log = logging.getLogger(__name__)
 #: (GCS_PACE_S), before it is no longer waited for.
 PACE_GIVE_UP_S = 5.0
 PACE_REASK_S = 0.25  # while waiting, the request is repeated this often (wall s): it or its answer may be lost
+#: Longest frame step over which the plausibility monitor integrates the commanded valve flow (its 1_000_000 µs)
+FLOW_STEP_MAX_S = 1.0
 
 
 class Sitl:
@@ -69,6 +77,7 @@ class Sitl:
         self._set_params(cfg.param_overrides.items())
         if cfg.control_rate_hz is not None:
             self._set_params([("CTRL_RATE_HZ", cfg.control_rate_hz)])
+        self.frame_period_s = self._frame_period_s()  # in-process plant; None with an external one
         self.vehicle = Vehicle(self.params)
         self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
         self.plausibility = PlausibilityMonitor(self.params)
@@ -84,12 +93,16 @@ class Sitl:
         self.control_task = self.sched.add("control", self.params.get("CTRL_RATE_HZ"), self._control)
         self._control_period_s = 1.0 / self.params.get("CTRL_RATE_HZ")
         if cfg.record_hz > 0:
-            self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
+            try:
+                self.sched.add("record", cfg.record_hz, lambda t: self.records.append(self.vehicle.telemetry()))
+            except ValueError as exc:
+                raise SitlError(f"record_hz {cfg.record_hz!r}: {exc}") from None
         self.params.add_listener(self._on_param)
         self._gcs_pace_us = int(self.params.get("GCS_PACE_S") * 1e6) if cfg.lockstep else 0
         self._arm_refused: set[str] = set()  # reasons automatic arming was refused (each logged once)
         self.pace_overruns = 0
         self.plant_lost = False
+        self.plant_lost_reason: str | None = None  # set with plant_lost (firmware_sim.run_loops)
         self._free_run = cfg.lockstep and not cfg.manual
         self.max_sim_us = cfg.max_sim_s * 1e6 if cfg.max_sim_s is not None else float("inf")
         self.auto_started = False
@@ -103,6 +116,23 @@ class Sitl:
         ok, why = self.params.set_many(items)
         if not ok:
             raise SitlError(why)
+
+    def _frame_period_s(self) -> float | None:
+        """The in-process plant's frame period, refused (one line) where the firmware's timing checks would
+        fail on every frame step."""
+        cfg = self.cfg
+        if cfg.hil_url is not None:
+            return None
+        dt = cfg.plant_dt_s or min(0.1, 1.0 / self.params.get("CTRL_RATE_HZ"))
+        g = self.params.get
+        limit = min(FLOW_STEP_MAX_S, g("PLS_TJUMP_S"), g("SENS_TIMEOUT_S"))
+        if dt > limit:
+            what = f"plant_dt_s {dt!r}" if cfg.plant_dt_s else f"plant frame period {dt:g} s (default)"
+            raise SitlError(f"{what}: longer frame steps than {limit:g} s fail the firmware's timing checks on every "
+                            f"frame (TIME_JUMP above PLS_TJUMP_S = {g('PLS_TJUMP_S'):g} s, SENSOR_TIMEOUT above "
+                            f"SENS_TIMEOUT_S = {g('SENS_TIMEOUT_S'):g} s, VALVE_INEFFECTIVE above "
+                            f"{FLOW_STEP_MAX_S:g} s); allowed up to {limit:g} s")
+        return dt
 
     def _apply_vehicle_config(self) -> dict[str, float]:
         """Vehicle constants of the scenario flown, as a ground crew loads them (never plant state): the
@@ -130,10 +160,8 @@ class Sitl:
 
                 hub = InprocHub()
                 link = open_link("inproc:hil", source_system=cfg.sysid, source_component=cfg.compid, hub=hub)
-                rate = self.params.get("CTRL_RATE_HZ")
-                dt = cfg.plant_dt_s or min(0.1, 1.0 / rate)
                 try:
-                    self.plant = InprocPlant(cfg.scenario, cfg.seed, hub, "hil", dt_s=dt)
+                    self.plant = InprocPlant(cfg.scenario, cfg.seed, hub, "hil", dt_s=self.frame_period_s)
                 except ConfigError as exc:
                     link.close()
                     raise SitlError(str(exc)) from None
@@ -192,7 +220,7 @@ class Sitl:
                     log.warning("automatic takeoff refused: %s", why)
         sample = self.sample or self.hil.sample
         self.command, status = v.step(sample, now_us)
-        v.loop_overruns = self.sched.overruns + self.pace_overruns
+        v.loop_overruns = self.control_task.overruns + self.pace_overruns
         self.recorder.update(status, sample, self._control_period_s)
         if v.mission_done and self.cfg.until_done:
             self.stop = True
@@ -269,7 +297,7 @@ class Sitl:
             wall.anchor(t_us)
         elif (lag_us := wall.lag_us(t_us)) > self.control_task.period_us:
             self.pace_overruns += int(lag_us // self.control_task.period_us)  # control ticks missed
-            self.vehicle.loop_overruns = self.sched.overruns + self.pace_overruns
+            self.vehicle.loop_overruns = self.control_task.overruns + self.pace_overruns
             wall.anchor(t_us)  # do not try to catch up a backlog
         while not wall.sleep_until(t_us):
             for g in self.ground:
@@ -328,12 +356,13 @@ class Sitl:
     def _result(self) -> RunResult:
         wall_s = self.wall.elapsed_s()
         sim_s = max(self.clock.now_us, 0) * 1e-6
-        overruns = self.sched.overruns + self.pace_overruns
+        overruns = self.control_task.overruns + self.pace_overruns
         v = self.vehicle
         return RunResult(summary=self.recorder.summary(wall_s, sim_s, overruns), sim_s=sim_s, wall_s=wall_s,
                          hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
                          alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
-                         mission_done=v.mission_done, plant_lost=self.plant_lost)
+                         mission_done=v.mission_done, plant_lost=self.plant_lost,
+                         plant_lost_reason=self.plant_lost_reason)
 
 
 def run_sitl(cfg: SitlConfig) -> RunResult:

@@ -33,15 +33,16 @@ class PlantFailed(RuntimeError):
 
 
 def load(source: "Path | str | Scenario | None") -> "Scenario":
-    """A validated scenario from a path, None (default scenario) or a Scenario object (returned as is)."""
+    """A validated scenario from a path, None (default scenario) or a Scenario object. An object is checked
+    with the rules of a file (:func:`plant.scenario_load.check_scenario`: it may come from
+    ``dataclasses.replace``) and returned rebuilt, equal to it when valid."""
     from plant import Scenario, ScenarioError, load_scenario
+    from plant.scenario import check_scenario
 
-    if isinstance(source, Scenario):
-        return source
-    if source is not None and not isinstance(source, (str, Path)):
+    if source is not None and not isinstance(source, (str, Path, Scenario)):
         raise ConfigError(f"scenario {source!r}: expected a TOML path, a plant.Scenario or None (default)")
     try:
-        return load_scenario(source)
+        return check_scenario(source) if isinstance(source, Scenario) else load_scenario(source)
     except (ScenarioError, OSError) as exc:
         raise ConfigError(str(exc).splitlines()[0] if str(exc) else repr(exc)) from None
 

@@ -3,14 +3,19 @@
 Both hand every frame to the SITL's HIL link (-> ``Sitl._on_frame``) and end when it sets ``stop``:
 
 * in-process plant (:mod:`firmware_sim.inproc_plant`): the plant is stepped right after the answer, over
-  the same messages as an external plant; a burst of frames lost to a HIL loss fault lets the plant run on;
+  the same messages as an external plant; a burst of frames lost to a HIL loss fault lets the plant run on.
+  The plant's sim time is the clock of its silence: after each burst, frames missing for SENS_TIMEOUT_S make
+  the sensors stale (SENSOR_TIMEOUT, FS_SENS_ACTION) and for ``hil_timeout_s`` lose the plant. The firmware
+  gets control only between bursts (MAX_LOST_BURST frames: 60 s at 0.1 s frames), so that is the resolution;
+  frames that come back within one burst arrive late instead, and the HIL link marks the gap stale;
 * external plant (``hil_url``): one datagram per receive; before the first frame the firmware sends
   heartbeats until the plant speaks or ``hil_timeout_s`` passes; once flying, a silent plant makes the
-  sensors stale after SENS_TIMEOUT_S and is given up after ``hil_timeout_s`` (plant lost).
+  sensors stale after SENS_TIMEOUT_S and is given up after ``hil_timeout_s`` (plant lost), on wall time.
 
-A plant that is lost (or whose simulation fails) ends the flight with ``plant_lost`` set and a last word to
-every ground station. These are the Sitl's own loops, kept apart from its composition and per-frame glue:
-they read its state directly (no accessors on the frame path).
+Both judge silence with :func:`_silence`. A plant that is lost (or whose simulation fails) ends the flight
+with ``plant_lost`` and ``plant_lost_reason`` set and a last word to every ground station. These are the
+Sitl's own loops, kept apart from its composition and per-frame glue: they read its state directly (no
+accessors on the frame path).
 """
 
 from __future__ import annotations
@@ -32,8 +37,7 @@ def run_inproc(sitl) -> None:
         _inproc_loop(sitl, recv, handle, service, plant)
     except PlantFailed as exc:  # the simulation itself broke: the flight ends as with a lost plant
         log.error("%s", exc)
-        sitl.plant_lost = True
-        _tell_ground_plant_lost(sitl, 0.0, "the plant's simulation failed")
+        _tell_ground_plant_lost(sitl, 0.0, "the plant's simulation failed", reason=str(exc))
 
 
 def _inproc_loop(sitl, recv, handle, service, plant) -> None:
@@ -44,6 +48,11 @@ def _inproc_loop(sitl, recv, handle, service, plant) -> None:
                 for g in sitl.ground:  # the ground stays served (a command may clear the fault) ...
                     g.service(sitl.clock.now_us)
                 service()  # ... and the plant reads what the firmware relayed to it
+                # silent in the plant's sim time (up to the time limit) since the last frame the firmware had
+                now_us = min(plant.time_us, sitl.max_sim_us)
+                if _silence(sitl, (now_us - max(sitl.hil.last_raw_time_us, 0)) * 1e-6,
+                            sitl.params.get("SENS_TIMEOUT_S"), "in-process plant (HIL loss)"):
+                    return
                 plant.retry_lost()
                 if plant.time_us >= sitl.max_sim_us:
                     log.warning("every HIL frame lost up to the simulated time limit")
@@ -61,7 +70,6 @@ def run_external(sitl) -> None:
         _external_loop(sitl)
     except LinkError as exc:  # the link itself failed (e.g. the serial line hung up)
         log.error("plant link %s: %s", sitl.cfg.hil_url, exc)
-        sitl.plant_lost = True
         _tell_ground_plant_lost(sitl, 0.0, f"link failed ({exc})")
 
 
@@ -99,20 +107,33 @@ def _external_loop(sitl) -> None:
         if now - last_rx > 0.5 and now - last_hb >= 0.5:
             hil.send_heartbeat(sitl.vehicle.armed, sitl.vehicle.phase)  # a restarted plant learns its peer again (its first frame carries RESET)
             last_hb = now
-        if now - last_rx > sitl.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0):
-            sitl.vehicle.set_sensor_timeout(True)
-            sitl.failsafe.update(sitl.clock.now_us * 1e-6, sitl._gcs_silence_s)
-        if now - last_rx > cfg.hil_timeout_s:
-            log.error("plant on %s silent for %.0f s: stopping", cfg.hil_url, cfg.hil_timeout_s)
-            sitl.plant_lost = True
-            _tell_ground_plant_lost(sitl, now - last_rx)
+        if _silence(sitl, now - last_rx, sitl.params.get("SENS_TIMEOUT_S") / max(cfg.speedup, 1.0),
+                    f"plant on {cfg.hil_url}"):
             return
 
 
-def _tell_ground_plant_lost(sitl, silent_s: float, why: str = "") -> None:
-    """Before the process stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
+def _silence(sitl, silent_s: float, stale_after_s: float, plant: str) -> bool:
+    """The plant has sent no frame for ``silent_s``: past ``stale_after_s`` the sensors are stale
+    (SENSOR_TIMEOUT, and the failsafe acts as configured); past ``hil_timeout_s`` the plant is lost (True:
+    the flight ends). Events carry the firmware's time, the last frame's."""
+    if silent_s > stale_after_s:
+        sitl.vehicle.set_sensor_timeout(True)
+        sitl.failsafe.update(sitl.clock.now_us * 1e-6, sitl._gcs_silence_s)
+    timeout_s = sitl.cfg.hil_timeout_s
+    if silent_s > timeout_s:
+        log.error("%s silent for %.0f s: stopping", plant, timeout_s)
+        _tell_ground_plant_lost(sitl, silent_s)
+        return True
+    return False
+
+
+def _tell_ground_plant_lost(sitl, silent_s: float, why: str = "", reason: str = "") -> None:
+    """The flight ends as plant lost (``reason``: for the run's result; default ``why``). Before the process
+    stops: STATUSTEXT and a last HEARTBEAT/SYS_STATUS on every ground link."""
     v = sitl.vehicle
     why = why or f"no sensor frames for {silent_s:.0f} s"
+    sitl.plant_lost = True
+    sitl.plant_lost_reason = reason or why
     v._emit(0, f"plant lost: {why} at {v.sample.altitude_m:.0f} m; stopping")
     from mavlink_dialect import mavlink
 

@@ -2,10 +2,11 @@
 
 Each task has a period in integer µs of simulation time and runs when the
 clock has reached its due time. A task that finds more than one period
-elapsed since it was due has missed ticks: those are counted as overruns
-(in lockstep that happens only when plant frames are coarser than the task
-period; in real time, when the machine cannot keep up). Due times advance on
-a fixed grid, so a late tick does not shift later ones.
+elapsed since it was due has missed ticks: those are counted as overruns, per
+task (``Task.overruns``) and in total (``Scheduler.overruns``) (in lockstep that
+happens only when plant frames are coarser than the task period; in real time,
+when the machine cannot keep up). Due times advance on a fixed grid, so a late
+tick does not shift later ones.
 
 ``slack_us`` accepts a frame a hair early: plant timestamps are rounded to
 µs, so the 10th frame of 0.1 s may read 999 999 µs.
@@ -35,7 +36,10 @@ class Scheduler:
     def add(self, name: str, rate_hz: float, fn: Callable[[int], None]) -> Task:
         if not rate_hz > 0:
             raise ValueError(f"task {name}: rate must be > 0")
-        task = Task(name, int(round(1e6 / rate_hz)), fn)
+        period_us = int(round(1e6 / rate_hz))
+        if period_us < 1:  # due times are whole µs
+            raise ValueError(f"task {name}: rate {rate_hz:g} Hz is above 1 MHz (a period under 1 µs)")
+        task = Task(name, period_us, fn)
         self.tasks.append(task)
         return task
 

@@ -21,7 +21,8 @@ class SitlConfig:
     until_done: bool = True
     max_sim_s: float | None = 12 * 3600.0
     control_rate_hz: float | None = None
-    plant_dt_s: float | None = None  # in-process plant frame period; default min(0.1, 1/rate)
+    plant_dt_s: float | None = None  # in-process plant frame period; default min(0.1, 1/rate); at most
+    # min(1 s, PLS_TJUMP_S, SENS_TIMEOUT_S) (the firmware's timing checks, firmware_sim.app)
     manual: bool = False
     gcs_urls: list[str] = field(default_factory=list)
     sysid: int = 1
@@ -29,7 +30,7 @@ class SitlConfig:
     signing_key: bytes | None = None
     allow_unsigned_heartbeat: bool = False
     param_file: Path | None = None
-    hil_timeout_s: float = 10.0
+    hil_timeout_s: float = 10.0  # plant silence that loses the plant: wall s (external), sim s (in process)
     record_hz: float = 0.0  # >0: keep vehicle.telemetry() snapshots at this sim rate (tests)
     param_overrides: dict = field(default_factory=dict)
 
@@ -46,4 +47,5 @@ class RunResult:
     events: list
     records: list
     mission_done: bool
-    plant_lost: bool = False
+    plant_lost: bool = False  # the plant fell silent (hil_timeout_s), its link failed or its simulation raised
+    plant_lost_reason: str | None = None  # one line: why (None unless plant_lost)

@@ -350,4 +350,5 @@ def air_mass_eq10_kg(helium_kg: float, volume_m3: float, p_atm_0: float, dp_0: f
 
 
 # Loading and validation (plant/scenario_load.py) build the records above; re-exported here.
-from plant.scenario_load import MAX_SCENARIO_BYTES, load_scenario, scenario_from_dict  # noqa: E402,F401
+from plant.scenario_load import (MAX_SCENARIO_BYTES, check_scenario, load_scenario,  # noqa: E402,F401
+                                scenario_from_dict)

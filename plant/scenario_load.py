@@ -3,12 +3,14 @@
 Every key is checked against the schema of :mod:`plant.scenario` (type, range, required); the first
 problem is ONE line naming the file, the key, the value and what is allowed. A file that is not a
 regular file, is over ``MAX_SCENARIO_BYTES``, is not UTF-8 or is nested too deeply is refused the same
-way. ``plant.scenario`` re-exports :func:`load_scenario` and :func:`scenario_from_dict`.
+way. A :class:`Scenario` object built in memory (``dataclasses.replace``) is held to the same rules by
+:func:`check_scenario`: its input values go back to this raw form and through :func:`scenario_from_dict`.
+``plant.scenario`` re-exports :func:`load_scenario`, :func:`scenario_from_dict` and :func:`check_scenario`.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import fields, replace
 from datetime import datetime
 from pathlib import Path
 from typing import Any, Dict, Union
@@ -116,6 +118,51 @@ def scenario_from_dict(raw: Dict[str, Any], path: str = "<dict>") -> Scenario:
         raise _fail(path, str(exc)) from None
     sc = _build(path, top, s, sensors)
     return replace(sc, faults=faults) if faults else sc
+
+
+#: section -> the record it is built into (as _build does)
+_RECORDS = {"site": Site, "hull": Hull, "masses": Masses, "gas": GasProperties, "film": Film,
+            "heat_transfer": HeatTransfer, "sun": SunConfig, "valve": Valve, "thrust": Thrust,
+            "atmosphere": AtmosphereConfig, "membrane": Membrane, "initial": Initial, "dynamics": Dynamics,
+            "model": ModelConfig}
+
+
+def check_scenario(s: Scenario, label: str | None = None) -> Scenario:
+    """``s`` validated with the rules of a file: a Scenario object may have been built or changed in memory
+    (``dataclasses.replace``) past every check. Its input values are written back to the loader's raw form
+    and go through :func:`scenario_from_dict`; the first problem is the same one-line ScenarioError, named
+    ``label`` (default: the scenario's path or name). Returns the rebuilt scenario, equal to ``s`` when
+    ``s`` was valid (its ``path`` kept)."""
+    if not isinstance(s, Scenario):
+        raise _fail(label or "<scenario>", f"{s!r} is not a plant.Scenario")
+    path = s.path if s.path is None or isinstance(s.path, str) else None
+    where = label or f"{path or s.name!s} (Scenario object)"
+    sc = scenario_from_dict(_raw_form(s), where)
+    return replace(sc, path=path)
+
+
+def _raw_form(s: Scenario) -> Dict[str, Any]:
+    """The raw (file) form of ``s``'s input values. A part that is not the record it should be is passed on
+    as it is, for :func:`scenario_from_dict` to refuse with its own message."""
+    raw: Dict[str, Any] = {key: getattr(s, key) for key in _TOP_KEYS}
+    for section, schema in _SCHEMA.items():
+        obj = getattr(s, section)
+        raw[section] = {key: getattr(obj, key) for key in schema} if isinstance(obj, _RECORDS[section]) else obj
+    if isinstance(raw["masses"], dict) and raw["masses"].get("helium_kg") is None:
+        del raw["masses"]["helium_kg"]  # eq 9 decides m_He, as in a file without the key
+    sensors = s.sensors
+    if isinstance(sensors, dict):
+        sensors = {name: ({key: getattr(spec, key) for key in _SENSOR_KEYS} if isinstance(spec, SensorSpec)
+                          else spec) for name, spec in sensors.items()}
+    raw["sensors"] = sensors
+    faults = s.faults
+    if isinstance(faults, (tuple, list)):
+        from plant.faults import FaultSpec
+
+        faults = [{f.name: getattr(entry, f.name) for f in fields(FaultSpec)} if isinstance(entry, FaultSpec)
+                  else entry for entry in faults]
+    raw["faults"] = faults
+    return raw
 
 
 def _build(path: str, top: dict, s: dict, sensors: dict) -> Scenario:

@@ -83,7 +83,8 @@ def test_total_hil_loss_runs_the_plant_on_without_blocking(duration_s):
 
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))
-    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=400.0,
+    # hil_timeout_s: the plant is never given up for its sim-time silence here (see test_flight_api's plant-lost tests)
+    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=400.0, hil_timeout_s=1e6,
                            gcs_urls=[f"udpout:127.0.0.1:{gcs.getsockname()[1]}"]))
     bridge = sitl.plant.bridge
     ground, served_while_lost = sitl.ground[0], []
