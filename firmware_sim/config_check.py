@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 import numbers
 
-#: Plant frame period of the in-process plant (s): as ``airship-plant open-loop --dt-s`` accepts.
+#: Plant frame period of the in-process plant (s), as ``airship-plant open-loop --dt-s`` accepts. The SITL
+#: then refuses more than min(1 s, PLS_TJUMP_S, SENS_TIMEOUT_S), judged with the parameters: the plausibility
+#: monitor integrates the commanded valve flow over at most 1 s steps.
 PLANT_DT_RANGE_S = (1e-3, 10.0)
 SEED_MAX = 2**64 - 1  # what numpy's SeedSequence takes as one entropy word
 MAVLINK_ID_RANGE = (1, 255)  # 0 is the broadcast address, not an identity
