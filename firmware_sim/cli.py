@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", type=Path, default=None, help="write the flight summary JSON here")
     p.add_argument("--control-rate-hz", type=float, default=None, help="control task rate (param CTRL_RATE_HZ, default 10)")
     p.add_argument("--plant-dt-s", type=float, default=None, help="in-process plant frame period (default min(0.1, 1/rate))")
-    p.add_argument("--hil-timeout-s", type=float, default=10.0, help="give up when the external plant is silent this long")
+    p.add_argument("--hil-timeout-s", type=float, default=10.0, help="give up on a plant silent this long: an external plant in wall time, the in-process plant (under a HIL loss fault) in sim time")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="set a parameter (repeatable)")
     g = p.add_argument_group("ground link (firmware_sim.services)")
     g.add_argument("--gcs", action="append", default=None, metavar="URL",
