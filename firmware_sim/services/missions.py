@@ -1,18 +1,31 @@
 """Mission protocol: the ascent profile as a MAVLink mission.
 
-Items (encoding and rules in :mod:`mavlink_dialect.ascent`, shared with the GCS): MAV_CMD_DO_CHANGE_SPEED (param1 = 2 "climb", param2 = v m/s)
-followed by MAV_CMD_NAV_WAYPOINT (frame GLOBAL_RELATIVE_ALT[_INT], z = segment top
-in m); each (speed, waypoint) pair is one AscentSegment. A waypoint without a
-speed item of its own keeps the previous speed. seq starts at 0 (no home item).
+Items (encoding and rules in :mod:`mavlink_dialect.ascent`, shared with the GCS; the item record
+and its conversions in :mod:`firmware_sim.services.mission_items`): MAV_CMD_DO_CHANGE_SPEED
+(param1 = 2 "climb", param2 = v m/s) followed by MAV_CMD_NAV_WAYPOINT (frame
+GLOBAL_RELATIVE_ALT[_INT], z = segment top in m); each (speed, waypoint) pair is one
+AscentSegment. A waypoint without a speed item of its own keeps the previous speed.
+seq starts at 0 (no home item).
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT(seq) ... MISSION_ITEM_INT (legacy
 MISSION_ITEM accepted too) -> MISSION_ACK. Items may arrive out of order or
-twice; every item with a valid seq is kept, and the next request is for the
-lowest missing seq. Without an item for ``ITEM_TIMEOUT_S`` (monotonic clock: the
-GCS lives in wall time, whatever the sim speed-up) the request is repeated, up
-to ``MAX_RETRIES`` times, each ``ITEM_TIMEOUT_S`` after the last; then MISSION_ACK
-OPERATION_CANCELLED ends the upload (1.5 s x 6 = 9 s after the last item).
-A late duplicate after the end is answered with the same final MISSION_ACK.
+twice; every item with a valid seq is kept, and a new item is answered with a
+request for the lowest missing seq unless that one is already requested (a
+duplicate item gets no answer of its own, so a doubled request cannot double
+every later exchange). Re-requests run on the injected monotonic clock (the GCS
+lives in wall time, whatever the sim speed-up or lockstep). The wait ``rerequest_s()``
+is ``RTT_FACTOR`` x this link's request -> item round trip, at least ``REREQUEST_S``
+(PX4's 250 ms) and at most ``REREQUEST_MAX_S``, so a slow link gets no duplicate
+requests when nothing is lost. The round trip is measured on exchanges without a
+re-request only (Karn's rule: after one, which request an item answers is unknown),
+rises at once and falls gradually; an exchange that needed a re-request doubles
+the wait until the next clean one. The first ``FAST_RETRIES`` re-requests of an
+item come one wait apart (MAVSDK gives up on an item once its sends of it and its
+0.5 s silences add up to 5), later ones twice as far apart each time, at most
+``REREQUEST_MAX_S``. After ``MAX_RETRIES`` re-requests without an item,
+MISSION_ACK OPERATION_CANCELLED ends the upload (about 10 s after the last item,
+15 s at most). A late duplicate after the end is answered with the same final
+MISSION_ACK.
 Validation, first failure wins, the old mission is kept:
 
 =====================================================  ===============================
@@ -37,6 +50,15 @@ items read back are those uploaded, or the canonical pairs of the vehicle's
 profile when it was changed some other way.
 CLEAR_ALL: the vehicle always flies some profile, so clearing restores the
 default (``AscentProfile.paper()``) and the list reads back as that profile.
+MISSION_SET_CURRENT: the current segment follows the altitude (a segment is a
+climb speed up to a top altitude), so no other segment can be made current. A seq
+within the current segment (its speed item or its waypoint) changes nothing and
+is accepted as PX4 accepts: a MISSION_CURRENT with that seq at once (MAVSDK waits
+for exactly that). Any other seq is refused with a STATUSTEXT and a MISSION_CURRENT
+saying the current seq, at most once per ``SET_CURRENT_REFUSAL_S`` per link
+(monotonic clock): MAVSDK repeats its request on every MISSION_CURRENT that does
+not match, without limit, and an answer to each would make a loop. The 1 Hz
+MISSION_CURRENT stream goes on regardless.
 MISSION_CURRENT (stream) and MISSION_ITEM_REACHED carry the *item* seq of the
 current / reached segment's waypoint. The vehicle reports
 ``mission_seq_current`` / ``mission_seq_reached`` in canonical item numbers
@@ -48,72 +70,26 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 
 from firmware_sim.mission import AscentProfile
-from firmware_sim.services.params import float32_decimal
-from mavlink_dialect import ascent, mavlink
-from mavlink_dialect.ascent import ProfileError
+from firmware_sim.services.mission_items import Item, MissionError, items_from_profile, profile_from_items
+from mavlink_dialect import mavlink
 
 M = mavlink
 log = logging.getLogger(__name__)
 
-ITEM_TIMEOUT_S = 1.5
-MAX_RETRIES = 5
+REREQUEST_S = 0.25
+REREQUEST_MAX_S = 1.5
+RTT_FACTOR = 2.0
+RTT_GAIN = 0.25  # smoothing of the round-trip estimate (TCP's 1/8 adapts too slowly for one short upload)
+FAST_RETRIES = 3
+MAX_RETRIES = 9  # 3 x 0.25 + 0.5 + 1 + 5 x 1.5 = 9.75 s of silence at the shortest wait
+SET_CURRENT_REFUSAL_S = 1.0
 MAX_ITEMS = 128
 FINAL_ACK_WINDOW_S = 20.0  # a GCS resending its last item for ~15 s (lossy link) still gets the ACK
 _UPLOAD_TYPES = ("MISSION_ITEM_INT", "MISSION_ITEM")
-_LAT_MAX_E7 = 900_000_000
-_LON_MAX_E7 = 1_800_000_000
 
-
-#: Raised for a mission that breaks a rule; ``result`` is the MISSION_ACK type.
-MissionError = ProfileError
-
-
-@dataclasses.dataclass(frozen=True)
-class Item:
-    """One mission item in MISSION_ITEM_INT units (x, y = deg * 1e7)."""
-
-    frame: int
-    command: int
-    param1: float
-    param2: float
-    param3: float
-    param4: float
-    x: int
-    y: int
-    z: float
-
-    @classmethod
-    def from_msg(cls, m) -> "Item":
-        """Raises MissionError for a latitude/longitude that is not a finite angle in range."""
-        if m.get_type() == "MISSION_ITEM":  # float lat/lon: check before any conversion (NaN, inf, 1e30)
-            if not (math.isfinite(m.x) and abs(m.x) <= 90.0):
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {m.seq}: latitude {m.x:g} invalid")
-            if not (math.isfinite(m.y) and abs(m.y) <= 180.0):
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {m.seq}: longitude {m.y:g} invalid")
-            x, y = int(round(m.x * 1e7)), int(round(m.y * 1e7))
-        else:
-            x, y = m.x, m.y
-            if abs(x) > _LAT_MAX_E7:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM5_X, f"item {m.seq}: latitude {x / 1e7:g} invalid")
-            if abs(y) > _LON_MAX_E7:
-                raise MissionError(M.MAV_MISSION_INVALID_PARAM6_Y, f"item {m.seq}: longitude {y / 1e7:g} invalid")
-        f = [float32_decimal(v) if math.isfinite(v) else v for v in (m.param1, m.param2, m.param3, m.param4, m.z)]
-        return cls(m.frame, m.command, f[0], f[1], f[2], f[3], x, y, f[4])
-
-
-def profile_from_items(items: list[Item], vmin: float, vmax: float, ceil_max: float):
-    """Items -> (AscentProfile, waypoint item seqs) by the dialect's rules; raises MissionError."""
-    segments, wp_seqs = ascent.decode(items, ascent.Limits(vmin, vmax, ceil_max))
-    return AscentProfile(segments), wp_seqs
-
-
-def items_from_profile(profile: AscentProfile) -> tuple[list[Item], list[int]]:
-    items = [Item(e.frame, e.command, e.param1, e.param2, e.param3, 0.0, 0, 0, e.z)
-             for e in ascent.encode(profile.segments)]
-    return items, [i for i, it in enumerate(items) if it.command == M.MAV_CMD_NAV_WAYPOINT]
+__all__ = ["Item", "MissionError", "MissionService", "items_from_profile", "profile_from_items"]
 
 
 @dataclasses.dataclass
@@ -121,8 +97,11 @@ class _Upload:
     src: tuple[int, int]
     count: int
     items: dict
-    last_s: float
-    retries: int = 0
+    req_seq: int = -1  # the seq requested last
+    req_count: int = 0  # how often it was requested
+    req_first_s: float = 0.0  # when it was first requested
+    req_last_s: float = 0.0  # when it was last (re-)requested
+    retries: int = 0  # re-requests since the last item from the GCS
 
 
 class MissionService:
@@ -134,6 +113,9 @@ class MissionService:
         self._upload: _Upload | None = None
         self._final: tuple | None = None  # (src, count, result, time_s) of the last finished upload
         self._reached = -1
+        self._rtt_s: float | None = None  # request -> item round trip on this link, from clean exchanges
+        self._wait_s = REREQUEST_S  # before the first re-request of an item (rerequest_s)
+        self._refused_s: float | None = None  # when the last set-current refusal was answered
 
     # --- the stored list --------------------------------------------------------------
     def _current_items(self) -> tuple[list[Item], list[int]]:
@@ -156,19 +138,25 @@ class MissionService:
         """An upload is in progress (its items are re-requested on a timeout by ``service``)."""
         return self._upload is not None
 
+    def rerequest_s(self) -> float:
+        """Wait before the first re-request of an item: a little over a round trip of this link."""
+        return self._wait_s
+
     def service(self, tel) -> None:
         up = self._upload
-        if up is not None and self.gl.clock.monotonic_s() - up.last_s >= ITEM_TIMEOUT_S:
-            if up.retries >= MAX_RETRIES:
-                self._upload = None
-                self.gl.stats["mission_uploads_cancelled"] += 1
-                self._ack(up.src, M.MAV_MISSION_OPERATION_CANCELLED)
-                self.gl.statustext(M.MAV_SEVERITY_WARNING, "Mission upload timed out; old mission kept")
-            else:
-                up.retries += 1
-                up.last_s = self.gl.clock.monotonic_s()  # the next re-request is ITEM_TIMEOUT_S from this one
-                self.gl.stats["mission_rerequests"] += 1
-                self._request_next(up)
+        if up is not None:
+            now = self.gl.clock.monotonic_s()
+            backoff = 2 ** max(0, up.retries - FAST_RETRIES + 1)
+            if now - up.req_last_s >= min(self._wait_s * backoff, REREQUEST_MAX_S):
+                if up.retries >= MAX_RETRIES:
+                    self._upload = None
+                    self.gl.stats["mission_uploads_cancelled"] += 1
+                    self._ack(up.src, M.MAV_MISSION_OPERATION_CANCELLED)
+                    self.gl.statustext(M.MAV_SEVERITY_WARNING, "Mission upload timed out; old mission kept")
+                else:
+                    up.retries += 1
+                    self.gl.stats["mission_rerequests"] += 1
+                    self._request_next(up, now, again=True)
         if tel is not None:
             self._check_reached(tel)
 
@@ -190,11 +178,13 @@ class MissionService:
             if 0 <= self._reached < len(wp):
                 self.gl.send(self.gl.mav.mission_item_reached_encode(wp[self._reached]))
 
-    def mission_current_msg(self, tel, make=None):
-        """MISSION_CURRENT now; ``make`` builds it from its fields (a stream's maker; default the class)."""
+    def mission_current_msg(self, tel, make=None, seq: int | None = None):
+        """MISSION_CURRENT now; ``make`` builds it from its fields (a stream's maker; default the class);
+        ``seq`` instead of the current segment's waypoint (a set-current answer)."""
         items, wp = self._current_items()
-        cur = self._segment(getattr(tel, "mission_seq_current", 1))
-        seq = wp[cur] if 0 <= cur < len(wp) else 0
+        if seq is None:
+            cur = self._segment(getattr(tel, "mission_seq_current", 1))
+            seq = wp[cur] if 0 <= cur < len(wp) else 0
         done = self._segment(getattr(tel, "mission_seq_reached", -1)) >= len(wp) - 1
         if tel.phase in (M.AIRSHIP_PHASE_IDLE, M.AIRSHIP_PHASE_ARMED):
             state = M.MISSION_STATE_NOT_STARTED
@@ -230,8 +220,33 @@ class MissionService:
                 self._upload = None  # the GCS cancelled its upload
                 self.gl.stats["mission_uploads_cancelled"] += 1
         elif t == "MISSION_SET_CURRENT":
-            self.gl.statustext(M.MAV_SEVERITY_WARNING, "Mission set-current unsupported: segments follow altitude")
-            self.gl.send(self.mission_current_msg(self.gl.vehicle.telemetry()))
+            self._on_set_current(msg.seq)
+
+    # --- set current ------------------------------------------------------------------
+    def set_current(self, seq: int, tel=None) -> tuple[bool, str]:
+        """Can item ``seq`` be made current? Only within the current segment, where it changes nothing."""
+        items, wp = self._current_items()
+        if not 0 <= seq < len(items):
+            return False, f"Set-current {seq}: not in the mission ({len(items)} items)"
+        tel = tel if tel is not None else self.gl.telemetry()
+        cur = self._segment(getattr(tel, "mission_seq_current", 1))
+        seg = next(i for i, w in enumerate(wp) if w >= seq)  # the list ends with a waypoint
+        if seg == cur:
+            return True, ""
+        return False, f"Set-current {seq} refused: segments follow altitude"  # <= 50 bytes: one STATUSTEXT
+
+    def _on_set_current(self, seq: int) -> None:
+        tel = self.gl.telemetry()
+        ok, reason = self.set_current(seq, tel)
+        if ok:
+            self.gl.send(self.mission_current_msg(tel, seq=seq))
+            return
+        now = self.gl.clock.monotonic_s()
+        if self._refused_s is not None and now - self._refused_s < SET_CURRENT_REFUSAL_S:
+            return  # a client repeating on every MISSION_CURRENT: the stream answers it
+        self._refused_s = now
+        self.gl.statustext(M.MAV_SEVERITY_WARNING, reason)
+        self.gl.send(self.mission_current_msg(tel))
 
     def _on_count(self, src, count: int, mtype: int) -> None:
         if mtype != M.MAV_MISSION_TYPE_MISSION:
@@ -254,13 +269,30 @@ class MissionService:
             self.gl.statustext(M.MAV_SEVERITY_WARNING, f"Mission rejected: {count} items, at most {MAX_ITEMS}")
             return
         self._final = None
-        self._upload = _Upload(src, count, {}, self.gl.clock.monotonic_s())
+        self._upload = _Upload(src, count, {})
         self.gl.stats["mission_uploads_started"] += 1
-        self._request_next(self._upload)
+        self._request_next(self._upload, self.gl.clock.monotonic_s())
 
-    def _request_next(self, up: _Upload) -> None:
+    def _request_next(self, up: _Upload, now: float, again: bool = False) -> None:
+        """Request the lowest missing seq; unless ``again``, not if it is the one requested last."""
         seq = next(i for i in range(up.count) if i not in up.items)
+        if seq != up.req_seq:
+            up.req_seq, up.req_count, up.req_first_s, up.retries = seq, 0, now, 0
+        elif not again:
+            return
+        up.req_count += 1
+        up.req_last_s = now
         self.gl.send(self.gl.mav.mission_request_int_encode(up.src[0], up.src[1], seq, M.MAV_MISSION_TYPE_MISSION))
+
+    def _learn_wait(self, up: _Upload, now: float) -> None:
+        """The item requested last arrived: adapt the wait before a re-request to the link (Karn's rule)."""
+        if up.req_count > 1:  # answer to which request? The round trip is unknown: wait longer
+            self._wait_s = min(2 * self._wait_s, REREQUEST_MAX_S)
+            return
+        sample, rtt = now - up.req_first_s, self._rtt_s
+        # Up at once (a wait shorter than the round trip doubles every request), down gradually.
+        self._rtt_s = sample if rtt is None or sample > rtt else rtt + RTT_GAIN * (sample - rtt)
+        self._wait_s = min(max(RTT_FACTOR * self._rtt_s, REREQUEST_S), REREQUEST_MAX_S)
 
     def _on_item(self, src, msg) -> None:
         up = self._upload
@@ -272,9 +304,11 @@ class MissionService:
             return
         if getattr(msg, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
             return
-        up.last_s = self.gl.clock.monotonic_s()
-        up.retries = 0
+        now = self.gl.clock.monotonic_s()
+        up.retries = 0  # the GCS is there: the wait for it starts again
         result = None
+        if msg.seq == up.req_seq and msg.seq not in up.items:
+            self._learn_wait(up, now)
         if 0 <= msg.seq < up.count:
             if msg.seq in up.items:
                 self.gl.stats["mission_items_duplicate"] += 1
@@ -289,7 +323,7 @@ class MissionService:
                 result = exc.result
         if result is None:
             if len(up.items) < up.count:
-                self._request_next(up)
+                self._request_next(up, now)
                 return
             result = self._accept([up.items[i] for i in range(up.count)])
         self._upload = None

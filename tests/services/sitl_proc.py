@@ -73,11 +73,12 @@ def stop(proc: subprocess.Popen, grace_s: float = 3.0) -> None:
 
 
 @contextlib.contextmanager
-def sitl(tmp_path: Path, gcs_port: int, *extra: str):
-    """``python -m firmware_sim --lockstep --gcs udpout:127.0.0.1:PORT`` (paced while on the ground)."""
+def sitl(tmp_path: Path, gcs_port: int, *extra: str, gcs_options: str = ""):
+    """``python -m firmware_sim --lockstep --gcs udpout:127.0.0.1:PORT`` (paced while on the ground);
+    ``gcs_options`` is the link URL's query (impairment, e.g. ``?loss=0.05&seed=5``)."""
     log = open(tmp_path / "sitl.log", "w")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "firmware_sim", "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+        [sys.executable, "-m", "firmware_sim", "--lockstep", "--gcs", f"udpout:127.0.0.1:{gcs_port}{gcs_options}",
          "--param-file", str(tmp_path / "airship-sitl.parm"), *extra],
         cwd=tmp_path, env=env(), stdout=log, stderr=subprocess.STDOUT)
     try:

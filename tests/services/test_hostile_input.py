@@ -121,7 +121,7 @@ def test_latitude_beyond_90_degrees_in_mission_item_int_is_refused(harness):
     assert [(m.get_type(), m.type) for m in replies] == [("MISSION_ACK", M.MAV_MISSION_INVALID_PARAM5_X)]
 
 
-def test_mission_rerequests_are_1_5_s_apart_and_cancel_after_about_9_s(harness):
+def test_mission_rerequests_back_off_from_0_25_s_and_cancel_after_about_10_s(harness):
     h = harness
     h.gcs.send(h.gcs.mav.mission_count_encode(1, 1, 2, 0))
     times, ack = [], None
@@ -137,8 +137,8 @@ def test_mission_rerequests_are_1_5_s_apart_and_cancel_after_about_9_s(harness):
     assert ack is not None and ack[0] == M.MAV_MISSION_OPERATION_CANCELLED
     assert len(times) == 1 + missions.MAX_RETRIES
     gaps = [b - a for a, b in zip(times, times[1:])]
-    assert all(g == pytest.approx(missions.ITEM_TIMEOUT_S, abs=0.02) for g in gaps), gaps
-    assert ack[1] - times[0] == pytest.approx(9.0, abs=0.05)
+    assert gaps == pytest.approx([0.25, 0.25, 0.25, 0.5, 1.0, 1.5, 1.5, 1.5, 1.5], abs=0.02)
+    assert ack[1] - times[0] == pytest.approx(9.75, abs=0.12)  # each of 10 waits ends on a 10 ms tick
 
 
 def test_a_flood_is_bounded_per_tick_and_counted(harness):

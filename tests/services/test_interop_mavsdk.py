@@ -62,3 +62,40 @@ def test_mavsdk_flight_conventions(tmp_path):
     assert res["landed_state_climbing"] == "IN_AIR" and res["speed_set"]
     assert res["mode_after_hold"] == "HOLD"
     assert "cannot be streamed" not in err and "denied" not in err  # MAVSDK logs the vehicle's STATUSTEXTs
+
+
+def _mission_client(tmp_path, port, *args, timeout_s, **sitl_kw):
+    client = subprocess.Popen([sys.executable, str(CLIENT.with_name("mavsdk_mission_client.py")), *args],
+                              cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with sitl(tmp_path, port, "-v", **sitl_kw):
+            out, err = client.communicate(timeout=timeout_s)
+    finally:
+        stop(client)
+    assert client.returncode == 0, err[-3000:]
+    texts = [line for line in (tmp_path / "sitl.log").read_text().splitlines() if "STATUSTEXT" in line]
+    return json.loads(out.strip().splitlines()[-1]), texts
+
+
+def test_mavsdk_set_current_is_echoed_or_refused_without_a_storm(tmp_path):
+    """MAVSDK repeats MISSION_SET_CURRENT on every MISSION_CURRENT of another seq, with no limit: the
+    vehicle answered each one at once, thousands a second."""
+    port = free_udp_port()
+    res, texts = _mission_client(tmp_path, port, "set-current", str(port), timeout_s=90)
+    assert res["downloaded"] == 4 and res["set_current_1"] == "SUCCESS"  # item 1 is in the current segment
+    assert res["set_current_3_returned"] is False  # refused; MAVSDK never gives up
+    refusals = [t for t in texts if "Set-current 3 refused" in t]
+    assert 1 <= len(refusals) <= res["watched_s"] + 2  # at most one a second
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_mavsdk_uploads_complete_under_5_percent_loss(tmp_path):
+    """Ten uploads of 8 items with 5 % loss each way. Every mission reaches the vehicle: a lost item is
+    requested again within MAVSDK's patience (it gives up ~2.5 s after its last item). MAVSDK itself may
+    still report a timeout when the final MISSION_ACK is lost (it never sends the last item again)."""
+    port = free_udp_port()
+    res, texts = _mission_client(tmp_path, port, "uploads", str(port), "10", timeout_s=240,
+                                 gcs_options="?loss=0.05&seed=5")
+    assert sum("Mission accepted" in t for t in texts) == 10, res
+    assert res["ok"] >= 7, res

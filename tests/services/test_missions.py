@@ -192,3 +192,110 @@ def test_oversized_count_ends_the_upload_in_progress(harness):
     h.step(20)
     assert not h.gcs.take("MISSION_REQUEST_INT") and not h.gcs.take("MISSION_ACK")
     assert h.vehicle.profile == before
+
+
+def _serve_timed(h, items, lose=(), delay_s=0.0, wall_per_tick_s=None, max_steps=3000):
+    """Answer each MISSION_REQUEST_INT ``delay_s`` of the link's clock after it arrives (a round trip), the
+    first request of each seq in ``lose`` not at all (its item lost); until MISSION_ACK.
+    Returns (ack, [(seq, link clock s, sim µs) of each request])."""
+    h.gcs.send(h.gcs.mav.mission_count_encode(1, 1, len(items), 0))
+    lose, due, requests = set(lose), [], []
+    for _ in range(max_steps):
+        h.step(wall_per_tick_s=wall_per_tick_s)
+        for m in h.gcs.take():
+            if m.get_type() == "MISSION_ACK":
+                return m, requests
+            if m.get_type() == "MISSION_REQUEST_INT":
+                requests.append((m.seq, h.clock.now_s, h.time_us))
+                if m.seq in lose:
+                    lose.discard(m.seq)
+                else:
+                    due.append((h.clock.now_s + delay_s, m.seq))
+        for t, seq in [d for d in due if d[0] <= h.clock.now_s]:
+            due.remove((t, seq))
+            h.gcs.send(_item_msg(h, seq, items[seq]))
+    raise AssertionError("no MISSION_ACK")
+
+
+def test_a_lost_item_is_requested_again_after_0_25_s_of_the_link_clock_whatever_the_speed_up(harness):
+    h = harness
+    wall = 0.001  # 10 ms of sim time per 1 ms of the link's clock: lockstep at 10x real time
+    ack, requests = _serve_timed(h, _items(h, PROFILE), lose={3}, wall_per_tick_s=wall)
+    assert ack.type == M.MAV_MISSION_ACCEPTED
+    assert [r[0] for r in requests] == [0, 1, 2, 3, 3, 4, 5]
+    (_, t0, sim0), (_, t1, sim1) = [r for r in requests if r[0] == 3]
+    assert t1 - t0 == pytest.approx(missions.REREQUEST_S, abs=wall * 1.5)  # the GCS's time, not sim time
+    assert (sim1 - sim0) * 1e-6 == pytest.approx(10 * missions.REREQUEST_S, abs=0.02)
+    assert h.link.stats["mission_rerequests"] == 1
+
+
+def test_a_loss_free_upload_is_never_requested_twice_on_a_fast_or_a_slow_link(harness):
+    h = harness
+    items = _items(h, PROFILE)
+    ack, requests = _serve_timed(h, items)
+    assert ack.type == M.MAV_MISSION_ACCEPTED and [r[0] for r in requests] == list(range(6))
+    # A 0.4 s round trip, longer than REREQUEST_S: item 0 is asked twice before the first round trip is
+    # measured; the duplicate item 0 that answers it gets no request of its own, and after that the wait
+    # covers the round trip, in this upload and the next.
+    ack, requests = _serve_timed(h, items, delay_s=0.4)
+    assert ack.type == M.MAV_MISSION_ACCEPTED and [r[0] for r in requests] == [0, 0, 1, 2, 3, 4, 5]
+    assert h.link.missions.rerequest_s() == pytest.approx(0.8, abs=0.05)
+    ack, requests = _serve_timed(h, items, delay_s=0.4)
+    assert ack.type == M.MAV_MISSION_ACCEPTED and [r[0] for r in requests] == list(range(6))
+    assert h.link.stats["mission_rerequests"] == 1 and h.link.stats["mission_items_duplicate"] == 1
+
+
+def _set_current(h, seq):
+    h.gcs.send(h.gcs.mav.mission_set_current_encode(1, 1, seq))
+    h.step(2)
+    got = h.gcs.take()
+    texts = [m.text for m in got if m.get_type() == "STATUSTEXT"]
+    return [m.seq for m in got if m.get_type() == "MISSION_CURRENT"], texts
+
+
+def test_set_current_is_accepted_within_the_current_segment_only(harness):
+    h = harness  # the paper profile: 0 speed, 1 waypoint 7 km, 2 speed, 3 waypoint 20 km
+    h.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_MISSION_CURRENT, -1)  # answers only
+    assert h.ack(M.MAV_CMD_SET_MESSAGE_INTERVAL).result == M.MAV_RESULT_ACCEPTED
+    # on the ground segment 0 is current: its items are echoed as PX4 does, nothing changes
+    assert _set_current(h, 0) == ([0], [])
+    assert _set_current(h, 1) == ([1], [])
+    current, texts = _set_current(h, 3)
+    assert current == [1] and len(texts) == 1 and "segments follow altitude" in texts[0]
+    h.clock.advance(missions.SET_CURRENT_REFUSAL_S)
+    current, texts = _set_current(h, 9)
+    assert current == [1] and len(texts) == 1 and "not in the mission" in texts[0]
+    # climbing in segment 1: its items are accepted, segment 0's are behind
+    h.vehicle._phase, h.vehicle.seq_current = ASCENT, 3
+    h.clock.advance(missions.SET_CURRENT_REFUSAL_S)
+    assert _set_current(h, 2) == ([2], [])
+    assert _set_current(h, 3) == ([3], [])
+    current, texts = _set_current(h, 1)
+    assert current == [3] and len(texts) == 1
+    assert h.vehicle.calls == []  # the vehicle was never asked to change anything
+
+
+@pytest.mark.parametrize("ticks, wall_per_tick_s, most", [
+    (1000, None, 11),  # 10 s in real time: at most one refusal a second (the first at once)
+    (5000, 0.0002, 2),  # lockstep at 50x: 50 s of sim time, 1 s of the link's clock, 50 stream messages
+])
+def test_a_client_repeating_set_current_on_every_mission_current_gets_one_refusal_a_second(
+        harness, ticks, wall_per_tick_s, most):
+    """MAVSDK's set_current_mission_item repeats MISSION_SET_CURRENT on every MISSION_CURRENT whose seq is
+    not the one it asked for, with no limit: answering each at once made a loop of thousands a second."""
+    h = harness
+    h.gcs.send(h.gcs.mav.mission_set_current_encode(1, 1, 3))
+    texts = currents = 0
+    for _ in range(ticks):
+        h.step(wall_per_tick_s=wall_per_tick_s)
+        for m in h.gcs.take():
+            if m.get_type() == "MISSION_CURRENT":
+                currents += 1
+                assert m.seq == 1
+                h.gcs.send(h.gcs.mav.mission_set_current_encode(1, 1, 3))
+            elif m.get_type() == "STATUSTEXT" and "set-current" in m.text.lower():
+                texts += 1
+    sim_s = ticks * h.dt_us * 1e-6
+    assert 1 <= texts <= most
+    assert currents <= sim_s * 1.05 + 1 + texts  # the 1 Hz stream goes on, plus the refusals
+    assert currents >= sim_s * 0.9
