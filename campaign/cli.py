@@ -49,6 +49,8 @@ def _unreachable(url: str, timeout_s: float = 5.0) -> str | None:
     """Why a TCP connection to the scheduler's HOST:PORT fails, or None (Dask itself retries for 30 s)."""
     import socket
 
+    if url.startswith("inproc://"):
+        return _no_inproc_listener(url)
     host, sep, port = url.split("://", 1)[1].rpartition(":")
     if not sep or not port.isdigit() or not 0 < int(port) <= 65535:
         return "expected tcp://HOST:PORT"
@@ -57,6 +59,19 @@ def _unreachable(url: str, timeout_s: float = 5.0) -> str | None:
     except OSError as exc:
         return exc.strerror or str(exc) or exc.__class__.__name__
     return None
+
+
+def _no_inproc_listener(url: str) -> str | None:
+    """Why nothing answers at an inproc:// address (only a scheduler in this very process can), or None."""
+    why = "no scheduler listens at this inproc:// address in this process; allowed tcp://HOST:PORT"
+    try:
+        from distributed.comm.inproc import global_manager
+    except ImportError:  # pragma: no cover - distributed is a dependency
+        return None
+    try:
+        return None if global_manager.get_listener_for(url[len("inproc://"):]) is not None else why
+    except (ValueError, TypeError):  # not IP/PID/N, or another process's address
+        return why
 
 
 def _fail(msg: str) -> int:
@@ -70,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     if args.verbose == 0:  # the embedded scheduler's INFO chatter; read when distributed is imported
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
-    from campaign.spec import CampaignError, load_campaign
+    from campaign.spec import CampaignError, load_campaign, size_note
 
     try:
         if args.cmd == "report":
@@ -80,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"airship-campaign: report in {out}", file=sys.stderr)
             return 0
         spec = load_campaign(args.campaign)
+        note = size_note(spec)
+        if note:
+            print(f"airship-campaign: warning: {note}", file=sys.stderr)
         if args.cmd == "check":
             print(f"{spec.name}: {spec.flights} flights ({spec.sampler}, {spec.samples} samples), "
                   f"{len(spec.inputs)} inputs, {len(spec.faults)} faults, hash {spec.digest}")
@@ -89,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             return _fail(f"--workers must be in [1, {cap}] ({MAX_WORKERS_PER_CORE} per core here; got {args.workers})")
         if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
             return _fail(f"--scheduler expects tcp://HOST:PORT (got {args.scheduler!r})")
-        if args.scheduler is not None and args.scheduler.startswith(("tcp://", "tls://")):
+        if args.scheduler is not None:
             why = _unreachable(args.scheduler)
             if why:
                 return _fail(f"--scheduler {args.scheduler}: {why}")

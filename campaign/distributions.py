@@ -17,9 +17,11 @@ Kinds and their keys (all values in the target's own unit):
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from datetime import datetime, timedelta
+from functools import cached_property
 from typing import Any
 
 from scipy import stats
@@ -49,6 +51,23 @@ class Distribution:
     def arg(self, key: str, default: Any = None) -> Any:
         return dict(self.args).get(key, default)
 
+    # What ppf needs besides the arguments is computed once per distribution (a date range's windows over
+    # three centuries are 10^5 days) and never pickled: a campaign spec travels to every worker.
+    def __getstate__(self) -> dict:
+        return {"kind": self.kind, "args": self.args}
+
+    def __setstate__(self, state: dict) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+
+    @cached_property
+    def _cum(self) -> list[float]:
+        return _cumulative(self.arg("weights"), len(self.arg("values")))
+
+    @cached_property
+    def _spans(self) -> _Spans:
+        return _Spans(_windows(self.arg("start"), self.arg("end"), self.arg("daily_window_h")))
+
     def ppf(self, u: float) -> Any:
         """The value at quantile u (u is clipped into the open unit interval)."""
         u = min(max(float(u), _EPS), 1.0 - _EPS)
@@ -64,12 +83,12 @@ class Distribution:
         if k == "lognormal":
             return float(a["median"] * math.exp(a["sigma"] * stats.norm.ppf(u)))
         if k == "choice":
-            values, cum = a["values"], _cumulative(a.get("weights"), len(a["values"]))
-            for value, c in zip(values, cum):
+            values = a["values"]
+            for value, c in zip(values, self._cum):
                 if u < c:
                     return value
             return values[-1]
-        return _date_ppf(a["start"], a["end"], a.get("daily_window_h"), u)
+        return self._spans.ppf(u)
 
     @property
     def numeric(self) -> bool:
@@ -105,16 +124,35 @@ def _windows(start: datetime, end: datetime, window_h) -> list[tuple[datetime, d
     return out
 
 
-def _date_ppf(start: datetime, end: datetime, window_h, u: float) -> datetime:
-    spans = _windows(start, end, window_h)
-    total = sum((b - a).total_seconds() for a, b in spans)
-    target = u * total
-    for a, b in spans:
-        length = (b - a).total_seconds()
-        if target < length:
-            return a + timedelta(seconds=round(target))
-        target -= length
-    return spans[-1][1]
+class _Spans:
+    """The instants of a date range that fall in its daily window, as consecutive spans of time; ``ppf``
+    walks them to quantile u (the same instants, to the bit, as walking them one by one)."""
+
+    def __init__(self, spans: list[tuple[datetime, datetime]]):
+        self.spans = spans
+        self.lengths = [(b - a).total_seconds() for a, b in spans]
+        self.total = sum(self.lengths)
+        # Whole seconds (any window of whole minutes, or of hours as TOML writes them): the running
+        # remainder of the walk is exact, so a search over the cumulative lengths finds the same span.
+        self.cum = None
+        if all(x == int(x) for x in self.lengths) and self.total < 2.0**53:
+            acc, self.cum = 0.0, []
+            for x in self.lengths:
+                acc += x
+                self.cum.append(acc)
+
+    def ppf(self, u: float) -> datetime:
+        target = u * self.total
+        if self.cum is not None:
+            i = bisect.bisect_right(self.cum, target)
+            if i == len(self.cum):
+                return self.spans[-1][1]
+            return self.spans[i][0] + timedelta(seconds=round(target - (self.cum[i - 1] if i else 0.0)))
+        for (a, _b), length in zip(self.spans, self.lengths):  # fractions of seconds: the walk itself
+            if target < length:
+                return a + timedelta(seconds=round(target))
+            target -= length
+        return self.spans[-1][1]
 
 
 def _number(where: str, key: str, value: Any) -> float:
@@ -126,7 +164,7 @@ def _number(where: str, key: str, value: Any) -> float:
 def parse_distribution(where: str, table: dict) -> Distribution:
     """Validate the distribution keys of an input table (``dist`` plus its kind's keys)."""
     kind = table.get("dist")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise DistributionError(f"{where}: dist = {kind!r} is not valid; allowed {'|'.join(KINDS)}")
     req, opt = KINDS[kind]
     for key in req:
@@ -141,6 +179,9 @@ def parse_distribution(where: str, table: dict) -> Distribution:
         if w is not None and (not isinstance(w, list) or len(w) != len(values)
                               or any(_number(where, "weights", x) < 0 for x in w) or sum(w) <= 0):
             raise DistributionError(f"{where}: weights = {w!r} must be {len(values)} numbers >= 0, not all 0")
+        if w is not None and not math.isfinite(sum(w)):  # each finite, the sum not: every draw would be the last
+            raise DistributionError(f"{where}: weights = {w!r} sum to {sum(w)!r}; allowed relative weights whose "
+                                    "sum is finite (scale them down)")
     elif kind == "date_range":
         for key in ("start", "end"):
             if not isinstance(a[key], datetime) or a[key].tzinfo is None:
@@ -152,8 +193,6 @@ def parse_distribution(where: str, table: dict) -> Distribution:
             if not (isinstance(w, list) and len(w) == 2 and 0 <= _number(where, "daily_window_h", w[0])
                     < _number(where, "daily_window_h", w[1]) <= 24):
                 raise DistributionError(f"{where}: daily_window_h = {w!r} must be [from, to] with 0 <= from < to <= 24")
-            if not _windows(a["start"], a["end"], w):
-                raise DistributionError(f"{where}: daily_window_h = {w!r} leaves no instant between start and end")
     else:
         a = {key: _number(where, key, v) for key, v in a.items()}
         for key in ("std", "sigma"):
@@ -163,4 +202,8 @@ def parse_distribution(where: str, table: dict) -> Distribution:
             raise DistributionError(f"{where}: low = {a['low']!r} must be < high = {a['high']!r}")
         if kind == "lognormal" and a["median"] <= 0:
             raise DistributionError(f"{where}: median = {a['median']!r} must be > 0")
-    return Distribution(kind, tuple((key, a[key]) for key in req + opt if key in a))
+    dist = Distribution(kind, tuple((key, a[key]) for key in req + opt if key in a))
+    if kind == "date_range" and not dist._spans.spans:
+        raise DistributionError(f"{where}: daily_window_h = {a['daily_window_h']!r} leaves no instant between start "
+                                "and end")
+    return dist

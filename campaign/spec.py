@@ -5,7 +5,8 @@ Top-level keys (all optional except ``name``)::
     name, description
     scenario = "default"        # default | paper | a scenario TOML path (relative to this file)
     seed = 0                    # sampler and per-flight sensor-noise seeds derive from it
-    samples = 16                # flights (random, lhs); base count N for sobol (N (d + 2) flights)
+    samples = 16                # flights (random, lhs); base count N for sobol (N (d + 2) flights); at most
+                                # MAX_FLIGHTS flights, and above WARN_FLIGHTS size_note says what they cost
     sampler = "lhs"             # random | lhs | sobol
     vehicle_config = "nominal"  # nominal: the firmware's vehicle constants come from the base scenario
                                 # (the crew does not know the drawn truth); drawn: from the flown scenario
@@ -13,7 +14,8 @@ Top-level keys (all optional except ``name``)::
     track_period_s = 60.0       # decimated time series kept per flight (sim s)
     control_rate_hz, plant_dt_s # as the airship-sitl options (default: theirs)
     [overrides]                 # fixed scenario keys for every flight, dotted: "membrane.rows" = 8
-    [params]                    # fixed firmware parameters: ASC_CEIL_M = 3000
+    [params]                    # fixed firmware parameters: ASC_CEIL_M = 3000 (judged together with the
+                                # vehicle constants, as the SITL sets them: THR_MIN_N <= THR_MAX_N on the result)
     [success]                   # ceiling_within_h, dp_band_pa = [lo, hi] (after the first 10 min), no_abort,
                                 # climb_error_max_mps (after the first 10 min); each optional
     [[inputs]]                  # key = "film.solar_absorptivity" (scenario) or param = "VALVE_CD",
@@ -32,13 +34,14 @@ import math
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Collection, Iterator
 
 import numpy as np
 
 from campaign.distributions import Distribution, DistributionError, parse_distribution
 from campaign.sampling import SAMPLERS, rows_for, unit_samples
-from firmware_sim.params import default_table
+from firmware_sim.inproc_plant import vehicle_config as _vehicle_config
+from firmware_sim.params import PARAM_ORDER, ParamTable, default_table
 from plant import DEFAULT_SCENARIO_PATH, PAPER_SCENARIO_PATH, Scenario, ScenarioError, load_scenario
 from plant.overrides import check_key, scenario_to_dict, with_overrides
 from plant.tomlfile import TomlFileError, read_toml
@@ -50,6 +53,10 @@ _TOP = ("name", "description", "scenario", "seed", "samples", "sampler", "vehicl
 _SUCCESS = ("ceiling_within_h", "dp_band_pa", "no_abort", "climb_error_max_mps")
 #: campaign files are a few kB; the cap stops a huge file eating memory before it is parsed
 MAX_CAMPAIGN_BYTES = 16 << 20
+#: flights of one campaign (samples, times inputs + faults + 2 for sobol): a resumed run reads every row back
+MAX_FLIGHTS = 1_000_000
+#: above this many flights `check` and `run` say how many and what they cost (one line)
+WARN_FLIGHTS = 10_000
 
 
 class CampaignError(ValueError):
@@ -120,11 +127,17 @@ class CampaignSpec:
 
     def draws(self) -> list[Draw]:
         """The campaign's flights, in sample order (deterministic in the seed)."""
+        return list(self.iter_draws())
+
+    def iter_draws(self, skip: Collection[int] = ()) -> Iterator[Draw]:
+        """The flights of :meth:`draws` one at a time, made when asked for; sample indices in ``skip``
+        (flights already recorded) are left out without being drawn."""
         d = len(self.inputs) + len(self.faults)
         u = unit_samples(self.sampler, self.samples, d, self.seed)
         base_faults = list(scenario_to_dict(self.scenario).get("faults", []))
-        out = []
         for i, row in enumerate(u):
+            if i in skip:
+                continue
             overrides, params, values = {}, dict(self.params), {}
             for inp, x in zip(self.inputs, row):
                 v = _plain(inp.dist.ppf(x))
@@ -143,8 +156,20 @@ class CampaignSpec:
             if entries:
                 overrides["faults"] = base_faults + entries
             seed = int(np.random.SeedSequence([self.seed, i]).generate_state(1)[0])
-            out.append(Draw(i, seed, overrides, params, values, drawn))
-        return out
+            yield Draw(i, seed, overrides, params, values, drawn)
+
+
+def size_note(spec: CampaignSpec) -> str | None:
+    """One line on what a campaign of more than WARN_FLIGHTS flights costs, or None."""
+    n = spec.flights
+    if n <= WARN_FLIGHTS:
+        return None
+    sim_h = n * spec.max_sim_s / 3600.0
+    # bench/campaign_bench.py: a default ascent flies ~2000x real time on a worker, plus ~20 ms to set a flight up
+    core_h = n * (spec.max_sim_s / 2000.0 + 0.02) / 3600.0
+    return (f"{spec.name}: {n} flights ({spec.sampler}, samples = {spec.samples}) of up to {spec.max_sim_s:g} sim s "
+            f"each: up to {sim_h:.3g} simulated hours, about {core_h:.2g} core-hours if every flight runs that long "
+            f"(at the ~2000x real time of a default ascent), {n} result rows")
 
 
 def _plain(v: Any) -> Any:
@@ -197,10 +222,10 @@ def _get(src: str, raw: dict, key: str, typ, default, lo=None, hi=None):
     return typ(v)
 
 
-def _table(src: str, raw: dict, key: str) -> dict:
+def _table(src: str, raw: dict, key: str, where: str = "") -> dict:
     v = raw.get(key, {})
     if not isinstance(v, dict):
-        raise _fail(src, f"{key} = {v!r} must be a table")
+        raise _fail(src, f"{where}{key} = {v!r} must be a table")
     return v
 
 
@@ -215,6 +240,8 @@ def _scenario(src: str, ref: str, here: Path) -> Scenario:
 def _check_params(src: str, where: str, params: dict, table) -> dict:
     out = {}
     for name, value in params.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _fail(src, f"{where}.{name} = {value!r} must be a number")
         ok, why = table.check(name, value)
         if not ok:
             raise _fail(src, f"{where}.{name} = {value!r}: {why}")
@@ -237,18 +264,17 @@ def _parse_input(src: str, i: int, t: Any, base: Scenario, table) -> Input:
     try:
         dist = parse_distribution(f"{src}: {where}", t)
         if key is not None:
-            check_key(str(key))
+            check_key(key)
     except DistributionError as exc:
         raise CampaignError(str(exc)) from None
     except ScenarioError as exc:
         raise _fail(src, f"{where}.key: {exc}") from None
-    if param is not None and param not in table.names():
+    if param is not None and (not isinstance(param, str) or param not in table.names()):
         raise _fail(src, f"{where}.param = {param!r} is not a firmware parameter")
     name = t.get("name", key or param)
     if not isinstance(name, str) or not name:
         raise _fail(src, f"{where}.name = {name!r} must be a non-empty string")
-    for u in (1e-6, 0.5, 1.0 - 1e-6):  # the range of the target holds the distribution's bulk and tails
-        v = dist.ppf(u)
+    for v in _probes(dist):  # the range of the target holds the distribution's bulk and tails
         if param is not None:
             ok, why = table.check(param, v)
             if not ok:
@@ -260,6 +286,68 @@ def _parse_input(src: str, i: int, t: Any, base: Scenario, table) -> Input:
                 raise _fail(src, f"{where} ({name}): the distribution reaches {v!r}, which the scenario "
                                  f"refuses: {str(exc).split(': ', 1)[-1]}") from None
     return Input(name, key, param, dist)
+
+
+def _probes(dist: Distribution) -> list:
+    """Values a distribution is checked at: its bulk and both tails; every value a choice can draw."""
+    if dist.kind == "choice":
+        w = dist.arg("weights")
+        return [v for j, v in enumerate(dist.arg("values")) if w is None or w[j] > 0]
+    return [dist.ppf(u) for u in (1e-6, 0.5, 1.0 - 1e-6)]
+
+
+def _flight_table(src: str, base: Scenario) -> ParamTable:
+    """The firmware's parameters as a flight of ``base`` starts: defaults, then the vehicle's constants."""
+    table = default_table()
+    ok, why = table.set_many(_vehicle_config(base).items())
+    if not ok:
+        raise _fail(src, f"the scenario's vehicle constants are refused by the firmware ({why}): every flight "
+                         "would fail")
+    return table
+
+
+def _refused_together(table: ParamTable, items: dict, loose: set[str]) -> str:
+    """Why the SITL would refuse ``items`` set at once on ``table`` (``check_many``, pairs LOW <= HIGH judged
+    on the result), or ''. Parameters in ``loose`` change from flight to flight: a pair with one of them
+    is judged at the loose one's most forgiving value (LOW at its minimum, HIGH at its maximum)."""
+    relax = {}
+    for lo, hi in PARAM_ORDER:
+        if lo in loose and lo not in items:
+            relax[lo] = table.definition(lo).min
+        if hi in loose and hi not in items:
+            relax[hi] = table.definition(hi).max
+    ok, why = table.check_many(list(items.items()) + list(relax.items()))
+    return "" if ok else why
+
+
+def _judge_params(src: str, base: Scenario, vehicle_mode: str, params: dict, inputs: tuple, faults: tuple) -> None:
+    """Refuse a campaign whose firmware parameters the SITL would refuse together, as it sets them
+    (``set_many`` of the vehicle constants, then of the flight's parameters): the fixed ones in every
+    flight, a drawn one at its bulk and tails, a fault's in every flight that draws it."""
+    table = _flight_table(src, base)
+    drawn = {i.param for i in inputs if i.param is not None}
+    loose = set(drawn)
+    if vehicle_mode == "drawn" and any(i.scenario_key is not None for i in inputs):
+        loose |= set(_vehicle_config(base))  # the firmware is told each flight's drawn vehicle
+    fixed = {k: v for k, v in params.items() if k not in drawn}  # an input replaces a fixed value every flight
+    why = _refused_together(table, fixed, loose)
+    if why:
+        raise _fail(src, f"params: the firmware refuses them together ({why}): every flight would fail")
+    for i, inp in enumerate(inputs):
+        if inp.param is None:
+            continue
+        for v in _probes(inp.dist):
+            why = _refused_together(table, {**fixed, inp.param: _plain(v)}, loose - {inp.param})
+            if why:
+                raise _fail(src, f"inputs[{i}] ({inp.name}): the distribution reaches {v!r}, which the firmware "
+                                 f"refuses with the fixed params: {why}")
+    for i, f in enumerate(faults):
+        others = {k for g in faults if g is not f for k in g.params}
+        why = _refused_together(table, {**{k: v for k, v in fixed.items() if k not in f.params}, **f.params},
+                                (loose | others) - set(f.params))
+        if why:
+            raise _fail(src, f"faults[{i}] ({f.name}).params: the firmware refuses them with the fixed params "
+                             f"({why}): every flight that draws the fault would fail")
 
 
 def _parse_fault(src: str, i: int, t: Any, base: Scenario, table) -> FaultDraw:
@@ -284,7 +372,7 @@ def _parse_fault(src: str, i: int, t: Any, base: Scenario, table) -> FaultDraw:
             with_overrides(base, {"faults": existing + [entry]})
         except ScenarioError as exc:
             raise _fail(src, f"{where}.entry refused by the scenario: {str(exc).split(': ', 1)[-1]}") from None
-    params = _check_params(src, f"{where}.params", _table(src, t, "params"), table)
+    params = _check_params(src, f"{where}.params", _table(src, t, "params", f"{where}."), table)
     if entry is None and not params:
         raise _fail(src, f"{where} ({name}) changes nothing; give entry and/or params")
     return FaultDraw(name, p, entry, params)
@@ -335,6 +423,9 @@ def _check_name(src: str, name: str) -> None:
 
 
 def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -> CampaignSpec:
+    if not isinstance(raw, dict):
+        raise _fail(src, f"a campaign is a table of keys, not {type(raw).__name__} {raw!r:.60}; allowed keys "
+                         f"{', '.join(_TOP)}")
     for k in raw:
         if k not in _TOP:
             raise _fail(src, f"unknown key {k}; allowed keys {', '.join(_TOP)}")
@@ -364,12 +455,18 @@ def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -
     sampler = _get(src, raw, "sampler", str, "lhs", SAMPLERS)
     if sampler == "sobol" and not names:
         raise _fail(src, "sampler = 'sobol' needs at least one input or fault")
+    samples = _get(src, raw, "samples", int, 16, 1, MAX_FLIGHTS)
+    flights = rows_for(sampler, samples, len(names))
+    if flights > MAX_FLIGHTS:
+        raise _fail(src, f"samples = {samples} makes {flights} flights (sobol: samples x ({len(names)} inputs and "
+                         f"faults + 2)); allowed at most {MAX_FLIGHTS} flights per campaign")
+    vehicle_mode = _get(src, raw, "vehicle_config", str, "nominal", ("nominal", "drawn"))
+    _judge_params(src, base, vehicle_mode, params, inputs, faults)
     spec = dict(
         name=name, description=_get(src, raw, "description", str, ""), source=src, scenario=base, nominal=nominal,
         overrides=dict(overrides), params=params, inputs=inputs, faults=faults,
-        samples=_get(src, raw, "samples", int, 16, 1, 1_000_000), sampler=sampler,
-        seed=_get(src, raw, "seed", int, 0, 0, 2**63 - 1),
-        vehicle_config=_get(src, raw, "vehicle_config", str, "nominal", ("nominal", "drawn")),
+        samples=samples, sampler=sampler, seed=_get(src, raw, "seed", int, 0, 0, 2**63 - 1),
+        vehicle_config=vehicle_mode,
         max_sim_s=_get(src, raw, "max_sim_s", float, 12 * 3600.0, 1.0, 30 * 86400.0),
         track_period_s=_get(src, raw, "track_period_s", float, 60.0, 0.0, 86400.0),
         control_rate_hz=_get(src, raw, "control_rate_hz", float, None, 0.5, 100.0),

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 from dataclasses import asdict
 from pathlib import Path
@@ -26,6 +27,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from campaign.sampling import SAMPLERS
 from campaign.spec import CampaignError, CampaignSpec
 
 log = logging.getLogger(__name__)
@@ -35,7 +37,8 @@ def _describe(spec: CampaignSpec) -> dict:
     return {
         "name": spec.name, "description": spec.description, "source": spec.source, "hash": spec.digest,
         "sampler": spec.sampler, "samples": spec.samples, "flights": spec.flights, "seed": spec.seed,
-        "scenario": spec.scenario.path, "vehicle_config": spec.vehicle_config, "params": spec.params,
+        "scenario": spec.scenario.path, "vehicle_config": spec.vehicle_config, "max_sim_s": spec.max_sim_s,
+        "params": spec.params,
         "overrides": {k: str(v) for k, v in spec.overrides.items()},
         "inputs": [{"name": i.name, "key": i.scenario_key, "param": i.param, "dist": i.dist.kind,
                     "args": {k: (v if isinstance(v, (int, float, list)) else str(v)) for k, v in i.dist.args}}
@@ -51,11 +54,8 @@ class ResultStore:
         self.spec = spec
         meta = self.dir / "campaign.json"
         if meta.exists():
-            try:
-                old = json.loads(meta.read_text())
-            except (OSError, ValueError) as exc:
-                raise CampaignError(f"{meta}: unreadable ({exc}); use another --out") from None
-            if old.get("hash") != spec.digest:
+            old = _read_meta(meta, "; use another --out")
+            if old["hash"] != spec.digest:
                 raise CampaignError(f"{self.dir} holds campaign {old.get('name')!r} (hash {old.get('hash')}), "
                                     f"not this one (hash {spec.digest}); use another --out")
         for sub in ("flights", "tracks"):
@@ -162,9 +162,58 @@ def read_tracks(dir_: Path, flights: pd.DataFrame | None = None, damaged: list[s
 
 def load_meta(dir_: Path) -> dict:
     p = Path(dir_) / "campaign.json"
+    if not p.exists():
+        raise CampaignError(f"{dir_}: no campaign.json; not a campaign results folder")
+    return _read_meta(p)
+
+
+def _kind(v) -> str:
+    return "a list" if isinstance(v, list) else "an object" if isinstance(v, dict) else f"{type(v).__name__} {v!r:.40}"
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+#: key -> (what it must be, test) of the campaign.json that ResultStore writes (what run and report read)
+_META = {
+    "name": ("a string", lambda v: isinstance(v, str)),
+    "hash": ("a string", lambda v: isinstance(v, str) and bool(v)),
+    "sampler": (f"one of {'|'.join(SAMPLERS)}", lambda v: isinstance(v, str) and v in SAMPLERS),
+    "samples": ("an integer >= 1", lambda v: _is_int(v) and v >= 1),
+    "flights": ("an integer >= 1", lambda v: _is_int(v) and v >= 1),
+    "seed": ("an integer >= 0", lambda v: _is_int(v) and v >= 0),
+    "success": ("an object", lambda v: isinstance(v, dict)),
+    "inputs": ('a list of objects with "name" and "dist" strings',
+               lambda v: isinstance(v, list) and all(isinstance(i, dict) and isinstance(i.get("name"), str)
+                                                     and isinstance(i.get("dist"), str) for i in v)),
+    "faults": ('a list of objects with a "name" string',
+               lambda v: isinstance(v, list) and all(isinstance(f, dict) and isinstance(f.get("name"), str)
+                                                     for f in v)),
+}
+_META_OPTIONAL = {
+    "max_sim_s": ("a number > 0", lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
+                  and math.isfinite(v) and v > 0),
+}
+
+
+def _read_meta(p: Path, hint: str = "") -> dict:
+    """A results folder's campaign.json, checked for what run and report read from it (one-line errors)."""
     try:
-        return json.loads(p.read_text())
-    except FileNotFoundError:
-        raise CampaignError(f"{dir_}: no campaign.json; not a campaign results folder") from None
-    except (OSError, ValueError) as exc:
-        raise CampaignError(f"{p}: unreadable ({exc})") from None
+        meta = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, not JSON
+        raise CampaignError(f"{p}: unreadable ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                            f"{hint}") from None
+    if not isinstance(meta, dict):
+        raise CampaignError(f"{p}: not a campaign.json of airship-campaign (a JSON object), but {_kind(meta)}{hint}")
+    for key, (what, ok) in _META.items():
+        if key not in meta:
+            raise CampaignError(f"{p}: damaged or not written by airship-campaign: no key {key!r}{hint}")
+        if not ok(meta[key]):
+            raise CampaignError(f"{p}: damaged or not written by airship-campaign: {key} = {meta[key]!r:.60} "
+                                f"must be {what}{hint}")
+    for key, (what, ok) in _META_OPTIONAL.items():
+        if key in meta and not ok(meta[key]):
+            raise CampaignError(f"{p}: damaged or not written by airship-campaign: {key} = {meta[key]!r:.60} "
+                                f"must be {what}{hint}")
+    return meta

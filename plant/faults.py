@@ -115,11 +115,13 @@ def check_fault(raw: Any, where: str = "faults") -> FaultSpec:
     for key, value in raw.items():
         if key not in _KEYS:
             raise FaultError(f"unknown key {where}.{key} = {value!r}; allowed keys {', '.join(_KEYS)}")
+    # Each field's type first: a list or a table where a name belongs is refused before it is looked up
+    # (an unhashable value in a dict lookup would raise TypeError), a number is checked by _number.
     target = raw.get("target")
-    if target not in KINDS:
+    if not isinstance(target, str) or target not in KINDS:
         raise FaultError(f"{where}.target = {target!r} is not valid; allowed one of {'|'.join(TARGETS)}")
     kind = raw.get("kind")
-    if kind not in KINDS[target]:
+    if not isinstance(kind, str) or kind not in KINDS[target]:
         raise FaultError(f"{where}.kind = {kind!r} is not valid for target {target}; "
                          f"allowed one of {'|'.join(KINDS[target])}")
     at_s = raw.get("at_s")

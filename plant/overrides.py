@@ -51,6 +51,9 @@ def override_keys() -> tuple[str, ...]:
 
 def check_key(key: str) -> None:
     """Raise a one-line ScenarioError unless ``key`` is an input key of the scenario."""
+    if not isinstance(key, str):  # a mapping from a program may have any key (1, None, a tuple)
+        raise ScenarioError(f"scenario key {key!r} is not valid; allowed a dotted key string such as "
+                            "'film.solar_absorptivity'")
     if key == "faults":
         return
     parts = key.split(".")
