@@ -205,6 +205,22 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     return campaign_from_dict(raw, src, path.parent)
 
 
+#: The longest plant frame the firmware's checks accept (its plausibility monitor integrates the commanded
+#: valve flow over at most 1 s steps; the SITL refuses more, and PLS_TJUMP_S / SENS_TIMEOUT_S may cap it lower).
+PLANT_DT_MAX_S = 1.0
+
+
+def _track_period_s(src: str, raw: dict) -> float:
+    """0 (no track) or at least the plant frame period: a track entry needs a new frame."""
+    track = _get(src, raw, "track_period_s", float, 60.0, 0.0, 86400.0)
+    plant_dt = raw.get("plant_dt_s")
+    frame = plant_dt if isinstance(plant_dt, (int, float)) and not isinstance(plant_dt, bool) else 1e-3
+    if 0.0 < track < frame:
+        raise _fail(src, f"track_period_s = {track!r} is shorter than the plant frame period ({frame:g} s); "
+                         "allowed 0 (no track) or at least the frame period")
+    return track
+
+
 def _get(src: str, raw: dict, key: str, typ, default, lo=None, hi=None):
     v = raw.get(key, default)
     if v is None:
@@ -468,9 +484,9 @@ def campaign_from_dict(raw: dict, src: str = "<dict>", here: Path = Path(".")) -
         samples=samples, sampler=sampler, seed=_get(src, raw, "seed", int, 0, 0, 2**63 - 1),
         vehicle_config=vehicle_mode,
         max_sim_s=_get(src, raw, "max_sim_s", float, 12 * 3600.0, 1.0, 30 * 86400.0),
-        track_period_s=_get(src, raw, "track_period_s", float, 60.0, 0.0, 86400.0),
+        track_period_s=_track_period_s(src, raw),
         control_rate_hz=_get(src, raw, "control_rate_hz", float, None, 0.5, 100.0),
-        plant_dt_s=_get(src, raw, "plant_dt_s", float, None, 1e-3, 10.0),
+        plant_dt_s=_get(src, raw, "plant_dt_s", float, None, 1e-3, PLANT_DT_MAX_S),
         success=_success(src, raw),
     )
     hashed = {k: v for k, v in raw.items() if k not in ("name", "description", "scenario")}

@@ -2,7 +2,9 @@
 
 Runs on a worker. It never raises: a flight whose scenario the loader refuses,
 or whose SITL raises, comes back as a row with ``status = "error"`` and the
-error's first line, so one bad draw never stops a campaign.
+error's first line, so one bad draw never stops a campaign. A flight whose plant
+was lost (its simulation failed, or a HIL loss outlasted ``hil_timeout_s``) is an
+error row too, with the summary of what it flew up to the loss.
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ def key_columns(spec: CampaignSpec, draw: Draw) -> dict:
 
 
 def outcome(spec: CampaignSpec, s: Summary) -> dict:
+    if s.plant_lost:  # the flight ended without a result: an error row, keeping what happened up to the loss
+        return {"status": "error", "error": f"plant lost: {s.plant_lost_reason}", "reached_ceiling": False,
+                "dp_in_band": False, "no_abort": False, "climb_ok": False, "success": False}
     ok = spec.success
     ttc = s.time_to_ceiling_s
     reached = ttc is not None and (ok.ceiling_within_s is None or ttc <= ok.ceiling_within_s)

@@ -249,3 +249,22 @@ def test_run_campaign_turns_a_failed_join_into_a_campaign_error(tmp_path):
     with pytest.raises(CampaignError) as e:
         run_campaign(spec, tmp_path, scheduler="inproc://127.0.0.1/1/1", progress=False)
     assert str(e.value).startswith("--scheduler inproc://127.0.0.1/1/1: cannot join it (") and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("raw, words", [
+    ({"plant_dt_s": 2.5}, ("plant_dt_s", "out of range")),
+    ({"plant_dt_s": 0.1, "track_period_s": 0.01}, ("track_period_s", "shorter than the plant frame period")),
+])
+def test_frame_and_track_periods_the_sitl_refuses_are_refused_by_check(raw, words):
+    _refused({"name": "t", **raw}, *words)
+
+
+def test_a_flight_whose_plant_is_lost_is_an_error_row():
+    from campaign.task import fly
+
+    spec = campaign_from_dict({"name": "t", "samples": 1, "max_sim_s": 600.0, "track_period_s": 0.0,
+                               "overrides": {"faults": [{"target": "hil", "kind": "loss", "magnitude": 1.0,
+                                                         "at_s": 5.0}]}})
+    row = fly(spec, spec.draws()[0]).row
+    assert row["status"] == "error" and row["error"].startswith("plant lost: ") and row["success"] is False
+    assert row["plant_lost"] is True and row["sim_s"] is not None  # what it flew up to the loss is kept
