@@ -30,11 +30,12 @@ import struct
 from operator import attrgetter
 from typing import Callable
 
+from firmware_sim.services.stream_fields import field_float as _f, field_floats as _floats, makers
 from firmware_sim.services.vehicle_state import (SYS_HEALTH_ALWAYS, SYS_PRESENT, landed_state, sensor_health,
                                                  system_status)
 from mavlink_dialect import mavlink
 from mavlink_dialect.modes import custom_mode
-from mavlink_dialect.fastcodec import LinkCodec, factory, packer
+from mavlink_dialect.fastcodec import LinkCodec
 
 log = logging.getLogger(__name__)
 
@@ -62,18 +63,6 @@ MIN_INTERVAL_US = 1000
 HEARTBEAT_WALL_FLOOR_S = 1.0
 
 UINT16_UNKNOWN = 0xFFFF
-
-
-def _f(x) -> float:
-    return float("nan") if x is None else float(x)
-
-
-def _floats(values: tuple) -> tuple:
-    """``_f`` of each value: ``float`` in C, and the None-aware path only when a value is None."""
-    try:
-        return tuple(map(float, values))
-    except TypeError:
-        return tuple(map(_f, values))
 
 
 _HEARTBEAT = M.MAVLINK_MSG_ID_HEARTBEAT
@@ -108,25 +97,6 @@ _BATTERY_ARGS = (0, M.MAV_BATTERY_FUNCTION_UNKNOWN, M.MAV_BATTERY_TYPE_UNKNOWN, 
                  -1, -1)
 
 
-def _validated(pack: Callable, make: Callable) -> Callable:
-    def build(*fields):
-        pack(*fields)  # a field out of its type's range fails here, where the stream drops the message, not in the link
-        return make(*fields)
-    return build
-
-
-def makers(fast: bool) -> dict[int, Callable]:
-    """Per streamed message id, what turns the message's fields (constructor order) into what the link
-    sends: on a byte link (``fast``) the packed payload (``fastcodec.packer``), else the pymavlink message,
-    checked by packing it once."""
-    out = {}
-    for msg_id in DEFAULT_INTERVALS_US:
-        cls = mavlink.mavlink_map[msg_id]
-        pack, make = packer(cls), factory(cls)
-        out[msg_id] = pack if fast and pack is not None else (make if pack is None else _validated(pack, make))
-    return out
-
-
 class Streams:
     """Owns the per-message intervals of one ground link."""
 
@@ -136,7 +106,7 @@ class Streams:
         if fast is None:
             fast = isinstance(getattr(gl.link, "codec", None), LinkCodec) and getattr(gl, "signing", None) is None
         self._fast = fast
-        self._mk = makers(fast)
+        self._mk = makers(fast, DEFAULT_INTERVALS_US)
         #: msg id -> (inputs, packed message) of messages that rarely change; a packed message is immutable,
         #: so on a byte link it is sent again while its inputs are the same.
         self._memo: dict[int, tuple] = {}
