@@ -68,8 +68,11 @@ def failed_row(spec: CampaignSpec, draw: Draw, status: str, error: str, wall_s: 
 
 def fly(spec: CampaignSpec, draw: Draw) -> FlightResult:
     t0 = time.perf_counter()
-    # the firmware's alarm lines would interleave on the worker's console; the row keeps alarms_ever
-    logging.getLogger("firmware_sim").setLevel(logging.ERROR)
+    # the firmware's alarm lines would interleave on the worker's console; the row keeps alarms_ever.
+    # The level is put back afterwards: a flight run in the caller's own process must not silence it.
+    firmware_log = logging.getLogger("firmware_sim")
+    level = firmware_log.level
+    firmware_log.setLevel(logging.ERROR)
     try:
         s = run_flight(spec.scenario, draw.params, draw.seed, overrides=draw.overrides,
                        vehicle_scenario=spec.scenario if spec.vehicle_config == "nominal" else None,
@@ -79,6 +82,8 @@ def fly(spec: CampaignSpec, draw: Draw) -> FlightResult:
         text = str(exc).splitlines()[0] if str(exc) else ""
         return FlightResult(failed_row(spec, draw, "error", f"{type(exc).__name__}: {text}",
                                        time.perf_counter() - t0), None)
+    finally:
+        firmware_log.setLevel(level)
     row = key_columns(spec, draw)
     row.update({name: getattr(s, name) for name in _SCALARS})
     for m in _MAPS:

@@ -2,6 +2,7 @@
 together, too many flights, a damaged campaign.json, a scheduler nobody can join; date ranges drawn fast."""
 
 import json
+import logging
 from datetime import datetime, timedelta, timezone
 
 import pytest
@@ -265,6 +266,8 @@ def test_a_flight_whose_plant_is_lost_is_an_error_row():
     spec = campaign_from_dict({"name": "t", "samples": 1, "max_sim_s": 600.0, "track_period_s": 0.0,
                                "overrides": {"faults": [{"target": "hil", "kind": "loss", "magnitude": 1.0,
                                                          "at_s": 5.0}]}})
+    before = logging.getLogger("firmware_sim").level
     row = fly(spec, spec.draws()[0]).row
     assert row["status"] == "error" and row["error"].startswith("plant lost: ") and row["success"] is False
     assert row["plant_lost"] is True and row["sim_s"] is not None  # what it flew up to the loss is kept
+    assert logging.getLogger("firmware_sim").level == before  # the flight left the caller's logging alone
