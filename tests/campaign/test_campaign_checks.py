@@ -271,3 +271,14 @@ def test_a_flight_whose_plant_is_lost_is_an_error_row():
     assert row["status"] == "error" and row["error"].startswith("plant lost: ") and row["success"] is False
     assert row["plant_lost"] is True and row["sim_s"] is not None  # what it flew up to the loss is kept
     assert logging.getLogger("firmware_sim").level == before  # the flight left the caller's logging alone
+
+
+def test_workers_drop_only_the_heartbeat_error_of_a_closing_cluster():
+    from campaign.worker_preload import _ShutdownNoise
+
+    def record(msg):
+        return logging.LogRecord("distributed.worker", logging.ERROR, __file__, 1, msg, (), None)
+
+    noise = _ShutdownNoise()
+    assert not noise.filter(record("Failed to communicate with scheduler during heartbeat."))
+    assert noise.filter(record("Compute Failed"))  # anything else still reaches the terminal
