@@ -63,7 +63,7 @@ PHASE_OF_PX4 = {
 def custom_mode(phase: int) -> int:
     """HEARTBEAT.custom_mode of a phase."""
     px4 = PX4_OF_PHASE.get(phase, Px4Mode(0, 0))
-    return (px4.sub << 24) | (px4.main << 16) | ((phase & 0xFF) << 8)
+    return px4_custom_mode(px4) | ((phase & 0xFF) << 8)
 
 
 def phase_of_custom_mode(mode: int) -> int | None:
