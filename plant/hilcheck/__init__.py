@@ -95,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
                 gcs = open_link(args.gcs, source_system=255, source_component=190)
             except LinkError as exc:
                 return _bad(f"--gcs: {exc}")
+        # What the checks import, loaded before the port file says the check is waiting: a Ctrl-C that lands
+        # inside an import is swallowed by importlib and the process exits 1 instead of its one line and 130.
+        import plant.hil, plant.hilcheck.ground, plant.hilcheck.lockstep  # noqa: E401, F401
         if args.port_file is not None:
             try:
                 write_atomic(args.port_file, json.dumps({"hil": _port(link), "gcs": _port(gcs)}) + "\n")
