@@ -10,6 +10,7 @@ way. A :class:`Scenario` object built in memory (``dataclasses.replace``) is hel
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import fields, replace
 from datetime import datetime
 from pathlib import Path
@@ -54,7 +55,8 @@ def _check(path: str, key: str, value: Any, spec: tuple) -> Any:
         if not isinstance(value, str) or (lo is not None and value not in lo):
             raise _fail(path, f"{key} = {value!r} is not valid; allowed {_range_text(spec)}")
         return value
-    ok_type = isinstance(value, int) if typ is int else isinstance(value, (int, float))
+    # numbers' ABCs: NumPy scalars (a value drawn by a program) count as the Python number they stand for
+    ok_type = isinstance(value, numbers.Integral) if typ is int else isinstance(value, numbers.Real)
     if isinstance(value, bool) or not ok_type:
         raise _fail(path, f"{key} = {value!r} has the wrong type ({type(value).__name__}); "
                           f"allowed {_range_text(spec)}")

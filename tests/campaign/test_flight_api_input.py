@@ -115,6 +115,21 @@ def test_a_valid_scenario_object_passes_unchanged(sc):
     assert check_scenario(sc) == sc
 
 
+def test_numpy_scalars_in_a_scenario_are_the_numbers_they_stand_for():
+    """A program that draws values with NumPy may put np.float32/np.int64 into a Scenario; np.bool_ stays refused."""
+    drawn = replace(S, valve=replace(S.valve, diameter_m=np.float32(0.25)),
+                    membrane=replace(S.membrane, rows=np.int64(8)))
+    sc = check_scenario(drawn)
+    assert sc.valve.diameter_m == float(np.float32(0.25)) and type(sc.valve.diameter_m) is float
+    assert sc.membrane.rows == 8 and type(sc.membrane.rows) is int
+    assert with_overrides(S, {"masses.helium_kg": np.float64(4.4)}).masses.helium_kg == 4.4
+    with pytest.raises(ScenarioError) as exc:
+        check_scenario(replace(S, valve=replace(S.valve, diameter_m=np.bool_(True))))
+    assert "valve.diameter_m" in _one_line(exc) and "wrong type" in str(exc.value)
+    with pytest.raises(ScenarioError):
+        check_scenario(replace(S, membrane=replace(S.membrane, rows=np.float64(8.0))))  # an int key wants an integer
+
+
 # ----------------------------------------------------------------- track_period_s and loop_overruns
 @pytest.mark.parametrize("period", [1e-7, 0.01, 0.05, "1", None, True, float("nan"), float("inf"), -1.0])
 def test_track_period_s_must_be_a_number_of_at_least_the_frame_period(period):
