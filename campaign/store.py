@@ -71,7 +71,7 @@ class ResultStore:
     def completed(self) -> set[int]:
         """Sample indices with a row that need not be flown again (a damaged flights part is set aside)."""
         damaged: list[str] = []
-        df = read_flights(self.dir, damaged)
+        df = read_flights(self.dir, damaged, columns=["campaign_hash", "status"])  # not the summaries (GBs at 10^6)
         for rel in damaged:
             part = self.dir / rel
             try:
@@ -109,15 +109,20 @@ def _part_number(p: Path) -> int | None:
     return int(digits) if digits.isdigit() else None
 
 
-def _read(dir_: Path, sub: str, damaged: list[str] | None = None) -> pd.DataFrame:
-    """The parts of ``sub`` in one frame; an unreadable part is skipped, named in a warning and in ``damaged``."""
+def _read(dir_: Path, sub: str, damaged: list[str] | None = None, columns: list[str] | None = None) -> pd.DataFrame:
+    """The parts of ``sub`` in one frame; an unreadable part is skipped, named in a warning and in ``damaged``.
+    ``columns``: only these are kept (each part is still read whole, one at a time, so that damage anywhere in
+    it is found, while memory holds one part and the kept columns of the rest)."""
     frames = []
     for p in sorted((Path(dir_) / sub).glob("part-*.parquet")):
         n = _part_number(p)
         if n is None:
             continue
         try:
-            df = pq.read_table(p).to_pandas()
+            table = pq.read_table(p)
+            if columns is not None:
+                table = table.select([c for c in columns if c in table.column_names])
+            df = table.to_pandas()
         except (pa.ArrowException, OSError) as exc:  # truncated (no footer), corrupt pages, unreadable
             log.warning("%s/%s is damaged, skipped: %s", sub, p.name, str(exc).splitlines()[0] if str(exc) else exc)
             if damaged is not None:
@@ -141,9 +146,12 @@ def _normalise(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
-def read_flights(dir_: Path, damaged: list[str] | None = None) -> pd.DataFrame:
-    """One row per sample (the newest readable), sorted by sample index; damaged parts are added to ``damaged``."""
-    df = _read(dir_, "flights", damaged)
+def read_flights(dir_: Path, damaged: list[str] | None = None, columns: list[str] | None = None) -> pd.DataFrame:
+    """One row per sample (the newest readable), sorted by sample index; damaged parts are added to ``damaged``.
+    ``columns``: only these (``sample_index`` and ``part`` are always there)."""
+    if columns is not None:
+        columns = ["sample_index", *columns]
+    df = _read(dir_, "flights", damaged, columns)
     if df.empty:
         return df
     df = df.sort_values(["sample_index", "part"]).drop_duplicates("sample_index", keep="last")

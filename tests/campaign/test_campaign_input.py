@@ -84,6 +84,30 @@ def test_resume_sets_a_damaged_part_aside_and_flies_its_flights_again(tmp_path, 
     assert (part.parent / "part-00002.parquet").exists()  # a new number: the damaged part is never overwritten
 
 
+def test_resume_keeps_only_the_columns_it_needs_and_the_newest_row_of_a_sample(tmp_path):
+    """completed() must not turn every summary of a large campaign into Python objects (about 1 GB at 10^6
+    flights): the wide columns of the parts stay in Arrow; superseded and lost rows still decide."""
+    import tracemalloc
+
+    from campaign.store import ResultStore
+
+    spec = campaign_from_dict({"name": "t", "samples": 4, "sampler": "random"}, "t.toml")
+    store = ResultStore(tmp_path, spec)
+    wide = "x" * 20_000
+    store.write([{"campaign_hash": spec.digest, "sample_index": i, "status": "ok", "note": wide} for i in range(500)]
+                + [{"campaign_hash": spec.digest, "sample_index": 500, "status": "lost", "note": wide}], [])
+    store.write([{"campaign_hash": spec.digest, "sample_index": 7, "status": "lost", "note": wide},
+                 {"campaign_hash": "other", "sample_index": 8, "status": "ok", "note": wide}], [])
+    tracemalloc.start()
+    try:
+        done = store.completed()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert done == set(range(500)) - {7, 8}  # 7: its newest row is lost; 8: another campaign's row is newest
+    assert peak < 2_000_000  # the notes alone are 10 MB as Python strings
+
+
 def test_report_skips_a_damaged_part_and_says_so(tmp_path, caplog):
     from campaign.cli import main as campaign_main
 
