@@ -138,6 +138,19 @@ class AlarmMonitor:
             self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
         return flags
 
+    def reset(self, altitude_m: float, t: float) -> None:
+        """A new flight (plant reset): the latch and this monitor's own alarms clear, with their events; the
+        bits set from outside (sensor timeout, plausibility, failsafe) are their owners' to clear. ``ever``
+        keeps the run's history."""
+        self.ballonet_empty = False
+        self.ballonet_empty_at_m = None
+        for bit in self._since:
+            self._since[bit] = self._off_since[bit] = None
+        self._pending = False
+        flags = self.flags & (SENSOR_TIMEOUT | EXTERNAL)
+        if flags != self.flags:
+            self._changed(self.flags, flags, altitude_m, t)
+
     def set_external(self, mask: int, bits: int, altitude_m: float, t: float) -> None:
         """Set the bits under ``mask`` (plausibility, failsafe) to ``bits``, with the raise/clear events."""
         flags = (self.flags & ~mask) | (bits & mask)

@@ -339,7 +339,7 @@ class Sitl:
         self.failsafe.reset()
         self.auto_started = False
         for g in self.ground:
-            g.forget_timesync()
+            g.on_plant_reset()
 
     # ------------------------------------------------------------- run
     def run(self) -> RunResult:

@@ -61,6 +61,8 @@ def arm_refusal(smp, stale: bool, alarms) -> str:
         return why
     if ballonet_reads_empty(smp, alarms.bal_empty_m3):
         return f"ballonet empty ({smp.ballonet_volume_m3:g} m3)"
+    if alarms.ballonet_empty:  # latched: the take-off would abort at once
+        return f"ballonet read empty at {alarms.ballonet_empty_at_m:.0f} m (latched until the plant restarts)"
     if alarms.flags & Alarm.FAILSAFE:  # as ArduPilot refuses to arm in a failsafe
         return f"failsafe active (alarms: {describe(alarms.flags & ~Alarm.FAILSAFE)})"
     return ""

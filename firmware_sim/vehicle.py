@@ -129,6 +129,7 @@ class Vehicle:
         self.valve_opening = 0.0
         self.command = self._command()
         self._emit(SEV_WARNING, f"plant reset: phase {phases.NAMES[old]} -> IDLE")
+        self.alarms.reset(self.sample.altitude_m, self.sim_time_s)
 
     def set_sensor_timeout(self, on: bool) -> None:
         if on != self.sensor_timeout:

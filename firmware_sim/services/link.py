@@ -349,6 +349,15 @@ class GroundLink(BatchedSends):
         self._timesync_sent_us = self.time_us
         self.send(self.mav.timesync_encode(0, self.time_us * 1000))
 
+    def on_plant_reset(self) -> None:
+        """Sim time restarted (plant reset, a new flight from t = 0): what is timed in sim time starts again, or
+        the streams would stay silent and a GCS loss go unnoticed until the new time passed the old."""
+        self.forget_timesync()
+        self.streams.restart()
+        self._next_reached_poll_us = 0
+        if self._gcs_seen_sim_us is not None:
+            self._gcs_seen_sim_us = 0  # the station was there: its silence counts from the new start
+
     def forget_timesync(self) -> None:
         """Sim time restarted (plant reset): earlier requests and answers no longer count."""
         self.gcs_answered_us = None

@@ -195,6 +195,11 @@ class Streams:
         self.gl.send(msg)
         return True
 
+    def restart(self) -> None:
+        """Sim time restarted: every stream is due on the next tick (the intervals set are kept)."""
+        self._next_due_us.clear()
+        self._earliest_due_us = 0
+
     # --- MESSAGE_INTERVAL protocol ----------------------------------------------------
     def known(self, msg_id: int) -> bool:
         return msg_id in self._builders
