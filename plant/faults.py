@@ -14,7 +14,8 @@ p_atm_pa, t_air_k,  noise (burst)                                   standard dev
 gps_altitude_m...)  dropout (no reading: NaN; the HIL adapter       ignored
                     omits HIL_SENSOR / HIL_GPS for their channels)
                     nan (NaN; +inf if magnitude > 0, -inf if < 0)   sign only
-                    spike (added; one frame when duration_s = 0)    offset, channel unit
+                    spike (added; one frame when duration_s = 0,    offset, channel unit
+                    then it ends)
 valve               stuck_closed, stuck_open                        ignored
                     stuck_partial                                   opening 0..1
 thrust              lost (0 N), capped                              cap [N] for capped
@@ -260,6 +261,7 @@ class FaultInjector:
             return frame
         values = dict(frame.__dict__)
         t = frame.time_s
+        fired = []  # one-frame spikes: over once they have acted
         for f in self.sensor_faults:
             s = f.spec
             ch = s.target
@@ -280,10 +282,15 @@ class FaultInjector:
             elif k == "nan":
                 v = math.inf if s.magnitude > 0 else (-math.inf if s.magnitude < 0 else math.nan)
             elif k == "spike":
-                if s.duration_s > 0 or f.frames == 0:
-                    v = v + s.magnitude
+                v = v + s.magnitude
+                if s.duration_s <= 0:
+                    fired.append(f)
             f.frames += 1
             values[ch] = v
+        if fired:
+            for f in fired:
+                self._end(f, t)
+            self._rebuild()
         return SensorFrame(**values)
 
     def dropped_channels(self) -> frozenset:

@@ -22,7 +22,8 @@ frame is not sent and the plant runs on for one step with the held actuators (th
 firmware sees a frame_seq and time gap); a delay sends frames that are that old
 (the answer still drives the current plant); time_offset and seq_jump shift the
 sent time_usec / frame_seq. AIRSHIP_FAULT requests from the firmware add, clear
-or list faults at run time; the plant answers each with STATUSTEXT.
+or list faults at run time, effective at the sim time of the request (a cleared leak stops before the
+next step); the plant answers each with STATUSTEXT.
 
 ``airship-plant hil URL`` serves a flight of this bridge on a link (:mod:`plant.hil_serve`).
 """
@@ -147,11 +148,13 @@ class HilBridge:
 
     # -- faults ------------------------------------------------------------------
     def _update_faults(self) -> None:
+        """Start due faults, end expired ones and give the plant the leaks of the active ones. The leaks are
+        compared on every call, not only when update() reports a change: a clear changes them too."""
         fi = self.faults
-        if fi.update(self.time_us * 1e-6, lambda: self.plant.state.altitude_m):
-            if fi.leak_kgps != self._leak:
-                self._leak = fi.leak_kgps
-                self._set_leak(*fi.leak_kgps)
+        fi.update(self.time_us * 1e-6, lambda: self.plant.state.altitude_m)
+        if fi.leak_kgps != self._leak:
+            self._leak = fi.leak_kgps
+            self._set_leak(*fi.leak_kgps)
 
     def _set_leak(self, he_kgps: float, air_kgps: float) -> None:
         from plant.state import PlantDisturbance
@@ -208,7 +211,11 @@ class HilBridge:
         self._send_frame(frame)
 
     def _on_fault_request(self, m) -> None:
-        for text in answer_fault_request(self.faults, m, self.time_us * 1e-6):
+        texts = answer_fault_request(self.faults, m, self.time_us * 1e-6)
+        # At once, in sim time: a fault due now acts from the next step and a cleared leak stops before it,
+        # even when the injector goes idle (send_frame then no longer updates faults).
+        self._update_faults()
+        for text in texts:
             data = text.encode()[:_TEXT_MAX]
             if len(data) <= _TEXT_CHUNK:
                 self.link.send(self.mav.MAVLink_statustext_message(self.mav.MAV_SEVERITY_NOTICE, data))
@@ -299,7 +306,7 @@ def answer_fault_request(faults, m, now_s: float) -> List[str]:
         return [f"faults: {len(lines)}"] + lines
     if m.action == _mav.AIRSHIP_FAULT_ACTION_CLEAR:
         n = faults.clear(m.fault_id or None, now_s)
-        return [f"cleared {n} fault(s)" if n else f"no fault #{m.fault_id} to clear"]
+        return [f"cleared {n} fault(s)" if n or not m.fault_id else f"no fault #{m.fault_id} to clear"]  # 0 = all
     if m.action != _mav.AIRSHIP_FAULT_ACTION_INJECT:
         return [f"fault request: action {m.action} unknown"]
     target, kind = FAULT_TARGET_BY_VALUE.get(m.target), FAULT_KIND_BY_VALUE.get(m.kind)

@@ -89,3 +89,97 @@ def test_faults_are_deterministic_with_the_seed():
     b = FaultInjector([FaultSpec("noise", "dp_pa", at_s=0.0, magnitude=3.0)], seed=7)
     a.update(0.0, lambda: 0.0), b.update(0.0, lambda: 0.0)
     assert [a.sensors(frame).dp_pa for _ in range(5)] == [b.sensors(frame).dp_pa for _ in range(5)]
+
+
+class _ListLink:
+    def __init__(self):
+        self.sent = []
+
+    def send(self, m):
+        self.sent.append(m)
+
+
+def _bridge(faults=()):
+    """A plant bridge on a list link, started (frame 0 out); the test plays the firmware."""
+    from dataclasses import replace
+
+    from plant import load_scenario
+    from plant.hil import bridge_for_scenario
+
+    link = _ListLink()
+    bridge = bridge_for_scenario(replace(load_scenario(), faults=parse_faults(list(faults))), link)
+    bridge.start()
+    return bridge, link
+
+
+def _answer(bridge, seconds):
+    for _ in range(round(seconds / bridge.dt_s)):
+        bridge.handle([M.MAVLink_hil_actuator_controls_message(bridge._expect_us, [0.0] * 16, 0, 0)])
+
+
+def _request(bridge, action, target=0, kind=0, fault_id=0, magnitude=0.0):
+    bridge.link.sent.clear()
+    bridge.handle([M.MAVLink_airship_fault_message(action, target, kind, fault_id, magnitude, 0.0, 0.0, math.nan)])
+    return [m.text for m in bridge.link.sent if m.__class__ is M.MAVLink_statustext_message]
+
+
+@pytest.mark.parametrize("target, fault_id", [("helium", 1), ("ballonet", 1), ("helium", 0)])  # 0: clear all
+def test_a_leak_cleared_at_run_time_stops_at_the_clear(target, fault_id):
+    """Injected at 1 s and cleared at 3 s, a leak takes the same gas as a scenario leak of 1..3 s."""
+    from plant.state import PlantDisturbance
+
+    ref, _ = _bridge([{"target": target, "kind": "leak", "magnitude": 0.05, "at_s": 1.0, "duration_s": 2.0}])
+    _answer(ref, 5.0)
+    bridge, _ = _bridge()
+    _answer(bridge, 1.0)
+    t = M.AIRSHIP_FAULT_TARGET_HELIUM if target == "helium" else M.AIRSHIP_FAULT_TARGET_BALLONET
+    assert _request(bridge, M.AIRSHIP_FAULT_ACTION_INJECT, t, M.AIRSHIP_FAULT_KIND_LEAK, magnitude=0.05)[0] \
+        .startswith(f"fault #1 {target} leak")
+    assert bridge.plant.disturbance != PlantDisturbance()  # acts from the request on
+    _answer(bridge, 2.0)
+    assert _request(bridge, M.AIRSHIP_FAULT_ACTION_CLEAR, fault_id=fault_id) == ["cleared 1 fault(s)"]
+    assert bridge.plant.disturbance == PlantDisturbance() and bridge.faults.idle
+    _answer(bridge, 2.0)
+    assert bridge.plant.disturbance == PlantDisturbance()
+    assert (bridge.plant.state.m_he_kg, bridge.plant.state.m_air_kg) == (ref.plant.state.m_he_kg,
+                                                                         ref.plant.state.m_air_kg)
+
+
+def test_a_one_frame_spike_is_over_once_it_has_fired():
+    from plant.faults import FaultInjector, FaultSpec
+    from plant.hil import answer_fault_request
+    from plant.state import SensorFrame
+
+    frame = SensorFrame(*([0.0] * 13))
+    fi = FaultInjector([FaultSpec("spike", "dp_pa", at_s=0.0, magnitude=50.0)])
+    fi.update(0.0, lambda: 0.0)
+    assert fi.describe()[0].startswith("#1 dp_pa spike 50 at 0 s active since")
+    assert fi.sensors(frame).dp_pa == 50.0
+    assert fi.describe() == [] and fi.idle and fi.history[-1][0] == 1
+    assert fi.sensors(frame).dp_pa == 0.0
+    assert answer_fault_request(fi, M.MAVLink_airship_fault_message(M.AIRSHIP_FAULT_ACTION_LIST, 0, 0, 0, 0.0, 0.0,
+                                                                    0.0, math.nan), 1.0) == ["faults: 0"]
+
+
+def test_a_spike_with_a_duration_stays_until_it_ends():
+    from plant.faults import FaultInjector, FaultSpec
+    from plant.state import SensorFrame
+
+    frame = SensorFrame(*([0.0] * 13))
+    fi = FaultInjector([FaultSpec("spike", "dp_pa", at_s=0.0, duration_s=1.0, magnitude=50.0)])
+    fi.update(0.0, lambda: 0.0)
+    assert [fi.sensors(frame).dp_pa for _ in range(3)] == [50.0] * 3 and len(fi.describe()) == 1
+    fi.update(1.0, lambda: 0.0)
+    assert fi.sensors(frame).dp_pa == 0.0 and fi.idle
+
+
+def test_clear_all_with_nothing_to_clear_answers_none_cleared():
+    from plant.faults import FaultInjector
+    from plant.hil import answer_fault_request
+
+    def clear(fid):
+        m = M.MAVLink_airship_fault_message(M.AIRSHIP_FAULT_ACTION_CLEAR, 0, 0, fid, 0.0, 0.0, 0.0, math.nan)
+        return answer_fault_request(FaultInjector(), m, 10.0)
+
+    assert clear(0) == ["cleared 0 fault(s)"]
+    assert clear(3) == ["no fault #3 to clear"]  # a given id that is not there is still refused
