@@ -87,6 +87,10 @@ _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
 _ZEROS14 = [0.0] * 14
 _TIME, _FRAME_SEQ = SensorChannel.TIME.value, SensorChannel.FRAME_SEQ.value
+#: The channels each message carries: when a frame lacks the message, they hold stale values and are rejected
+#: (so that FS_SENS_REJ_S and FS_SENS_ACTION judge a lost GPS as they judge a GPS reading NaN).
+_HIL_SENSOR_BITS = (SensorChannel.P_ATM | SensorChannel.DP | SensorChannel.ACCEL_UP).value
+_HIL_GPS_BITS = (SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.LAT | SensorChannel.LON).value
 
 C = SensorChannel
 #: Physical range of each channel, (low, high) inclusive; outside it (or NaN/inf) a value is rejected.
@@ -192,7 +196,8 @@ class HilLink:
             self._next_raw_seq = (raw + 1) & _SEQ_MASK
         hs, gps = self._hs, self._gps
         if hs.time_usec != t_raw or gps.time_usec != t_raw:
-            self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept
+            self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept, rejected
+            rej |= (_HIL_SENSOR_BITS if hs.time_usec != t_raw else 0) | (_HIL_GPS_BITS if gps.time_usec != t_raw else 0)
         t_us = t_raw
         last_t = self.last_time_us
         stale = False
