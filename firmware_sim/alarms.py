@@ -1,7 +1,8 @@
 """Alarm flags (dialect AIRSHIP_ALARM) evaluated every control tick from the sample and the status.
 
 * BALLONET_EMPTY: :func:`ballonet_reads_empty` (the firmware's one definition). Latched:
-  without a blower the ballonet cannot refill.
+  without a blower the ballonet cannot refill. A measured volume that falls to empty faster than
+  BALLONET_DRAIN_MAX_M3PS is believed only once it has read empty for ALM_DELAY_S.
 * DP_OUT_OF_BAND: ΔP outside [DP_BAND_MIN, DP_BAND_MAX] (immediate).
 * THRUST_SATURATED: while the FCS runs, the eq 51 demand lies more than
   ALM_THR_MARG_N outside [THR_MIN_N, THR_MAX_N] for ALM_DELAY_S.
@@ -42,6 +43,9 @@ EXTERNAL = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE
 
 
 _PERSISTENT = THRUST_SATURATED | CLIMB_RUNAWAY | VALVE_SATURATED  # debounced both ways
+#: The fastest the ballonet can empty (m3/s): the open valve passes a few m3/s even in the thin air at 20 km.
+#: A measured volume that falls to empty faster than this is a glitch until it has read empty for ALM_DELAY_S.
+BALLONET_DRAIN_MAX_M3PS = 50.0
 
 
 def describe(flags: int) -> str:
@@ -62,6 +66,8 @@ class AlarmMonitor:
         self.ever = 0  # every flag raised at least once
         self.ballonet_empty = False
         self.ballonet_empty_at_m: float | None = None
+        self._volume_m3 = self._volume_t = None  # the last measured ballonet volume not read as empty, and when
+        self._empty_since: float | None = None  # an implausibly sudden empty reading, held off since
         self._since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
         self._off_since = {THRUST_SATURATED: None, VALVE_SATURATED: None, CLIMB_RUNAWAY: None}
         self._pending = False  # a debounce timer runs
@@ -116,9 +122,12 @@ class AlarmMonitor:
         # ballonet_reads_empty written out (every tick; a call costs as much as the test)
         elif sample.time_us >= 0 and (sample.flags & _EMPTY_FLAG or (sample.ballonet_volume_m3 <= self.bal_empty_m3
                                                                       and not sample.rejected & _BALLONET_VOLUME)):
-            self.ballonet_empty = True
-            self.ballonet_empty_at_m = sample.altitude_m
-            flags |= BALLONET_EMPTY
+            if sample.flags & _EMPTY_FLAG or self._empty_plausible(sample.ballonet_volume_m3, t):
+                self.ballonet_empty = True
+                self.ballonet_empty_at_m = sample.altitude_m
+                flags |= BALLONET_EMPTY
+        elif not sample.rejected & _BALLONET_VOLUME:
+            self._volume_m3, self._volume_t, self._empty_since = sample.ballonet_volume_m3, t, None
         dp = sample.dp_pa
         if dp < self.band_lo or dp > self.band_hi:
             flags |= DP_OUT_OF_BAND
@@ -138,12 +147,26 @@ class AlarmMonitor:
             self._changed(self.flags, flags, sample.altitude_m, t, sample.failed)
         return flags
 
+    def _empty_plausible(self, volume_m3: float, t: float) -> bool:
+        """A measured empty ballonet is believed at once when the volume got there at a rate the valve allows
+        (the normal end of the air), else only once it has read empty for delay_s (one glitched reading of the
+        fill must not abort the flight)."""
+        last, last_t = self._volume_m3, self._volume_t
+        if last is None or last - volume_m3 <= BALLONET_DRAIN_MAX_M3PS * max(t - last_t, 0.0) + self.bal_empty_m3:
+            return True
+        if self._empty_since is None:
+            self._empty_since = t
+            self.emit(Severity.WARNING.value, f"ballonet reads {volume_m3:g} m3 {t - last_t:g} s after {last:g} m3: "
+                                              f"too sudden, believed if it lasts {self.delay_s:g} s")
+        return t - self._empty_since >= self.delay_s
+
     def reset(self, altitude_m: float, t: float) -> None:
         """A new flight (plant reset): the latch and this monitor's own alarms clear, with their events; the
         bits set from outside (sensor timeout, plausibility, failsafe) are their owners' to clear. ``ever``
         keeps the run's history."""
         self.ballonet_empty = False
         self.ballonet_empty_at_m = None
+        self._volume_m3 = self._volume_t = self._empty_since = None
         for bit in self._since:
             self._since[bit] = self._off_since[bit] = None
         self._pending = False

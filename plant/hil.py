@@ -120,7 +120,9 @@ class HilBridge:
         self._last_frame = frame
         self._send_frame(frame)
 
-    def _build_frame(self, s, t: int, seq: int, drop: frozenset = frozenset()) -> tuple:
+    def _build_frame(self, s, t: int, seq: int, drop: frozenset = frozenset(), fill_m3: float | None = None) -> tuple:
+        """``fill_m3``: the volume the ballonet's fill switch sees when it differs from the volume reading
+        (a fault on the reading leaves the switch alone)."""
         p_atm = s.p_atm_pa
         p_alt = 44330.77 * (1.0 - (p_atm / 101325.0) ** 0.190263) if p_atm > 0 else 0.0
         hs = self._hs(t, 0.0, 0.0, -(G0 + s.accel_up_mps2), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -133,7 +135,7 @@ class HilBridge:
             gps = self._gps(t, 3, self.lat_e7, self.lon_e7, _int_field(alt_mm, 2**31 - 1), 100, 100, 0, 0, 0,
                             _int_field(vd, 32767), 65535, 10, 0, 0)
         flags = self.flags
-        if s.ballonet_volume_m3 <= 0.0:
+        if (s.ballonet_volume_m3 if fill_m3 is None else fill_m3) <= 0.0:
             flags |= self._empty_flag  # the ballonet fill sensor (no call to the costly true state)
         env = self._env(t, seq, s.t_air_k, s.t_he_k, s.t_atm_k, p_atm + s.dp_pa,
                         s.ballonet_volume_m3, s.film_t_min_k, s.film_t_mean_k, s.film_t_max_k, flags)
@@ -175,8 +177,10 @@ class HilBridge:
         t = self.time_us + (int(round(off.spec.magnitude * 1e6)) if off is not None else 0)
         jump = fi.hil("seq_jump")
         seq = self.frame_seq + (int(jump.spec.magnitude) if jump is not None else 0)
-        s = fi.sensors(self.plant.sensors())
-        return self._build_frame(s, max(0, t), min(max(0, seq), 0xFFFFFFFF), fi.dropped_channels()), max(0, t)
+        true = self.plant.sensors()
+        s = fi.sensors(true)
+        return (self._build_frame(s, max(0, t), min(max(0, seq), 0xFFFFFFFF), fi.dropped_channels(),
+                                  true.ballonet_volume_m3), max(0, t))
 
     def _send_faulty_frame(self) -> None:
         fi = self.faults
