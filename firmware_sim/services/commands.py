@@ -120,6 +120,8 @@ class CommandService:
             self._ack(req, M.MAV_RESULT_UNSUPPORTED)
             return
         fn, side_effects = handler
+        if req.command == M.MAV_CMD_AIRSHIP_FAULT and req.params[0] == M.AIRSHIP_FAULT_ACTION_LIST:
+            side_effects = False  # a LIST asked again is answered again (only inject and clear change the plant)
         now_s = self.gl.clock.monotonic_s()
         source = (req.src_system, req.src_component)
         if side_effects:

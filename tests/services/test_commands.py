@@ -118,3 +118,24 @@ def test_unknown_and_foreign_commands(harness):
     assert not h.vehicle.armed
     h.gcs.send(h.gcs.mav.command_long_encode(0, 0, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     assert [a.result for a in _acks(h, M.MAV_CMD_COMPONENT_ARM_DISARM)] == [M.MAV_RESULT_ACCEPTED]
+
+
+def test_a_fault_list_asked_again_is_answered_again_while_a_repeated_inject_runs_once(harness):
+    """LIST changes nothing, so a second LIST within the duplicate window is a new question, not a network
+    duplicate; an inject repeated within it is still taken as the duplicate of the first."""
+    h = harness
+    calls = []
+
+    class Relay:
+        def request(self, params):
+            calls.append(params[0])
+            return True, ""
+
+    h.vehicle.fault_relay = Relay()
+    LIST, INJECT = M.AIRSHIP_FAULT_ACTION_LIST, M.AIRSHIP_FAULT_ACTION_INJECT
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, LIST)
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, LIST)
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)
+    assert [a.result for a in _acks(h, M.MAV_CMD_AIRSHIP_FAULT)] == [M.MAV_RESULT_ACCEPTED] * 4
+    assert calls == [LIST, LIST, INJECT]
