@@ -95,6 +95,7 @@ class FailsafeManager:
         v = self.v
         flags = v.alarms.flags
         if not flags & self._bits and not self.active and not self.gcs_enabled:
+            self._dp_since = None  # ΔP is in band: an excursion's FS_DP_TIMEOUT starts afresh
             return  # the nominal case, every frame
         if flags & SENSOR_REJECTED and not v.status.sensors_failed & ~_NOT_LOSS:
             flags &= ~SENSOR_REJECTED  # time / frame_seq (TIME_JUMP) or ΔP (DP_SENSOR_FAULT): not a loss

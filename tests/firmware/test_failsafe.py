@@ -1,12 +1,20 @@
-"""Failsafes: GCS link loss (enable, timeout, action), the lockstep wall-clock floor, and the ground-link reports."""
+"""Failsafes: GCS link loss (enable, timeout, action), the lockstep wall-clock floor, the ground-link reports,
+the ΔP-band timer, and which sensor faults may (and may not) trigger an action."""
 
 import types
+from dataclasses import replace
+
+import pytest
 
 from firmware_sim import alarms as A
 from firmware_sim.app import Sitl, SitlConfig
+from firmware_sim.failsafe import FailsafeManager
+from firmware_sim.params import default_table
 from firmware_sim.phases import ASCENT, HOLD
 from firmware_sim.services.streams import sensor_health, system_status
 from mavlink_dialect import mavlink as M
+from plant import load_scenario
+from plant.faults import parse_faults
 
 
 def _flight(enable: int, action: int = 1):
@@ -52,3 +60,50 @@ def test_heartbeat_and_sys_status_show_a_failsafe():
     tel = types.SimpleNamespace(sensors_healthy=True, alarms=A.DP_SENSOR_FAULT)
     health = sensor_health(tel)
     assert not health & M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE and health & M.MAV_SYS_STATUS_SENSOR_GPS
+
+
+def _faulted(faults, params=None, sim_s=420.0):
+    """A lockstep flight of the default scenario with [[faults]] (onsets at 300 s: ASCENT, ΔP settled)."""
+    sc = replace(load_scenario(), faults=parse_faults(list(faults)))
+    sitl = Sitl(SitlConfig(scenario=sc, until_done=False, max_sim_s=sim_s, param_overrides=dict(params or {})))
+    return sitl, sitl.run()
+
+
+def _fault(target, kind, at_s=300.0, **kw):
+    return {"target": target, "kind": kind, "at_s": at_s, **kw}
+
+
+def _stub_vehicle():
+    """What FailsafeManager reads and writes of the vehicle; set_external keeps the FAILSAFE bit as the alarms do."""
+    v = types.SimpleNamespace(phase=ASCENT, hold_alt_m=0.0, hold_at_ceiling=False, texts=[])
+    alarms = types.SimpleNamespace(flags=0)
+    alarms.set_external = lambda mask, bits, alt, t: setattr(alarms, "flags", (alarms.flags & ~mask) | (bits & mask))
+    v.alarms, v.status, v.sample = alarms, types.SimpleNamespace(sensors_failed=0), types.SimpleNamespace(altitude_m=80.0)
+    v._emit = lambda severity, text: v.texts.append(text)
+    v.machine = types.SimpleNamespace(go=lambda phase, why: setattr(v, "phase", phase))
+    return v
+
+
+@pytest.mark.parametrize("gcs_enable", [0, 1])
+def test_dp_timeout_counts_one_excursion_at_a_time(gcs_enable):
+    """FS_DP_TIMEOUT (20 s) times each excursion from its start, whichever path the manager takes in band."""
+    params = default_table()
+    params.set("FS_GCS_ENABLE", gcs_enable)
+    v = _stub_vehicle()
+    fs = FailsafeManager(params, v)
+    out_of_band = [(10.0, 10.1), (50.0, 69.9), (80.0, 101.0)]  # one frame, 19.9 s, then more than 20 s
+    for k in range(1100):  # 10 Hz to 110 s
+        t = round(k * 0.1, 1)
+        band = A.DP_OUT_OF_BAND if any(a <= t < b for a, b in out_of_band) else 0
+        v.alarms.flags = (v.alarms.flags & ~A.DP_OUT_OF_BAND) | band
+        fs.update(t)
+    assert [(round(t, 1), source, action) for t, source, action in fs.log] == [(100.0, "dP out of band", 1)]
+    assert v.phase == HOLD
+
+
+def test_two_short_dp_spikes_trigger_no_dp_failsafe():
+    """Two one-frame ΔP spikes 100 s apart, each 0.1 s out of band against a 20 s FS_DP_TIMEOUT: no failsafe."""
+    spike = dict(kind="spike", magnitude=2000.0)
+    sitl, r = _faulted([_fault("dp_pa", at_s=300.0, **spike), _fault("dp_pa", at_s=400.0, **spike)], sim_s=410.0)
+    assert r.alarms_ever & A.DP_OUT_OF_BAND
+    assert not sitl.failsafe.log and r.phase == ASCENT
