@@ -17,6 +17,12 @@ their verdicts into alarms (dialect AIRSHIP_ALARM); each keeps its own state and
 * THRUST_INEFFECTIVE (:class:`ThrustCheck`): in flight the B - D estimate (M a - T_commanded) changes only
   slowly (venting ~0.5 N/s); when it departs from its own PLS_THR_S low-pass by more
   than PLS_THR_RES_N, the commanded thrust did not act (lost or capped).
+  It weighs the thrust against the measured acceleration, so it is not judged while frame validation
+  rejects the accelerometer (the estimate then runs on a held value and moves with every thrust change),
+  nor for 2 PLS_THR_S after takeoff or after the accelerometer is trusted again (the estimate settles).
+  An accelerometer that reads wrong but valid moves the estimate exactly as a thrust fault would, and is
+  reported as one: a bias step b shifts B - D by M b (raised from about 0.045 m/s² at 920 kg with the default
+  filters); the FCS then flies on that B - D, b / FCS_K1 off its climb reference.
 """
 
 from __future__ import annotations
@@ -25,7 +31,9 @@ import math
 from collections import deque
 
 from firmware_sim import phases
+from firmware_sim.records import SensorChannel
 
+_ACCEL = SensorChannel.ACCEL_UP.value
 R_HE = 2078.0  # J/(kg K); the gas-state ΔP of the plausibility monitor uses it too
 
 
@@ -90,16 +98,22 @@ class ThrustCheck:
     def __init__(self):
         self._bd_slow: float | None = None  # B - D estimate low-passed with PLS_THR_S
         self._bd_t = 0.0
+        self._accel_bad_t: float | None = None  # last evaluation with the accelerometer rejected (sim time)
 
     def reload(self, get) -> None:
         self.thr_res, self.thr_s = get("PLS_THR_RES_N"), get("PLS_THR_S")
 
     def reset(self) -> None:
-        self._bd_slow = None
+        self._bd_slow = self._accel_bad_t = None
 
     def update(self, smp, v, t: float) -> bool:
+        if (smp.rejected | smp.failed) & _ACCEL:
+            self._bd_slow, self._accel_bad_t = None, t  # no trusted acceleration: nothing to weigh the thrust by
+            return False
+        bad_t = self._accel_bad_t
         if v.machine.phase not in phases.THRUST_ACTIVE or smp.altitude_m <= phases.ON_GROUND_M or not v.est.initialised \
-                or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s:
+                or v.t_takeoff_s is None or t - v.t_takeoff_s < 2.0 * self.thr_s \
+                or (bad_t is not None and t - bad_t < 2.0 * self.thr_s):
             self._bd_slow = None
             return False
         bd = v.est.bd_n

@@ -10,7 +10,7 @@ from firmware_sim import alarms as A
 from firmware_sim.app import Sitl, SitlConfig
 from firmware_sim.failsafe import FailsafeManager
 from firmware_sim.params import default_table
-from firmware_sim.phases import ASCENT, HOLD
+from firmware_sim.phases import ABORT, ASCENT, HOLD
 from firmware_sim.services.streams import sensor_health, system_status
 from mavlink_dialect import mavlink as M
 from plant import load_scenario
@@ -107,3 +107,18 @@ def test_two_short_dp_spikes_trigger_no_dp_failsafe():
     sitl, r = _faulted([_fault("dp_pa", at_s=300.0, **spike), _fault("dp_pa", at_s=400.0, **spike)], sim_s=410.0)
     assert r.alarms_ever & A.DP_OUT_OF_BAND
     assert not sitl.failsafe.log and r.phase == ASCENT
+
+
+@pytest.mark.parametrize("kind", ["nan", "dropout"])
+def test_accelerometer_failure_holds_as_configured_without_a_thrust_verdict(kind):
+    """FS_SENS_ACTION = 1 on a dead accelerometer: HOLD, and it stays there. The thrust check weighs the thrust
+    against the measured acceleration; on the held stand-in value it would condemn the healthy thrust (abort)."""
+    sitl, r = _faulted([_fault("accel_up_mps2", kind)], {"FS_SENS_ACTION": 1})
+    assert [source for _, source, _ in sitl.failsafe.log] == ["sensor loss"]
+    assert not r.alarms_ever & A.THRUST_INEFFECTIVE and r.phase == HOLD
+
+
+def test_thrust_loss_after_an_accelerometer_glitch_is_still_found():
+    sitl, r = _faulted([_fault("accel_up_mps2", "nan", duration_s=1.0), _fault("thrust", "lost", at_s=330.0)])
+    assert r.alarms_ever & A.THRUST_INEFFECTIVE and r.phase == ABORT
+    assert ("thrust fault", 2) in [(source, action) for _, source, action in sitl.failsafe.log]
