@@ -11,7 +11,8 @@ GCS link        FS_GCS_ENABLE = 1 and no GCS heartbeat for FS_GCS_TIMEOUT       
 sensor loss     SENSOR_TIMEOUT (no plant frames for SENS_TIMEOUT_S) or          FS_SENS_ACTION
                 SENSOR_REJECTED (a measured channel failing validation for
                 FS_SENS_REJ_S; time, frame_seq and ΔP / P_in do not count:
-                TIME_JUMP and DP_SENSOR_FAULT cover them)
+                TIME_JUMP and DP_SENSOR_FAULT cover them; nor do the
+                telemetry-only T_atm, film temperatures and lat/lon)
 bad sensor      DP_SENSOR_FAULT or TEMP_IMPLAUSIBLE                             FS_PLS_ACTION
 ΔP band         DP_OUT_OF_BAND for FS_DP_TIMEOUT                                FS_DP_ACTION
 valve           VALVE_INEFFECTIVE                                               FS_VLV_ACTION
@@ -43,6 +44,7 @@ from __future__ import annotations
 import logging
 
 from firmware_sim import phases
+from firmware_sim.plausibility import TELEMETRY_CHANNELS
 from firmware_sim.records import SensorChannel
 from mavlink_dialect.contract import Severity
 from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_LINK_LOST, SENSOR_REJECTED, SENSOR_TIMEOUT,
@@ -50,8 +52,10 @@ from firmware_sim.alarms import (DP_OUT_OF_BAND, DP_SENSOR_FAULT, FAILSAFE, GCS_
 
 log = logging.getLogger(__name__)
 #: Failed channels that are no sensor loss: time and frame_seq (the data are good, TIME_JUMP reports
-#: it) and ΔP / P_in (the ECS flies on the gas-state ΔP, DP_SENSOR_FAULT reports it).
-_NOT_LOSS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP | SensorChannel.P_IN)
+#: it), ΔP / P_in (the ECS flies on the gas-state ΔP, DP_SENSOR_FAULT reports it) and the telemetry-only
+#: channels (no controller or check reads them; SENSOR_REJECTED still reports them).
+_NOT_LOSS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ | SensorChannel.DP | SensorChannel.P_IN) \
+    | TELEMETRY_CHANNELS
 
 CONTINUE, HOLD, ABORT = 0, 1, 2
 ACTION_NAMES = ("continue", "hold altitude", "abort the ascent")

@@ -12,8 +12,8 @@ the plant's thermal model):
   ΔP_meas) / P_gas (effective helium amount, T_He / ballonet calibration) is the mean over
   the first PLS_DP_CAL_S of trusted evaluations after boot or reset (k within [K_MIN,
   K_MAX]: beyond that the data, not the fill, are wrong). After that, k follows with the
-  time constant PLS_DP_TRK_S, only while no DP_SENSOR_FAULT is up, the frame is not
-  rejected and the residual is within a quarter of PLS_DP_RES_PA: a constant T_He bias
+  time constant PLS_DP_TRK_S, only while no DP_SENSOR_FAULT is up, no channel but telemetry
+  ones is rejected and the residual is within a quarter of PLS_DP_RES_PA: a constant T_He bias
   is additive, so its share of P_gas changes as the gas cools on the way up (+2 K: 27 Pa
   by the ceiling with k frozen, 6 Pa followed); a fault leaves that quarter band within
   seconds (a drift faster than PLS_DP_RES_PA / 4 / PLS_DP_TRK_S, ~0.01 Pa/s by default,
@@ -27,8 +27,9 @@ the plant's thermal model):
 * ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
   atmosphere)| above PLS_ALT_ERR_M, or frame validation rejecting either, immediately. The margin covers a real atmosphere
   that differs from the standard one.
-* TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K]
-  or not finite, immediately.
+* TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K], or T_air or
+  T_He rejected by frame validation (not finite, out of range), immediately. A rejected telemetry-only
+  temperature (T_atm, film) raises nothing here: no controller reads it, and SENSOR_REJECTED reports it.
 * FRAME_LOSS: more than PLS_LOSS_PCT % of the frames lost (frame_seq gaps) over PLS_LOSS_S.
 * TIME_JUMP: the frame time went backwards, jumped forward by more than PLS_TJUMP_S,
   or frame_seq and time disagree (Δseq frame periods != Δt). Held for ALM_DELAY_S.
@@ -55,8 +56,11 @@ ALT_HOLD_US = 5_000_000
 _TIME_CHANNELS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ)
 _DP_CHANNELS = int(SensorChannel.DP | SensorChannel.P_IN)
 _ALT_CHANNELS = int(SensorChannel.ALTITUDE | SensorChannel.P_ATM)  # validation found one implausible
-_TEMP_CHANNELS = int(SensorChannel.T_AIR | SensorChannel.T_HE | SensorChannel.T_ATM | SensorChannel.FILM_MIN
-                     | SensorChannel.FILM_MEAN | SensorChannel.FILM_MAX)
+#: Channels no controller, estimator, model check or actuator check reads in flight: telemetry and pre-arm
+#: health only (docs/contracts.md). Their rejection is reported (SENSOR_REJECTED) but triggers no failsafe.
+TELEMETRY_CHANNELS = int(SensorChannel.T_ATM | SensorChannel.FILM_MIN | SensorChannel.FILM_MEAN
+                         | SensorChannel.FILM_MAX | SensorChannel.LAT | SensorChannel.LON)
+_TEMP_CHANNELS = int(SensorChannel.T_AIR | SensorChannel.T_HE)  # a rejected one is a stand-in the models read
 MASK = DP_SENSOR_FAULT | ALT_MISMATCH | TEMP_IMPLAUSIBLE | TIME_JUMP | VALVE_INEFFECTIVE | THRUST_INEFFECTIVE \
     | FRAME_LOSS
 
@@ -248,7 +252,8 @@ class PlausibilityMonitor:
         p_gas = self._p_gas_pa(smp)
         dp = self.dp_raw_pa = smp.dp_pa
         deb = d[DP_SENSOR_FAULT]
-        self._calibrate(smp, p_gas, t_us, deb.on or jump or bool(smp.rejected))
+        stand_in = smp.rejected & ~TELEMETRY_CHANNELS  # held values the models read (telemetry ones they do not)
+        self._calibrate(smp, p_gas, t_us, deb.on or jump or bool(stand_in))
         dp_gas = self.dp_gas_pa = self.dp_k * p_gas - smp.p_atm_pa
         res = self.dp_residual_pa = dp - dp_gas
         if smp.failed & _DP_CHANNELS:
@@ -280,7 +285,7 @@ class PlausibilityMonitor:
         # A valve fault leaves the gas state consistent with the ΔP sensor; a sensor fault does not.
         env = abs(res) if not abs(res) <= self._res_env else self._res_env * 0.95 + 0.05 * abs(res)
         self._res_env = env if env == env else math.inf
-        doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or smp.rejected or not env <= 0.25 * self.dp_res
+        doubt = flags & (DP_SENSOR_FAULT | TEMP_IMPLAUSIBLE) or jump or stand_in or not env <= 0.25 * self.dp_res
         dm_air, self._flow_kg = self._flow_kg, 0.0  # the exhaust commanded since the last evaluation
         bad = self.valve_check.update(smp, v, doubt, dm_air)
         deb = d[VALVE_INEFFECTIVE]

@@ -122,3 +122,33 @@ def test_thrust_loss_after_an_accelerometer_glitch_is_still_found():
     sitl, r = _faulted([_fault("accel_up_mps2", "nan", duration_s=1.0), _fault("thrust", "lost", at_s=330.0)])
     assert r.alarms_ever & A.THRUST_INEFFECTIVE and r.phase == ABORT
     assert ("thrust fault", 2) in [(source, action) for _, source, action in sitl.failsafe.log]
+
+
+@pytest.mark.parametrize("fault, reported", [
+    (_fault("film_t_mean_k", "nan", duration_s=0.1), None),
+    (_fault("film_t_max_k", "spike", magnitude=500.0), None),
+    (_fault("film_t_mean_k", "dropout", duration_s=10.0), "FILM_MEAN"),
+    (_fault("t_atm_k", "nan", duration_s=10.0), "T_ATM"),
+], ids=["film NaN frame", "film spike", "film dropout 10 s", "T_atm NaN 10 s"])
+def test_telemetry_channel_faults_are_reported_but_fly_on(fault, reported):
+    """Film temperatures and T_atm feed no controller, estimator or check: a rejected reading raises no
+    TEMP_IMPLAUSIBLE and no sensor-loss action; one rejected for FS_SENS_REJ_S is still SENSOR_REJECTED."""
+    sitl, r = _faulted([fault], sim_s=330.0)
+    assert not sitl.failsafe.log and r.phase == ASCENT
+    assert not r.alarms_ever & (A.TEMP_IMPLAUSIBLE | A.FAILSAFE)
+    if reported:
+        assert any(text.startswith(f"ALARM sensor rejected ({reported})") for _, _, text in r.events)
+
+
+def test_an_implausible_but_valid_film_temperature_is_still_implausible():
+    """Within frame validation's range, beyond PLS_T_MAX_K: TEMP_IMPLAUSIBLE and FS_PLS_ACTION, as documented."""
+    sitl, r = _faulted([_fault("film_t_max_k", "bias", magnitude=60.0, duration_s=10.0)], {"PLS_T_MAX_K": 350},
+                       sim_s=320.0)
+    assert r.alarms_ever & A.TEMP_IMPLAUSIBLE and [s for _, s, _ in sitl.failsafe.log] == ["bad sensor data"]
+
+
+def test_a_lasting_telemetry_dropout_leaves_the_valve_check_watching():
+    """A film temperature out for good must not blind VALVE_INEFFECTIVE: a stuck valve is found as without it."""
+    sitl, r = _faulted([_fault("film_t_mean_k", "dropout"), _fault("valve", "stuck_closed", at_s=320.0)],
+                       sim_s=340.0)
+    assert r.alarms_ever & A.VALVE_INEFFECTIVE and r.phase == ABORT
