@@ -53,12 +53,14 @@ class VehicleTelemetry:
     film_map_cols: int
     film_map_ck: tuple | None
     loop_overruns: int
+    sensors_rejected: int = 0  # SensorChannel bits whose value this sample is a stand-in (SensorSample.rejected)
 
 
 #: What the vehicle appends to the sample's fields, in this order (the rest of the telemetry is the sample's).
 OWN_FIELDS = ("time_us", "phase", "armed", "alarms", "climb_ref_mps", "dp_ref_pa", "m_air_kg", "m_air_rate_kgps",
               "valve_opening", "thrust_n", "thrust_max_n", "sensors_healthy", "mission_seq_current",
-              "mission_seq_reached", "film_map_rows", "film_map_cols", "film_map_ck", "loop_overruns")
+              "mission_seq_reached", "film_map_rows", "film_map_cols", "film_map_ck", "loop_overruns",
+              "sensors_rejected")
 _KEYS = tuple(f.name for f in fields(VehicleTelemetry))
 #: sample + own values -> the values in VehicleTelemetry's field order (picked in C).
 pick_fields = itemgetter(*(len(SensorSample._fields) + OWN_FIELDS.index(k) if k in OWN_FIELDS

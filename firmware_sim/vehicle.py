@@ -350,5 +350,5 @@ class Vehicle:
         own = (t if t > 0 else 0, self.machine.phase, self.armed, self.alarms.flags, self.r_v, self.r_dp,
                self.est.m_air_kg, self.ecs.mdot, self.valve_opening, self.thrust_n, self.fcs.t_max_n,
                sensor_health(self.sample, self.sensor_timeout)[0], 2 * self.climb.segment + 1, self.seq_reached,
-               rows, cols, ck, self.loop_overruns)
+               rows, cols, ck, self.loop_overruns, smp.rejected)
         return snapshot(pick_fields(smp + own))

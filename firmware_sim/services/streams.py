@@ -264,7 +264,7 @@ class Streams:
     def _sys_status(self, tel):
         bad = self.gl.stats.get("rx_bad_frames", 0)
         overruns = getattr(tel, "loop_overruns", 0)
-        inputs = (tel.sensors_healthy, tel.alarms, overruns, bad)
+        inputs = (tel.sensors_healthy, getattr(tel, "sensors_rejected", 0), tel.alarms, overruns, bad)
         msg = self._memo_hit(_SYS_STATUS, inputs)
         if msg is not None:
             return msg

@@ -9,6 +9,7 @@ ArduPilot does, a healthy-but-absent GEOFENCE bit (no fence means no breach).
 from __future__ import annotations
 
 from firmware_sim.phases import ON_GROUND_M
+from firmware_sim.records import SensorChannel
 from mavlink_dialect import mavlink
 
 M = mavlink
@@ -35,6 +36,18 @@ _ALARM_UNHEALTHY = (
 )
 
 
+#: SYS_STATUS sensor bits of the channels each one measures: a rejected channel condemns its own sensor only.
+#: Channels with no SYS_STATUS sensor (temperatures, ballonet, film) show in PREARM_CHECK alone.
+_CHANNEL_SENSORS = (
+    ((SensorChannel.P_ATM | SensorChannel.P_IN).value, M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
+    ((SensorChannel.DP | SensorChannel.P_IN).value, M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE),
+    ((SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.LAT | SensorChannel.LON).value,
+     M.MAV_SYS_STATUS_SENSOR_GPS),
+    (SensorChannel.ACCEL_UP.value, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+)
+_MEASURED = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME | SensorChannel.FRAME_SEQ).value
+
+
 def system_status(phase: int, alarms: int = 0) -> int:
     """MAV_STATE: EMERGENCY in ABORT, CRITICAL while a failsafe is active, else ACTIVE in flight."""
     if phase == M.AIRSHIP_PHASE_ABORT:
@@ -47,11 +60,19 @@ def system_status(phase: int, alarms: int = 0) -> int:
 
 
 def sensor_health(tel) -> int:
-    """SYS_STATUS onboard_control_sensors_health: all present sensors, less those an alarm condemns."""
-    if not tel.sensors_healthy:
-        return 0
-    alarms = int(tel.alarms)
+    """SYS_STATUS onboard_control_sensors_health: all present sensors, less those whose channels are rejected
+    and those an alarm condemns; PREARM_CHECK while arming's sensor check passes. No frame yet, stale frames
+    or a time fault (no channel to blame) condemn them all."""
     health = SYS_PRESENT
+    if not tel.sensors_healthy:
+        rejected = getattr(tel, "sensors_rejected", 0) & _MEASURED
+        if not rejected:
+            return 0
+        health &= ~M.MAV_SYS_STATUS_PREARM_CHECK
+        for channels, sensor in _CHANNEL_SENSORS:
+            if rejected & channels:
+                health &= ~sensor
+    alarms = int(tel.alarms)
     for bit, sensors in _ALARM_UNHEALTHY:
         if alarms & bit:
             health &= ~sensors

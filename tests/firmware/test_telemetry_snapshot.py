@@ -33,7 +33,8 @@ def _expected(v: Vehicle) -> VehicleTelemetry:
         accel_up_mps2=smp.accel_up_mps2, sensors_healthy=v.sensors_healthy()[0],
         mission_seq_current=st.mission_seq_current, mission_seq_reached=st.mission_seq_reached,
         film_map_rows=fm.rows if fm else 0, film_map_cols=fm.cols if fm else 0,
-        film_map_ck=fm.temperature_ck if fm else None, loop_overruns=st.loop_overruns)
+        film_map_ck=fm.temperature_ck if fm else None, loop_overruns=st.loop_overruns,
+        sensors_rejected=smp.rejected)
 
 
 def _same(a: VehicleTelemetry, b: VehicleTelemetry) -> None:

@@ -171,7 +171,7 @@ def test_telemetry_fields_match_the_contract():
     fields = ("time_us phase armed alarms altitude_m climb_mps climb_ref_mps dp_pa dp_ref_pa p_in_pa p_atm_pa t_air_k "
               "t_he_k t_atm_k film_t_min_k film_t_mean_k film_t_max_k m_air_kg m_air_rate_kgps valve_opening thrust_n "
               "thrust_max_n lat_deg lon_deg accel_up_mps2 sensors_healthy mission_seq_current mission_seq_reached "
-              "film_map_rows film_map_cols film_map_ck loop_overruns").split()
+              "film_map_rows film_map_cols film_map_ck loop_overruns sensors_rejected").split()
     tel = Vehicle().telemetry()
     assert list(tel.__dataclass_fields__) == fields
     assert tel.sensors_healthy is False and tel.mission_seq_reached == -1 and math.isfinite(tel.thrust_max_n)
