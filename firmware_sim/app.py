@@ -82,6 +82,7 @@ class Sitl:
         self.command = self.vehicle.command  # the latest ActuatorCommand, answered to every frame
         self.plausibility = PlausibilityMonitor(self.params)
         self.failsafe = FailsafeManager(self.params, self.vehicle)
+        self.vehicle.on_reboot = self._on_reboot
         self.sample = None  # the latest sample as control sees it (plausibility may substitute ΔP)
         self.events: list[tuple[float, int, str]] = []
         self.vehicle.add_event_listener(lambda sev, text: self.events.append((self.vehicle.sim_time_s, sev, text)))
@@ -330,6 +331,12 @@ class Sitl:
                     break
                 self.wall.sleep(0.0005)
                 g.service(self.clock.now_us)
+
+    def _on_reboot(self) -> None:
+        """A reboot of the onboard computer: its checks and failsafes start afresh; the plant flies on."""
+        self.plausibility.reset()
+        self.failsafe.reset()
+        self.auto_started = False
 
     def _on_reset(self) -> None:
         self.sched.reset()

@@ -70,6 +70,7 @@ class Vehicle:
         self.climb = ClimbReference(self._profile)
         self.dpref = DpReference()
         self.alarms = AlarmMonitor(self._emit)
+        self.on_reboot: Callable[[], None] | None = None  # what else a reboot restarts (the SITL's checks)
         self.params.bind("vehicle", self)
         self.est.reset()
         self.dpref.reset()
@@ -115,6 +116,19 @@ class Vehicle:
 
     def on_plant_reset(self) -> None:
         """The plant restarted (RESET flag): a new flight, from IDLE, fresh controller state."""
+        self._restart("plant reset")
+
+    def reboot(self) -> tuple[bool, str]:
+        """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: the onboard computer restarts (disarmed only, as ArduPilot and PX4
+        refuse it armed). The airship is where it is; the firmware's state, latches and checks start afresh."""
+        if self.phase != phases.IDLE:
+            return False, f"disarm first (now {phases.NAMES[self.phase]})"
+        self._restart("reboot")
+        if self.on_reboot is not None:
+            self.on_reboot()
+        return True, ""
+
+    def _restart(self, why: str) -> None:
         old = self.machine.phase
         self.machine.phase = phases.IDLE  # a reset is a reboot, outside the transition table
         self.armed = False
@@ -128,7 +142,7 @@ class Vehicle:
         self.thrust_n = self.fcs.idle()
         self.valve_opening = 0.0
         self.command = self._command()
-        self._emit(SEV_WARNING, f"plant reset: phase {phases.NAMES[old]} -> IDLE")
+        self._emit(SEV_WARNING, f"{why}: phase {phases.NAMES[old]} -> IDLE")
         self.alarms.reset(self.sample.altitude_m, self.sim_time_s)
 
     def set_sensor_timeout(self, on: bool) -> None:

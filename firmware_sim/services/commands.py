@@ -98,6 +98,7 @@ class CommandService:
             M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: (self._capabilities, False),
             M.MAV_CMD_DO_SET_MODE: (self._set_mode_cmd, True),
             M.MAV_CMD_GET_HOME_POSITION: (self._home_position, False),
+            M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: (self._reboot, True),
         }
 
     # --- entry ------------------------------------------------------------------------
@@ -240,6 +241,15 @@ class CommandService:
         if relay is None:
             return M.MAV_RESULT_UNSUPPORTED, "Fault injection: no plant link", None
         return self._vehicle_call("Fault", relay.request, req.params)
+
+    def _reboot(self, req: Request):
+        what = req.params[0]
+        if what == 0:  # nothing for the autopilot (the request is for a companion computer)
+            return M.MAV_RESULT_ACCEPTED, "", None
+        reboot = getattr(self.gl.vehicle, "reboot", None)
+        if what != 1 or reboot is None:
+            return M.MAV_RESULT_UNSUPPORTED, f"Reboot: param1 {what:g} not supported (1 = reboot)", None
+        return self._vehicle_call("Reboot", reboot)
 
     def _set_interval(self, req: Request):
         msg_id, interval = _msg_id(req.params[0]), req.params[1]

@@ -36,8 +36,12 @@ def _fly_with_reset(faults=(), gcs_port=None, sim_s=RESET_AT_S + 40.0):
 
 
 def test_a_ballonet_empty_latch_clears_with_a_new_flight_and_the_new_flight_arms_and_climbs():
-    # A fill reading of 0 m3 for one frame latches BALLONET_EMPTY and aborts the first flight ...
-    sitl, r = _fly_with_reset([{"target": "ballonet_volume_m3", "kind": "spike", "magnitude": -1e4, "at_s": 30.0}])
+    # A fill reading of about 0 m3 that lasts latches BALLONET_EMPTY and aborts the first flight ...
+    probe = Sitl(SitlConfig(max_sim_s=30.0, until_done=False, param_file=None))
+    probe.run()
+    empty = {"target": "ballonet_volume_m3", "kind": "bias", "magnitude": 0.1 - probe.vehicle.sample.ballonet_volume_m3,
+             "at_s": 30.0, "duration_s": 15.0}
+    sitl, r = _fly_with_reset([empty])
     texts = [text for _, _, text in r.events]
     assert any("ABORT: ballonet empty" in t for t in texts), texts
     assert any("plant reset" in t for t in texts)

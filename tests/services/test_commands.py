@@ -139,3 +139,20 @@ def test_a_fault_list_asked_again_is_answered_again_while_a_repeated_inject_runs
     h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)
     assert [a.result for a in _acks(h, M.MAV_CMD_AIRSHIP_FAULT)] == [M.MAV_RESULT_ACCEPTED] * 4
     assert calls == [LIST, LIST, INJECT]
+
+
+def test_reboot_reboots_the_autopilot_only_when_asked_for_it(harness):
+    h = harness
+    calls = []
+    h.vehicle.reboot = lambda: calls.append("reboot") or (True, "")
+    cmd = M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+    h.command(cmd, 1)
+    assert [a.result for a in _acks(h, cmd)] == [M.MAV_RESULT_ACCEPTED] and calls == ["reboot"]
+    h.command(cmd, 0, 1)  # the companion computer's, not ours
+    h.command(cmd, 3)  # to the bootloader
+    assert [a.result for a in _acks(h, cmd)] == [M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_UNSUPPORTED]
+    assert calls == ["reboot"]
+    h.vehicle.reboot = lambda: (False, "disarm first (now ASCENT)")
+    h.step(200, wall_per_tick_s=0.1)  # past the duplicate window
+    h.command(cmd, 1)
+    assert [a.result for a in _acks(h, cmd)] == [M.MAV_RESULT_DENIED]
