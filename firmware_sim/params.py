@@ -293,6 +293,8 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("PLS_DP_CAL_S", "s", 1, 3600, 60, "DP_SENSOR_FAULT: calibration window from the first trusted frame of a flight; the gas-state model's scale k (effective helium amount, sensor calibration) is the mean of P_in measured / P_in of the gas state over it."),
     P("PLS_DP_TRK_S", "s", 60, 1e6, 600, "DP_SENSOR_FAULT: time constant with which k follows slowly changing calibration errors after PLS_DP_CAL_S, only while the residual stays within a quarter of PLS_DP_RES_PA."),
     P("PLS_ALT_ERR_M", "m", 10, 50000, 1500, "ALT_MISMATCH: largest difference between the GPS altitude and the pressure altitude of P_atm (US 1976); covers a non-standard atmosphere (the paper's model differs by up to ~1 km)."),
+    P("PLS_CLIMB_ERR", "m/s", 0.01, 100, 0.1, "ALT_MISMATCH: largest difference between the mean climb rates that the GPS altitude, the GPS climb and the pressure altitude (plus 25 % of the climb for a non-standard atmosphere) give over PLS_CLIMB_WIN_S; about 0.005 m/s with ideal sensors. GPS altitude noise sigma (m) adds about 1.4 sigma / PLS_CLIMB_WIN_S: with a noisy GPS set at least 5 times that (0.25 m/s for 1 m at 30 s)."),
+    P("PLS_CLIMB_WIN_S", "s", 5, 600, 30, "ALT_MISMATCH: window of the climb-rate comparison; a longer one sees smaller errors and averages more noise, but raises the alarm later."),
     P("PLS_T_MIN_K", "K", 0, 300, 150, "TEMP_IMPLAUSIBLE: lowest plausible gas, air or film temperature."),
     P("PLS_T_MAX_K", "K", 250, 1000, 400, "TEMP_IMPLAUSIBLE: highest plausible gas, air or film temperature."),
     P("PLS_TJUMP_S", "s", 0.01, 60, 1.0, "TIME_JUMP: a frame time step larger than this (or any backward step, or frame_seq disagreeing with time)."),

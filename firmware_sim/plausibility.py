@@ -26,7 +26,8 @@ the plant's thermal model):
   ΔP_gas); if ΔP_gas is not finite, the valve's safe state applies (closed).
 * ALT_MISMATCH: |GPS altitude - pressure altitude of P_atm (US 1976 standard
   atmosphere)| above PLS_ALT_ERR_M, or frame validation rejecting either, immediately. The margin covers a real atmosphere
-  that differs from the standard one.
+  that differs from the standard one. Also the climb rates of the GPS altitude, the GPS climb and the pressure
+  altitude disagreeing over PLS_CLIMB_WIN_S (:mod:`firmware_sim.climb_check`): a stuck or biased GPS.
 * TEMP_IMPLAUSIBLE: any gas, air or film temperature outside [PLS_T_MIN_K, PLS_T_MAX_K], or T_air or
   T_He rejected by frame validation (not finite, out of range), immediately. A rejected telemetry-only
   temperature (T_atm, film) raises nothing here: no controller reads it, and SENSOR_REJECTED reports it.
@@ -44,6 +45,7 @@ from __future__ import annotations
 import math
 
 from firmware_sim.actuator_checks import R_HE, ThrustCheck, ValveCheck
+from firmware_sim.climb_check import ClimbCheck
 from firmware_sim.records import SensorChannel
 from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
                                  TIME_JUMP, VALVE_INEFFECTIVE)
@@ -56,6 +58,7 @@ ALT_HOLD_US = 5_000_000
 _TIME_CHANNELS = int(SensorChannel.TIME | SensorChannel.FRAME_SEQ)
 _DP_CHANNELS = int(SensorChannel.DP | SensorChannel.P_IN)
 _ALT_CHANNELS = int(SensorChannel.ALTITUDE | SensorChannel.P_ATM)  # validation found one implausible
+_CLIMB_CHANNELS = int(SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.P_ATM | SensorChannel.TIME)
 #: Channels no controller, estimator, model check or actuator check reads in flight: telemetry and pre-arm
 #: health only (docs/contracts.md). Their rejection is reported (SENSOR_REJECTED) but triggers no failsafe.
 TELEMETRY_CHANNELS = int(SensorChannel.T_ATM | SensorChannel.FILM_MIN | SensorChannel.FILM_MEAN
@@ -116,6 +119,7 @@ class PlausibilityMonitor:
         self._cal_t_us = 0
         self.valve_check = ValveCheck()
         self.thrust_check = ThrustCheck()
+        self.climb_check = ClimbCheck()
         self.frame_us: int | None = None  # learned frame period
         self._steady_us: int | None = None  # see _steady_period_us
         self._steady_s = 0.0
@@ -147,6 +151,8 @@ class PlausibilityMonitor:
         self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
         self.valve_check.reload(g)
         self.thrust_check.reload(g)
+        if (g("PLS_CLIMB_WIN_S"), g("PLS_CLIMB_ERR")) != (self.climb_check.window_s, self.climb_check.err_mps):
+            self.climb_check.reload(g)
 
     def reset(self) -> None:
         """A new flight (plant reset)."""
@@ -155,6 +161,7 @@ class PlausibilityMonitor:
             deb.on, deb.since, deb.off_since = False, None, None
         self._last_t_us = self._last_seq = None
         self.valve_check.reset()
+        self.climb_check.reset()
         self.thrust_check.reset()
         self._res_env = 0.0
         self.dp_k, self._cal_end_us, self._cal_n = 1.0, None, 0
@@ -264,8 +271,11 @@ class PlausibilityMonitor:
             if deb.update(not -self.dp_res <= res <= self.dp_res, t, self.dp_res_s, math.inf):
                 flags |= DP_SENSOR_FAULT
         deb = d[ALT_MISMATCH]
-        err = smp.altitude_m - pressure_altitude_m(smp.p_atm_pa)
+        h_p = pressure_altitude_m(smp.p_atm_pa)
+        err = smp.altitude_m - h_p
         bad = not -self.alt_err <= err <= self.alt_err or bool(smp.rejected & _ALT_CHANNELS)
+        trusted = not (jump or smp.rejected & _CLIMB_CHANNELS or self.alt_substitute_m is not None)
+        bad = self.climb_check.update(t, smp.altitude_m, smp.climb_mps, h_p, trusted) or bad  # always fed
         if (bad or deb.on) and deb.update(bad, t, 0.0, delay):
             flags |= ALT_MISMATCH
         lo, hi = self.t_min, self.t_max

@@ -1,0 +1,88 @@
+"""Climb consistency: the GPS altitude, the GPS climb rate and the pressure altitude must tell the same climb.
+
+Each is a measurement of one motion, so over a window of PLS_CLIMB_WIN_S (sim time) their rates agree:
+
+* GPS altitude rate against the mean GPS climb rate (the integral of the climb over the window): both come
+  from the GPS, so they agree within PLS_CLIMB_ERR. A stuck or biased climb, a stuck or drifting
+  altitude breaks this (an EKF would see the same as a growing innovation);
+* pressure-altitude rate (US 1976, :func:`firmware_sim.plausibility.pressure_altitude_m`) against the GPS
+  altitude rate: a real atmosphere scales dh/dp, by up to about 17 % in the paper's model against the
+  standard one, so this one allows PLS_CLIMB_ERR plus CLIMB_SCALE_TOL of the climb rate.
+
+The level check of ALT_MISMATCH (PLS_ALT_ERR_M) has to allow a non-standard atmosphere's kilometre; these
+rate checks find a 0.2 m/s error in a window. The samples come at the plausibility monitor's evaluations
+(every 0.5 s), the climb integrated by the trapezoid rule. A sample that cannot be trusted (a rejected
+channel, a time jump, a held-off GPS step) starts the window again, so an alarm needs a whole window of
+trusted samples that disagree.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import NamedTuple
+
+#: The pressure-altitude rate may differ from the GPS one by this fraction of the climb (non-standard air).
+CLIMB_SCALE_TOL = 0.25
+
+
+class ClimbSample(NamedTuple):
+    t_s: float
+    gps_alt_m: float
+    climb_int_m: float  # the GPS climb rate integrated since the window began
+    baro_alt_m: float
+
+
+class ClimbRates(NamedTuple):
+    """Mean rates over the window (m/s)."""
+
+    gps_alt_mps: float
+    gps_climb_mps: float
+    baro_alt_mps: float
+
+
+class ClimbCheck:
+    def __init__(self):
+        self.window_s, self.err_mps = 30.0, 0.1  # bound parameters PLS_CLIMB_WIN_S, PLS_CLIMB_ERR
+        self._samples: deque[ClimbSample] = deque()
+        self._last_climb = math.nan
+        self.rates: ClimbRates | None = None  # of the last full window (for telemetry and tests)
+
+    def reload(self, get) -> None:
+        self.window_s, self.err_mps = get("PLS_CLIMB_WIN_S"), get("PLS_CLIMB_ERR")
+        self.reset()
+
+    def reset(self) -> None:
+        self._samples.clear()
+        self.rates = None
+
+    def update(self, t_s: float, gps_alt_m: float, climb_mps: float, baro_alt_m: float, trusted: bool) -> bool:
+        """One evaluation; True while a full window of trusted samples shows the climbs disagreeing."""
+        if not (trusted and math.isfinite(gps_alt_m) and math.isfinite(climb_mps) and math.isfinite(baro_alt_m)):
+            self.reset()
+            return False
+        samples = self._samples
+        if samples:
+            last = samples[-1]
+            dt = t_s - last.t_s
+            if not 0.0 < dt <= self.window_s:
+                self.reset()
+                return self.update(t_s, gps_alt_m, climb_mps, baro_alt_m, trusted)
+            climb_int = last.climb_int_m + 0.5 * (climb_mps + self._last_climb) * dt
+        else:
+            climb_int = 0.0
+        samples.append(ClimbSample(t_s, gps_alt_m, climb_int, baro_alt_m))
+        self._last_climb = climb_mps
+        first = samples[0]
+        span = t_s - first.t_s
+        if span < self.window_s:
+            return False
+        while len(samples) > 2 and t_s - samples[1].t_s >= self.window_s:
+            samples.popleft()  # keep the oldest sample at least a window old
+            first = samples[0]
+            span = t_s - first.t_s
+        r = self.rates = ClimbRates((gps_alt_m - first.gps_alt_m) / span, (climb_int - first.climb_int_m) / span,
+                                    (baro_alt_m - first.baro_alt_m) / span)
+        gps_disagree = abs(r.gps_alt_mps - r.gps_climb_mps) > self.err_mps
+        baro_disagree = abs(r.baro_alt_mps - r.gps_alt_mps) > self.err_mps + CLIMB_SCALE_TOL * abs(r.gps_alt_mps)
+        return gps_disagree or baro_disagree
