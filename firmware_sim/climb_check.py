@@ -26,13 +26,6 @@ from typing import NamedTuple
 CLIMB_SCALE_TOL = 0.25
 
 
-class ClimbSample(NamedTuple):
-    t_s: float
-    gps_alt_m: float
-    climb_int_m: float  # the GPS climb rate integrated since the window began
-    baro_alt_m: float
-
-
 class ClimbRates(NamedTuple):
     """Mean rates over the window (m/s)."""
 
@@ -44,9 +37,9 @@ class ClimbRates(NamedTuple):
 class ClimbCheck:
     def __init__(self):
         self.window_s, self.err_mps = 30.0, 0.1  # bound parameters PLS_CLIMB_WIN_S, PLS_CLIMB_ERR
-        self._samples: deque[ClimbSample] = deque()
+        self._samples: deque[tuple[float, float, float, float]] = deque()
         self._last_climb = math.nan
-        self.rates: ClimbRates | None = None  # of the last full window (for telemetry and tests)
+        self.rates: ClimbRates | None = None  # of the last window that disagreed (to tell which sensor)
 
     def reload(self, get) -> None:
         self.window_s, self.err_mps = get("PLS_CLIMB_WIN_S"), get("PLS_CLIMB_ERR")
@@ -61,28 +54,30 @@ class ClimbCheck:
         if not (trusted and math.isfinite(gps_alt_m) and math.isfinite(climb_mps) and math.isfinite(baro_alt_m)):
             self.reset()
             return False
+        # Samples are (t_s, GPS altitude, GPS climb integrated since the window began, pressure altitude);
+        # internal to the window, so plain tuples (this runs every evaluation).
         samples = self._samples
         if samples:
-            last = samples[-1]
-            dt = t_s - last.t_s
+            last_t, _, last_int, _ = samples[-1]
+            dt = t_s - last_t
             if not 0.0 < dt <= self.window_s:
                 self.reset()
                 return self.update(t_s, gps_alt_m, climb_mps, baro_alt_m, trusted)
-            climb_int = last.climb_int_m + 0.5 * (climb_mps + self._last_climb) * dt
+            climb_int = last_int + 0.5 * (climb_mps + self._last_climb) * dt
         else:
             climb_int = 0.0
-        samples.append(ClimbSample(t_s, gps_alt_m, climb_int, baro_alt_m))
+        samples.append((t_s, gps_alt_m, climb_int, baro_alt_m))
         self._last_climb = climb_mps
-        first = samples[0]
-        span = t_s - first.t_s
-        if span < self.window_s:
+        window = self.window_s
+        if t_s - samples[0][0] < window:
             return False
-        while len(samples) > 2 and t_s - samples[1].t_s >= self.window_s:
+        while len(samples) > 2 and t_s - samples[1][0] >= window:
             samples.popleft()  # keep the oldest sample at least a window old
-            first = samples[0]
-            span = t_s - first.t_s
-        r = self.rates = ClimbRates((gps_alt_m - first.gps_alt_m) / span, (climb_int - first.climb_int_m) / span,
-                                    (baro_alt_m - first.baro_alt_m) / span)
-        gps_disagree = abs(r.gps_alt_mps - r.gps_climb_mps) > self.err_mps
-        baro_disagree = abs(r.baro_alt_mps - r.gps_alt_mps) > self.err_mps + CLIMB_SCALE_TOL * abs(r.gps_alt_mps)
-        return gps_disagree or baro_disagree
+        t0, alt0, int0, baro0 = samples[0]
+        span = t_s - t0
+        r_alt, r_climb, r_baro = (gps_alt_m - alt0) / span, (climb_int - int0) / span, (baro_alt_m - baro0) / span
+        err = self.err_mps
+        if abs(r_alt - r_climb) <= err and abs(r_baro - r_alt) <= err + CLIMB_SCALE_TOL * abs(r_alt):
+            return False
+        self.rates = ClimbRates(r_alt, r_climb, r_baro)
+        return True
