@@ -37,8 +37,16 @@ below is the number the last used frame had, plus one:
   re-sent a frame whose answer it lost) -> the same actuator answer is sent again,
   control does not run twice;
 * next + n - 1 with time_usec about n frame periods later: n - 1 frames lost, counted;
-* flagged RESET: plant reset -> counted, the firmware restarts its flight (``on_reset``).
-  Only the flag resets: seq back to 0 without it is not a reset;
+* frame 0 flagged RESET: a plant reset, or a late copy of this flight's frame 0. It is answered
+  with a safe command, and the next frame decides: frame 1 -> counted, the firmware restarts its
+  flight (``on_reset``); the flight's own next frame -> the copy is dropped (stale). Only the flag
+  resets (seq back to 0 without it is not a reset), and only on frame 0 (a restarted plant numbers
+  from 0: the flag on another frame is ignored);
+* an outlier: a frame accepted with a jump (its time step unlike the frame period, or a gap of lost
+  frames with its time) whose next frame continues the frame before it -> the jump was the outlier's
+  own: the firmware follows the plant's numbering and time from the frame before again (TIME or
+  FRAME_SEQ rejected for that frame), so one corrupt frame costs itself, not the clock or the flight
+  (:mod:`firmware_sim.hil_sequence`);
 * before next, with time_usec not after the last frame's: stale (reordered), dropped;
 * anything else (behind next with a later time_usec, or ahead of it while time_usec
   says one period): a broken sequence number. The frame is used as the next one and
@@ -67,6 +75,7 @@ from __future__ import annotations
 import logging
 from typing import Callable
 
+from firmware_sim.hil_sequence import DEFAULT_PERIOD_US as _DEFAULT_PERIOD_US, SEQ_MASK as _SEQ_MASK, SequenceRules
 from firmware_sim.params import ParamTable, default_table
 from firmware_sim.records import NO_SAMPLE, ActuatorCommand, FilmMap, SensorChannel, SensorSample
 from mavlink_dialect import mavlink
@@ -119,11 +128,9 @@ _VALUE_CHANNELS = tuple(sorted(FIELDS, key=lambda ch: SensorSample._fields.index
 assert [FIELDS[ch] for ch in _VALUE_CHANNELS] == list(SensorSample._fields[_FIRST_VALUE:_FIRST_VALUE + len(FIELDS)])
 _NO_HIL_SENSOR = _HIL_SENSOR(-1, 0, 0, -G0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
 _NO_HIL_GPS = _HIL_GPS(-1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
-_DEFAULT_PERIOD_US = 100_000  # frame period assumed until two good frames have been seen
-_SEQ_MASK, _SEQ_HALF = 0xFFFFFFFF, 1 << 31  # frame_seq is a uint32
 
 
-class HilLink:
+class HilLink(SequenceRules):
     """Decodes and validates plant frames into SensorSamples; answers each with the actuator message."""
 
     def __init__(self, link, on_frame: Callable[[SensorSample], None],
@@ -152,6 +159,7 @@ class HilLink:
         self.stats = {"frames": 0, "lost": 0, "duplicates": 0, "resets": 0, "stale": 0, "partial": 0, "gaps": 0,
                       "seq_errors": 0, "time_rejected": 0, "values_rejected": 0, "film_rejected": 0}
         self.rejections = {c.name: 0 for c in SensorChannel}  # per channel, frames rejected
+        self._init_sequence()
 
     # --------------------------------------------------------------- input
     def handle(self, msgs: list) -> int:
@@ -182,6 +190,7 @@ class HilLink:
 
     def _frame(self, m) -> bool:
         raw, t_raw = m.frame_seq, m.time_usec
+        prev_raw = self._got_raw_seq  # the last frame's number, before the rules follow this one
         last = self.last_seq
         rej = 0
         steps = 1
@@ -200,20 +209,40 @@ class HilLink:
             rej |= (_HIL_SENSOR_BITS if hs.time_usec != t_raw else 0) | (_HIL_GPS_BITS if gps.time_usec != t_raw else 0)
         t_us = t_raw
         last_t = self.last_time_us
-        stale = False
+        stale = suspect = recovered = False
         if last_t >= 0:
             dt = t_raw - last_t
             if 0 < dt <= steps * self.time_jump_us:
-                if steps == 1:
-                    self.period_us = dt
+                if steps != 1:
+                    suspect = True  # lost frames: unless the next frame continues this one, see SequenceRules
+                elif dt != self.period_us:
+                    if abs(dt - self._last_dt_us) <= dt >> 6:
+                        self.period_us = dt  # about the same step twice (1.5 %): the plant's frame period
+                    else:
+                        suspect = abs(dt - self.period_us) > self.period_us >> 6  # one odd step: an outlier?
+                self._last_dt_us = dt if steps == 1 else -1
                 if dt > self.sensor_timeout_us:
                     self.stats["gaps"] += 1
                     stale = True
+            elif (self._suspect and self._prev_time_us >= 0
+                  and 0 < t_raw - self._prev_raw_time_us <= (steps + 1) * self.time_jump_us):
+                # This frame continues the one before the last: the last frame's time was the outlier (a
+                # forward glitch). The firmware's time follows the plant's again.
+                t_us = self._prev_time_us + (t_raw - self._prev_raw_time_us)
+                recovered = True
+                rej |= _TIME
+                self.stats["time_rejected"] += 1
+                log.warning("frame %d: time_usec %d continues the frame before the last: the last frame's time "
+                            "(%d) was wrong", seq, t_raw, self.last_raw_time_us)
             else:
                 t_us = last_t + steps * self.period_us
                 rej |= _TIME
                 self.stats["time_rejected"] += 1
                 log.debug("frame %d: time_usec %d rejected (last %d), using %d", seq, t_raw, last_t, t_us)
+        if not recovered and not rej & _FRAME_SEQ:  # an outlier never becomes "the frame before"
+            self._prev_seq, self._prev_raw_seq, self._prev_time_us, self._prev_raw_time_us = \
+                self.last_seq, prev_raw, last_t, self.last_raw_time_us
+        self._suspect, self._last_lost = suspect, steps - 1
         self.last_seq, self.last_time_us, self.last_raw_time_us = seq, t_us, t_raw  # the answer carries t_raw
         self.stats["frames"] += 1
         p_atm, dp, p_in = hs.abs_pressure * 100.0, hs.diff_pressure * 100.0, m.p_in_pa
@@ -254,68 +283,6 @@ class HilLink:
                 out[i] = prev[_FIRST_VALUE + i]
                 self.stats["values_rejected"] += 1
         return tuple(out), bad
-
-    def _sequence(self, m, raw: int, t_raw: int, last: int):
-        """frame_seq rules for anything but the next frame: (seq to use, steps since the last, rejected bits),
-        or None when the frame is not to be used."""
-        st = self.stats
-        if last >= 0 and raw == self._got_raw_seq and t_raw == self.last_raw_time_us:
-            st["duplicates"] += 1
-            log.debug("duplicate frame %d: answer re-sent", raw)
-            if self.last_answer is not None:
-                self.link.send(self.last_answer)
-            return None
-        if last < 0 or m.flags & _RESET:
-            if last >= 0:
-                st["resets"] += 1
-                log.warning("plant reset detected (frame %d after %d)", raw, self._got_raw_seq)
-                self.last_time_us = self.last_raw_time_us = -1
-                self.period_us = _DEFAULT_PERIOD_US
-                self._rej_since.clear()
-                if self.on_reset is not None:
-                    self.on_reset()
-            self._follow(raw)
-            return raw, 1, 0  # the first frame, or the first after a reset: the plant's numbering
-        ahead = (raw - self.last_raw_seq) & _SEQ_MASK  # 1 = the next frame, modulo the uint32 wrap
-        if ahead == 1:
-            self._follow(raw)
-            return last + 1, 1, 0  # the wrap from 2^32 - 1 to 0
-        if ahead >= _SEQ_HALF or ahead == 0:  # behind the next frame
-            if t_raw <= self.last_raw_time_us:
-                st["stale"] += 1
-                log.debug("stale frame %d after %d dropped", raw, self._got_raw_seq)
-                return None
-            return self._broken(raw, last)
-        # Ahead of the next frame: lost frames, unless the time says this is the very next one.
-        dt = t_raw - self.last_raw_time_us
-        if self.last_raw_time_us >= 0 and 0 < dt < self.period_us + self.period_us // 2:
-            return self._broken(raw, last)
-        st["lost"] += ahead - 1
-        log.warning("lost %d plant frame(s) before frame %d", ahead - 1, raw)
-        self._follow(raw)
-        return last + ahead, ahead, 0
-
-    def _follow(self, raw: int) -> None:
-        self.last_raw_seq = self._got_raw_seq = raw
-        self._next_raw_seq = (raw + 1) & _SEQ_MASK
-
-    def _broken(self, raw: int, last: int):
-        """A frame after the last one whose frame_seq does not fit: used as the next frame (FRAME_SEQ
-        rejected). Numbering goes on from the expected number, unless this frame continues the previous
-        frame's own (broken) number: then the plant renumbered, and its numbering is followed."""
-        got = self._got_raw_seq
-        if got != self.last_raw_seq and raw == (got + 1) & _SEQ_MASK:
-            log.warning("plant renumbered its frames: frame_seq %d follows %d (expected %d)", raw, got,
-                        self._next_raw_seq)
-            self._follow(raw)
-            return last + 1, 1, 0
-        self.stats["seq_errors"] += 1
-        log.warning("frame_seq %d where %d was due, with a later time_usec: taken as the next frame", raw,
-                    self._next_raw_seq)
-        expected = self._next_raw_seq
-        self.last_raw_seq, self._got_raw_seq = expected, raw
-        self._next_raw_seq = (expected + 1) & _SEQ_MASK
-        return last + 1, 1, _FRAME_SEQ
 
     def _persistence(self, rej: int, t_us: int) -> int:
         """Count this frame's rejections per channel; returns the channels rejected for FS_SENS_REJ_S."""

@@ -80,10 +80,13 @@ def test_loss_duplicate_stale_reset_are_counted(pair, caplog):
     assert len(again) == 1 and again[0].time_usec == 400_000
     hil.handle([env(3, 300_000)])  # late, reordered: dropped
     assert hil.stats["stale"] == 1 and len(ticks) == 3 and answers(plant_end) == []
-    hil.handle([env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)])  # plant restarted
-    assert hil.stats["resets"] == 1 and resets == [True] and ticks[-1] == 0
-    hil.handle([env(1, 100_000)])
-    assert hil.stats["lost"] == 2 and hil.stats["frames"] == 5
+    hil.handle([env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)])  # plant restarted (or a late copy)
+    safe = answers(plant_end)  # answered safe, the flight not yet restarted: the next frame decides
+    assert [(a.time_usec, a.controls[0], a.controls[1], a.mode) for a in safe] == [(0, 0.0, 0.0, 0)]
+    assert hil.stats["resets"] == 0 and resets == [] and len(ticks) == 3
+    hil.handle([env(1, 100_000)])  # frame 1 follows: a restarted plant, a new flight
+    assert hil.stats["resets"] == 1 and resets == [True] and ticks[-1] == 100_000
+    assert hil.stats["lost"] == 2 and hil.stats["frames"] == 4
     assert "lost 2 plant frame" in caplog.text and "plant reset" in caplog.text
 
 
@@ -102,8 +105,8 @@ def test_seq_back_to_zero_without_the_flag_is_not_a_reset(pair):
 
 
 def _frames(hil, plant_end, seqs_and_times):
-    for seq, t in seqs_and_times:
-        hil.handle([env(seq, t)])
+    for seq, t, *flags in seqs_and_times:
+        hil.handle([env(seq, t, *flags)])
     return answers(plant_end)
 
 
@@ -150,7 +153,56 @@ def test_a_reset_frame_sent_again_is_a_duplicate_not_a_second_reset(pair):
     reset = env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)
     hil.handle([reset])
     hil.handle([reset])
+    assert len(answers(plant_end)) == 2  # the safe answer again
+    hil.handle([env(1, 100_000)])
     assert hil.stats["resets"] == 1 and hil.stats["duplicates"] == 1 and resets == [True]
+
+
+def test_a_late_copy_of_frame_0_amid_the_flight_is_dropped_not_a_restart(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000, mavlink.ENVELOPE_SENSOR_FLAGS_RESET if k == 0 else 0)
+                             for k in range(100)])
+    hil.handle([env(0, 0, flags=mavlink.ENVELOPE_SENSOR_FLAGS_RESET)])  # replayed frame 0
+    hil.handle([env(100, 10_000_000)])  # the flight goes on
+    assert hil.stats["resets"] == 0 and resets == [] and hil.stats["stale"] == 1 and hil.stats["lost"] == 0
+    assert hil.sample.frame_seq == 100 and ticks[-1] == 10_000_000 and len(ticks) == 101
+
+
+def test_a_reset_flag_on_a_frame_other_than_0_is_not_a_restart(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000, mavlink.ENVELOPE_SENSOR_FLAGS_RESET) for k in range(50)])
+    assert hil.stats["resets"] == 0 and resets == [] and len(ticks) == 50 and hil.sample.frame_seq == 49
+
+
+def test_one_forward_time_glitch_costs_one_frame_not_the_clock(pair):
+    hil, plant_end, ticks, resets = pair
+    times = [k * 100_000 for k in range(200)]
+    times[100] += 250_000  # frame 100 stamped 0.25 s late
+    _frames(hil, plant_end, list(enumerate(times)))
+    assert ticks[99] == 9_900_000 and ticks[100] == 10_250_000  # taken as it came ...
+    assert ticks[101:] == times[101:]  # ... and the next frame shows it was the outlier: the plant's clock again
+    assert hil.period_us == 100_000 and hil.stats["time_rejected"] == 1
+
+
+def test_one_frame_whose_number_and_time_jump_together_costs_one_frame(pair):
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(100)])
+    hil.handle([env(200, 20_000_000)])  # counted as 100 lost frames, for now
+    assert hil.stats["lost"] == 100
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(100, 150)])  # the plant's own numbering goes on
+    assert hil.stats["lost"] == 0 and hil.stats["seq_errors"] == 1 and hil.stats["stale"] == 0
+    assert ticks[-50:] == [k * 100_000 for k in range(100, 150)] and hil.sample.frame_seq == 149
+
+
+def test_a_corrupt_copy_of_a_frame_whose_number_and_time_jump_costs_that_frame(pair):
+    """Frame 100 arrives with its number and time both 100 frames on (the answer to it was taken); frame
+    101 follows: frame 100 itself is what the jump replaced, and nothing else is lost."""
+    hil, plant_end, ticks, resets = pair
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(100)])
+    hil.handle([env(200, 20_000_000)])
+    _frames(hil, plant_end, [(k, k * 100_000) for k in range(101, 150)])
+    assert hil.stats["lost"] == 1 and hil.stats["seq_errors"] == 1 and hil.stats["stale"] == 0
+    assert ticks[-49:] == [k * 100_000 for k in range(101, 150)] and hil.sample.frame_seq == 149
 
 
 def test_time_gap_marks_the_sample_stale(pair):
