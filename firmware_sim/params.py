@@ -310,7 +310,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("FS_GCS_ENABLE", "", 0, 1, 0, "1: GCS link loss triggers FS_GCS_ACTION (counted after a first GCS heartbeat).", "int"),
     P("FS_GCS_TIMEOUT", "s", 1, 3600, 5, "GCS link lost after this long without a GCS heartbeat (sim time, and wall time)."),
     P("FS_GCS_ACTION", "", 0, 2, 1, "Action on GCS link loss: 0 continue, 1 hold altitude, 2 abort the ascent.", "int"),
-    P("FS_SENS_ACTION", "", 0, 2, 2, "Action on sensor/plant loss (SENSOR_TIMEOUT, SENSOR_REJECTED): 0 continue, 1 hold, 2 abort.", "int"),
+    P("FS_SENS_ACTION", "", 0, 2, 2, "Action on sensor/plant loss (SENSOR_TIMEOUT, or SENSOR_REJECTED of a channel the controllers read; a broken time or frame sequence is TIME_JUMP, a rejected dP the gas-state dP, telemetry-only channels are reported only): 0 continue, 1 hold, 2 abort.", "int"),
     P("FS_PLS_ACTION", "", 0, 2, 1, "Action on implausible sensor data (DP_SENSOR_FAULT, TEMP_IMPLAUSIBLE): 0 continue, 1 hold, 2 abort.", "int"),
     P("FS_DP_ACTION", "", 0, 2, 1, "Action when dP stays outside [DP_BAND_MIN, DP_BAND_MAX] for FS_DP_TIMEOUT: 0 continue, 1 hold, 2 abort.", "int"),
     P("FS_DP_TIMEOUT", "s", 0, 3600, 20, "dP out of the safe band this long triggers FS_DP_ACTION."),
