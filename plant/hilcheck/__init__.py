@@ -9,7 +9,7 @@ flag), ``frames`` (N frames, exactly one in-range answer each), ``timing`` (answ
 frame period), ``loss``, ``duplicate``, ``stale`` and ``reset`` (the frame-sequence contract), and
 ``dp-step`` (a step on the measured ΔP opens the exhaust valve, and its end closes it). With ``--gcs URL``
 (the firmware's ground link) also ``gcs-identity``, ``params-list``, ``params-read-set``, ``commands``,
-``mission`` and, last, ``failsafe-plant-loss`` (frames stop; the ground link must show a failsafe; SKIP
+``mission`` and, last, ``failsafe-plant-loss`` (frames stop; the ground link must show a new failsafe indication; SKIP
 when the firmware has no such FS_* parameter).
 
 This adapter and :mod:`plant.hil` are the only plant modules that use ``mavlink_dialect``; the wall
@@ -47,7 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="frames for the per-frame and timing checks")
     p.add_argument("--answer-timeout-s", type=ranged(1e-3, 1e6), default=2.0, help="a frame unanswered this long fails")
     p.add_argument("--answer-budget-ms", type=ranged(1e-3, 1e9), default=None,
-                   help="latency budget of an answer (default: the frame period, 100 ms when unpaced)")
+                   help="latency budget of each answer (default: the frame period; unpaced --dt-s on average, "
+                        "1.5 x --dt-s each, as a firmware that paces itself at real time answers)")
     p.add_argument("--wait-timeout-s", type=ranged(0.1, 1e6), default=30.0,
                    help="how long to wait for the firmware to speak")
     # Only a rise in the measured dP must open the exhaust valve; a zero or negative step tests nothing.
@@ -97,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
                 return _bad(f"--gcs: {exc}")
         # What the checks import, loaded before the port file says the check is waiting: a Ctrl-C that lands
         # inside an import is swallowed by importlib and the process exits 1 instead of its one line and 130.
-        import plant.hil, plant.hilcheck.ground, plant.hilcheck.lockstep  # noqa: E401, F401
+        import plant.hil, plant.hilcheck.boundary, plant.hilcheck.failsafe, plant.hilcheck.ground  # noqa: E401, F401
         if args.port_file is not None:
             try:
                 write_atomic(args.port_file, json.dumps({"hil": _port(link), "gcs": _port(gcs)}) + "\n")
@@ -126,7 +127,7 @@ def check_firmware(link, gcs_link, scenario, args, checks: set, clock, sleep) ->
     """Run the selected checks; every outcome lands in the report, nothing raises for a bad firmware."""
     from plant import Plant
     from plant.hil import bridge_for_scenario
-    from plant.hilcheck import ground, lockstep
+    from plant.hilcheck import boundary, ground, lockstep
 
     film_every = 10.0
 
@@ -138,19 +139,21 @@ def check_firmware(link, gcs_link, scenario, args, checks: set, clock, sleep) ->
     drv = lockstep.Lockstep(link, lambda: Plant(scenario, seed=args.seed), make_bridge, clock, sleep,
                             rate_hz=args.rate_hz, answer_timeout_s=args.answer_timeout_s)
     report = Report(args.url + (f" (ground link {args.gcs})" if gcs_link is not None else ""))
+    # Unpaced, the firmware sets the pace: one that keeps real time answers about a simulated period later.
+    self_paced = args.answer_budget_ms is None and not drv.period_s
     budget_s = (args.answer_budget_ms / 1e3 if args.answer_budget_ms is not None
-                else (drv.period_s or 0.1))
-    if not lockstep.check_handshake(drv, report, args.url, args.wait_timeout_s):
+                else (drv.period_s or args.dt_s))
+    if not boundary.check_handshake(drv, report, args.url, args.wait_timeout_s):
         for name in sorted(checks - {"handshake"}):
             report.add(name, None, "no lockstep with the firmware (handshake failed)")
         return report
     steps = {
-        "frames": lambda: lockstep.check_frames(drv, report, args.frames, budget_s),
-        "loss": lambda: lockstep.check_loss(drv, report),
-        "duplicate": lambda: lockstep.check_duplicate(drv, report),
-        "stale": lambda: lockstep.check_stale(drv, report),
-        "reset": lambda: lockstep.check_reset(drv, report),
-        "dp-step": lambda: lockstep.check_dp_step(drv, report, args.dp_step_pa, args.dp_step_s),
+        "frames": lambda: boundary.check_frames(drv, report, args.frames, budget_s, self_paced),
+        "loss": lambda: boundary.check_loss(drv, report),
+        "duplicate": lambda: boundary.check_duplicate(drv, report),
+        "stale": lambda: boundary.check_stale(drv, report),
+        "reset": lambda: boundary.check_reset(drv, report),
+        "dp-step": lambda: boundary.check_dp_step(drv, report, args.dp_step_pa, args.dp_step_s),
     }
     for name in HIL_CHECKS[1:]:
         if name in checks:
@@ -158,7 +161,6 @@ def check_firmware(link, gcs_link, scenario, args, checks: set, clock, sleep) ->
                 report.add(name, None, "lockstep lost in an earlier check")
                 continue
             steps[name]()
-    _line_figures(drv, report, args)
     if checks & set(GCS_CHECKS):
         if gcs_link is None:
             report.add("gcs", None, "no --gcs URL: ground-link conformance not checked")
@@ -166,13 +168,15 @@ def check_firmware(link, gcs_link, scenario, args, checks: set, clock, sleep) ->
             report.add("gcs", None, "lockstep lost in an earlier check")
         else:
             _ground_checks(drv, ground.Ground(gcs_link, clock), report, checks)
+    _line_figures(drv, report, args)  # over every frame sent, those behind the ground checks too
     return report
 
 
 def _ground_checks(drv, g, report: Report, checks: set) -> None:
-    from plant.hilcheck import ground
+    from plant.hilcheck import failsafe, ground
 
     params: dict = {}
+    baseline = None
     with drv.background(rate_hz=50.0) as failure:  # the firmware keeps flying while the GCS talks to it
         hb = g.wait(lambda m: m.get_type() == "HEARTBEAT" and g.target != (0, 0), 10.0)
         report.add("gcs-identity", hb is not None, "no autopilot HEARTBEAT on the ground link within 10 s" if hb is None
@@ -184,10 +188,16 @@ def _ground_checks(drv, g, report: Report, checks: set) -> None:
                 ground.check_mission(g, report)
             elif "failsafe" in checks:
                 params, _, _ = ground.fetch_params(g)
+            if "failsafe" in checks and not failure:
+                baseline = failsafe.watch_with_frames(g)  # what the ground link shows while the plant is there
+    # Frames have stopped here.
     if failure:
         report.add("frames-during-gcs", False, failure[0])
     if "failsafe" in checks and hb is not None:
-        ground.check_plant_loss_failsafe(g, report, params, stop_frames=lambda: None)  # frames already stopped
+        if baseline is None or failure:
+            report.add("failsafe-plant-loss", None, "lockstep lost during the ground checks: no clean stop to time")
+        else:
+            failsafe.check_plant_loss(g, report, params, baseline, stopped_at_s=drv.last_sent_s)
 
 
 def _line_figures(drv, report: Report, args) -> None:
@@ -199,7 +209,8 @@ def _line_figures(drv, report: Report, args) -> None:
         tail = args.url.rsplit(":", 1)[-1]
         baud = int(tail) if tail.isdigit() else 57600
     rate = args.rate_hz or 10.0
-    out_b, in_b = drv.bytes_out / drv.frames_sent, drv.bytes_in / max(len(drv.answers), 1)
+    # Frames and answers only: heartbeats, re-sends and replays are not what the line carries each frame.
+    out_b, in_b = drv.frame_bytes_out / drv.frames_sent, drv.answer_bytes_in / max(len(drv.answers), 1)
     report.figures.update(frames_sent=drv.frames_sent, answers=len(drv.answers), bytes_per_frame_to_firmware=out_b,
                           bytes_per_answer=in_b, rate_hz=rate)
     note = f"line: {out_b:.0f} B a frame to the firmware, {in_b:.0f} B an answer back"

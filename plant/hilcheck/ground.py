@@ -1,25 +1,26 @@
-"""The ground-link side of an acceptance run: a minimal GCS for parameter, command and mission conformance,
-and the plant-loss failsafe as a ground station sees it.
+"""The ground-link side of an acceptance run: a minimal GCS for parameter, command and mission conformance.
 
 Only what any MAVLink autopilot should do is asked: the parameter protocol (list, read by name and index,
-a write echoed), one COMMAND_ACK per COMMAND_LONG (UNSUPPORTED for an unknown command), the mission
-download/upload handshake, and a failsafe announced by HEARTBEAT system_status or a STATUSTEXT.
+a write echoed with the new value), one COMMAND_ACK per COMMAND_LONG (UNSUPPORTED for an unknown command),
+the mission download/upload handshake. The plant-loss failsafe is in :mod:`plant.hilcheck.failsafe`.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.modes import PHASE_NAMES, phase_of_custom_mode
 
 from plant.hilcheck.report import Report
 
 M = mavlink
 _UNKNOWN_COMMAND = 42424  # no MAV_CMD has this id
-_FAILSAFE_STATES = (M.MAV_STATE_CRITICAL, M.MAV_STATE_EMERGENCY)
-#: Words in an FS_* parameter name that point at losing the plant or its sensors.
-_PLANT_LOSS_WORDS = ("PLANT", "SENS", "HIL")
+#: The one state in which the contract lets the vehicle refuse any mission (docs/contracts.md#missions).
+_REFUSES_ANY_PROFILE = M.AIRSHIP_PHASE_DECELERATION
+_QUIET_S = 0.3  # no more answers to a request after this long without one
 
 
 class Ground:
@@ -30,10 +31,15 @@ class Ground:
         self.target = (0, 0)
         self.status_texts: list[tuple[float, int, str]] = []
         self.vehicle_states: list[tuple[float, int]] = []
+        self.vehicle_phase: int | None = None  # AIRSHIP_PHASE from the last HEARTBEAT's custom_mode
+        self.alarms: list[tuple[float, int]] = []  # ENVELOPE_STATUS.alarms (AIRSHIP_ALARM)
         self._next_hb = 0.0
+        self._backlog: list = []  # received, not yet looked at by a wait
 
     def pump(self, timeout_s: float) -> list:
-        msgs = self.link.recv(timeout_s)
+        """What arrived (first what an earlier wait left unread), in order."""
+        old, self._backlog = self._backlog, []
+        msgs = self.link.recv(timeout_s if not old else 0.0)
         now = self.clock()
         if now >= self._next_hb:
             self._next_hb = now + 1.0
@@ -44,17 +50,29 @@ class Ground:
                 if self.target == (0, 0):
                     self.target = (m.get_srcSystem(), m.get_srcComponent())
                 self.vehicle_states.append((now, m.system_status))
+                self.vehicle_phase = phase_of_custom_mode(m.custom_mode)
             elif t == "STATUSTEXT":
                 self.status_texts.append((now, m.severity, m.text))
-        return msgs
+            elif t == "ENVELOPE_STATUS":
+                self.alarms.append((now, m.alarms))
+        return old + msgs
 
     def wait(self, match: Callable, timeout_s: float):
+        """The first matching message; what came behind it in the same read stays for the next call."""
         deadline = self.clock() + timeout_s
         while (remaining := deadline - self.clock()) > 0:
-            for m in self.pump(min(remaining, 0.05)):
+            msgs = self.pump(min(remaining, 0.05))
+            for i, m in enumerate(msgs):
                 if match(m):
+                    self._backlog = msgs[i + 1:]
                     return m
         return None
+
+    def answers(self, match: Callable, timeout_s: float = 3.0) -> list:
+        """Every matching message: the first within ``timeout_s``, then those until a quiet spell (the
+        duplicates of an answer must not be taken for the answer to the next request)."""
+        first = self.wait(match, timeout_s)
+        return [] if first is None else [first] + self.collect(match, 1.0 + _QUIET_S, _QUIET_S)
 
     def collect(self, match: Callable, timeout_s: float, quiet_s: float) -> list:
         """Every matching message until ``quiet_s`` passes without one (or ``timeout_s`` in all)."""
@@ -121,20 +139,68 @@ def check_params(g: Ground, r: Report) -> dict:
     first = min(params.values(), key=lambda m: m.param_index)
     name = first.param_id
     g.link.send(g.mav.param_request_read_encode(*g.target, name.encode(), -1))
-    by_name = g.wait(lambda m: _is_param(m) and m.param_id == name, 3.0)
+    by_name = g.answers(lambda m: _is_param(m) and m.param_id == name)
     g.link.send(g.mav.param_request_read_encode(*g.target, b"", first.param_index))
-    by_index = g.wait(lambda m: _is_param(m) and m.param_index == first.param_index, 3.0)
-    g.link.send(g.mav.param_set_encode(*g.target, name.encode(), first.param_value, first.param_type))
-    echo = g.wait(lambda m: _is_param(m) and m.param_id == name, 3.0)
+    by_index = g.answers(lambda m: _is_param(m) and m.param_index == first.param_index)
     problems = []
-    if by_name is None or by_name.param_index != first.param_index:
-        problems.append(f"read of {name} by name: {'no answer' if by_name is None else 'wrong index'}")
-    if by_index is None or by_index.param_id != name:
-        problems.append(f"read of index {first.param_index}: {'no answer' if by_index is None else 'wrong name'}")
-    if echo is None or not _same(echo.param_value, first.param_value):
-        problems.append(f"PARAM_SET {name} to its own value: {'no echo' if echo is None else 'value changed'}")
-    r.add("params-read-set", not problems, "; ".join(problems) or f"{name} read by name and index, write echoed")
+    if not by_name or by_name[0].param_index != first.param_index:
+        problems.append(f"read of {name} by name: {'wrong index' if by_name else 'no answer'}")
+    if not by_index or by_index[0].param_id != name:
+        problems.append(f"read of index {first.param_index}: {'wrong name' if by_index else 'no answer'}")
+    write = _check_write(g, params)
+    if write:
+        problems.append(write)
+    r.add("params-read-set", not problems, "; ".join(problems)
+          or f"{name} read by name and index, a write echoed with the new value and undone")
     return params
+
+
+def _writable(params: dict):
+    """A REAL32 parameter to write: a value nudged by a few float32 steps can be told from the old one."""
+    return next((m for m in sorted(params.values(), key=lambda m: m.param_index)
+                 if m.param_type == M.MAV_PARAM_TYPE_REAL32 and math.isfinite(m.param_value)
+                 and abs(m.param_value) < 1e30), None)
+
+
+def _f32(x: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def _set(g: Ground, m, value: float) -> tuple[bool, list[float]]:
+    """PARAM_SET; (echoed with ``value``, the values every PARAM_VALUE of that name carried)."""
+    seen: list[float] = []
+
+    def match(p) -> bool:
+        if _is_param(p) and p.param_id == m.param_id:
+            seen.append(p.param_value)
+            return _same(p.param_value, value)
+        return False
+
+    g.link.send(g.mav.param_set_encode(*g.target, m.param_id.encode(), value, m.param_type))
+    ok = bool(g.answers(match))
+    return ok, seen
+
+
+def _check_write(g: Ground, params: dict) -> str:
+    """A write to another value must be echoed with that value (an echo of the old one is a refusal; a
+    read answer is no echo), then the old value is written back; '' or the problem."""
+    m = _writable(params)
+    if m is None:
+        return "no finite REAL32 parameter to write"
+    old = m.param_value
+    step = max(abs(old), 1.0) * 2.0 ** -16  # far below any meaning, far above a float32 step
+    seen: list[float] = []
+    for new in (_f32(old + step), _f32(old - step)):  # the other way if the first is out of its range
+        ok, got = _set(g, m, new)
+        seen += got
+        if ok:
+            break
+    else:
+        return (f"PARAM_SET {m.param_id} from {old!r} to {_f32(old + step)!r} or {new!r}: "
+                + (f"echoed {seen[-1]!r}, not the new value" if seen else "no PARAM_VALUE echoed"))
+    back, got = _set(g, m, old)
+    return "" if back else f"PARAM_SET {m.param_id} back to {old!r}: " + (
+        f"echoed {got[-1]!r}" if got else "no PARAM_VALUE echoed")
 
 
 def _same(a: float, b: float) -> bool:
@@ -143,16 +209,21 @@ def _same(a: float, b: float) -> bool:
 
 # --------------------------------------------------------------------- commands
 def check_commands(g: Ground, r: Report) -> None:
-    acks = g.command(_UNKNOWN_COMMAND)
-    problems = []
-    if len(acks) != 1 or acks[0].result != M.MAV_RESULT_UNSUPPORTED:
-        problems.append(f"unknown command {_UNKNOWN_COMMAND}: {len(acks)} ACKs"
-                        + (f", result {acks[0].result} (expected UNSUPPORTED)" if acks else ""))
-    acks = g.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HEARTBEAT)
-    if len(acks) != 1 or acks[0].result != M.MAV_RESULT_ACCEPTED:
-        problems.append(f"REQUEST_MESSAGE(HEARTBEAT): {len(acks)} ACKs" + (f", result {acks[0].result}" if acks else ""))
+    problems = [_acks(f"unknown command {_UNKNOWN_COMMAND}", g.command(_UNKNOWN_COMMAND), M.MAV_RESULT_UNSUPPORTED),
+                _acks("REQUEST_MESSAGE(HEARTBEAT)", g.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HEARTBEAT),
+                      M.MAV_RESULT_ACCEPTED)]
+    problems = [p for p in problems if p]
     r.add("commands", not problems, "; ".join(problems) or "one COMMAND_ACK each: UNSUPPORTED for an unknown command, "
           "ACCEPTED for REQUEST_MESSAGE")
+
+
+def _acks(what: str, acks: list, want: int) -> str:
+    names = M.enums["MAV_RESULT"]
+    wrong = [a.result for a in acks if a.result != want]
+    out = [] if len(acks) == 1 else [f"{len(acks)} COMMAND_ACKs (expected 1)"]
+    if wrong:
+        out.append(f"result {names[wrong[0]].name if wrong[0] in names else wrong[0]} (expected {names[want].name})")
+    return f"{what}: {', '.join(out)}" if out else ""
 
 
 # --------------------------------------------------------------------- missions
@@ -199,6 +270,10 @@ def upload_mission(g: Ground, items: list) -> tuple[int | None, str]:
     return None, "upload did not finish within 10 s"
 
 
+def _items(items: list) -> str:
+    return f"{len(items)} item" + ("" if len(items) == 1 else "s")
+
+
 def check_mission(g: Ground, r: Report) -> None:
     items, why = download_mission(g)
     if why:
@@ -206,50 +281,21 @@ def check_mission(g: Ground, r: Report) -> None:
         return
     result, why = upload_mission(g, items)
     if result is None:
-        r.add("mission", False, f"download of {len(items)} items OK; upload of the same: {why}")
+        r.add("mission", False, f"download of {_items(items)} OK; upload of the same: {why}")
         return
     if result != M.MAV_MISSION_ACCEPTED:
         name = M.enums["MAV_MISSION_RESULT"][result].name if result in M.enums["MAV_MISSION_RESULT"] else result
-        r.add("mission", True, f"download of {len(items)} items OK; upload answered {name} (refused in this state)")
+        phase = g.vehicle_phase
+        where = PHASE_NAMES[phase] if phase is not None else "a phase the HEARTBEAT does not name"
+        # The firmware's own mission is valid: the contract lets it be refused only while decelerating.
+        if result == M.MAV_MISSION_DENIED and phase == _REFUSES_ANY_PROFILE:
+            r.add("mission", None, f"download of {_items(items)} OK; upload DENIED in {where}, as the contract "
+                  "allows: the upload is not checked")
+        else:
+            r.add("mission", False, f"download of {_items(items)} OK; the same items uploaded back were "
+                  f"answered {name} in {where}")
         return
     again, why = download_mission(g)
     same = [_item_key(a) for a in again] == [_item_key(b) for b in items]
-    r.add("mission", not why and same, f"{len(items)} items downloaded, uploaded back (ACCEPTED) and read again "
+    r.add("mission", not why and same, f"{_items(items)} downloaded, uploaded back (ACCEPTED) and read again "
           + ("unchanged" if same else f"different: {why or 'items changed'}"))
-
-
-# --------------------------------------------------------------------- failsafe
-def plant_loss_params(params: dict) -> dict[str, float]:
-    return {n: m.param_value for n, m in params.items()
-            if n.startswith("FS_") and any(w in n for w in _PLANT_LOSS_WORDS)}
-
-
-def check_plant_loss_failsafe(g: Ground, r: Report, params: dict, stop_frames: Callable[[], None]) -> None:
-    """Frames stop; within the failsafe's timeout (+10 s) the GCS must see CRITICAL/EMERGENCY or a warning."""
-    fs = plant_loss_params(params)
-    if not fs:
-        r.add("failsafe-plant-loss", None, "this firmware has no plant-loss failsafe parameter (FS_* naming PLANT, SENS or HIL)")
-        return
-    # An action of 0 is "continue" in the ArduPilot/PX4 manner: the failsafe may then stay silent.
-    off = [n for n, v in fs.items() if n.endswith(("_ENABLE", "_EN", "_ACT", "_ACTION")) and v == 0]
-    timeout = next((v for n, v in fs.items() if "TIMEOUT" in n or n.endswith(("_TO", "_S"))), 5.0)
-    stop_frames()
-    t0 = g.clock()
-    n_txt = len(g.status_texts)
-    limit = (timeout if math.isfinite(timeout) and timeout > 0 else 5.0) + 10.0
-    while g.clock() - t0 < limit:
-        g.pump(0.1)
-        for t, sev, text in g.status_texts[n_txt:]:
-            if sev <= M.MAV_SEVERITY_WARNING:
-                r.add("failsafe-plant-loss", True, f"frames stopped: after {t - t0:.1f} s STATUSTEXT '{text}'")
-                return
-        for t, state in g.vehicle_states:
-            if t >= t0 and state in _FAILSAFE_STATES:
-                r.add("failsafe-plant-loss", True, f"frames stopped: after {t - t0:.1f} s HEARTBEAT "
-                      f"{M.enums['MAV_STATE'][state].name}")
-                return
-    settings = ", ".join(f"{n} = {v:g}" for n, v in fs.items())
-    if off:
-        r.add("failsafe-plant-loss", None, f"frames stopped, nothing shown within {limit:g} s, as configured ({settings})")
-        return
-    r.add("failsafe-plant-loss", False, f"frames stopped; no failsafe seen on the ground link within {limit:g} s ({settings})")

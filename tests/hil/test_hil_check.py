@@ -64,11 +64,29 @@ def test_udp_every_check_against_sitl(tmp_path, procs):
     assert check.returncode == 0, out + err
     st = _statuses(json.loads((tmp_path / "report.json").read_text()))
     for name in ("handshake", "frames", "timing", "loss", "duplicate", "stale", "reset", "dp-step", "gcs-identity",
-                 "params-list", "params-read-set", "commands", "mission"):
+                 "params-list", "params-read-set", "commands", "mission", "failsafe-plant-loss"):
         assert st[name] == "PASS", (name, out)
-    assert st["failsafe-plant-loss"] in ("PASS", "SKIP"), out  # SKIP only when the firmware has no such parameter
     assert " 0 failed" in out.splitlines()[-1] and out.splitlines()[-1].endswith("ACCEPTED")
     assert "line:" in out
+
+
+def test_udp_default_boot_stale_first_and_plant_loss(tmp_path, procs):
+    """The SITL as README starts it (no --auto: it waits on the ground, paced at real time): the stale check
+    right after the handshake (frame 0 carries RESET, so a later frame is replayed) and the plant-loss
+    failsafe, which nothing before has raised."""
+    ports_file = tmp_path / "ports.json"
+    check = procs(_start(_hil_check(tmp_path, "udpin:127.0.0.1:0", "--gcs", "udpin:127.0.0.1:0", "--rate-hz", "0",
+                                    "--checks", "stale,failsafe", "--port-file", str(ports_file), *GENEROUS_BUDGET),
+                         tmp_path))
+    ports = json.loads(wait_for_file(ports_file, check))
+    procs(_start([sys.executable, "-m", "firmware_sim", "--hil", f"udpout:127.0.0.1:{ports['hil']}", "--lockstep",
+                  "--param-file", "none", "--hil-timeout-s", "30", "--gcs", f"udpout:127.0.0.1:{ports['gcs']}"],
+                 tmp_path))
+    out, err = check.communicate(timeout=300)
+    assert check.returncode == 0, out + err
+    st = _statuses(json.loads((tmp_path / "report.json").read_text()))
+    assert st == {"handshake": "PASS", "stale": "PASS", "gcs-identity": "PASS", "failsafe-plant-loss": "PASS"}, out
+    assert "sensor timeout" in out, out  # the SENSOR_TIMEOUT alarm the stop raised, not an earlier state
 
 
 def test_serial_115200_sustains_10hz_lockstep(tmp_path, procs):
