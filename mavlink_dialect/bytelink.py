@@ -19,6 +19,9 @@ mavlink = load()
 #: A batch of messages is split into writes of at most this many bytes: one Ethernet MTU of UDP payload,
 #: so a batched datagram is never fragmented on a real network.
 MAX_BATCH_BYTES = 1472
+FLOOD_READS = 64  # datagrams that answered nothing since the last idle wait: a flood past this (FloodGuard)
+FLOOD_DISCARD = 4096  # datagrams discarded per call at most (a few ms), so the caller's checks still run
+FLOOD_WARN_S = 5.0  # one flood warning per this many seconds of the caller's clock at most
 
 
 class LinkError(ValueError):
@@ -47,7 +50,9 @@ class _ByteLink:
     def __init__(self, source_system: int, source_component: int):
         self.mav = _codec(source_system, source_component)
         self.codec = LinkCodec(self.mav)
-        self.bad_frames = 0
+        self.codec.on_unknown = self._unknown
+        self.bad_frames = 0  # corrupt frames, frames cut by a datagram's end, frames of unknown ids
+        self.unknown_frames = 0  # frames of ids the dialect does not know (CRC unchecked): dropped
         self.truncated = 0  # datagrams that ended inside a frame
         self.rx_reads = 0  # datagrams (UDP) or non-empty reads (serial) taken in, messages or not
         #: Optional hook(msg_bytes, direction) for tlog recording; direction is "in" or "out".
@@ -92,6 +97,13 @@ class _ByteLink:
 
     def _bad(self) -> None:  # a corrupt frame must not kill the link
         self.bad_frames += 1
+
+    def _unknown(self, m) -> None:
+        """A frame of an unknown id: no message (random bytes pass as one), but a tlog still records it."""
+        self.bad_frames += 1
+        self.unknown_frames += 1
+        if self.on_bytes is not None:
+            self.on_bytes(m.get_msgbuf(), "in")
 
     def _end_of_datagram(self) -> None:
         """Drop a partial frame left at a datagram's end: the next datagram starts a new frame."""
@@ -149,3 +161,39 @@ class _ByteLink:
         if hook is not None:
             for b in bufs:
                 hook(b, "out")
+
+
+class FloodGuard:
+    """Keeps a flood from queueing a lockstep peer's datagrams behind it, for a loop that reads one datagram
+    per receive (the HIL loops). Call :meth:`unanswered` after each receive that brought nothing the loop
+    waited for. Once FLOOD_READS datagrams like that have come since a wait last timed out (a peer in
+    lockstep sends a few in a whole flight; frames do not reset the count, as a flood interleaves with
+    them), each further one is followed by ``link.discard(FLOOD_DISCARD, keep_frames=True)``: pending
+    datagrams that do not begin with a valid frame are dropped unparsed (a fraction of the cost of parsing
+    junk), the first one that does is kept, so no frame is lost to it. ``link.discarded`` counts them; a
+    one-line warning goes to ``log`` every FLOOD_WARN_S at most. Links without ``discard`` (serial: the
+    line rate bounds a flood) are only counted.
+    """
+
+    def __init__(self, link, what: str, log):
+        self.link, self.what, self.log = link, what, log
+        self._discard = getattr(link, "discard", None)
+        self._reads = -1  # link.rx_reads at the last call (stale after reads that answered: one counts extra)
+        self.idle_reads = 0
+        self._pending, self._warn_at = 0, float("-inf")
+
+    def unanswered(self, now: float) -> bool:
+        """After a receive that answered nothing: True if it read a datagram, False if its wait timed out."""
+        reads = self.link.rx_reads
+        if reads == self._reads:
+            self.idle_reads = 0  # nothing came for a whole wait: no flood
+            return False
+        self._reads = reads
+        self.idle_reads += 1
+        if self.idle_reads >= FLOOD_READS and self._discard is not None:
+            self._pending += self._discard(FLOOD_DISCARD, True)
+            if self._pending and now >= self._warn_at:
+                self.log.warning("%s flooded: %d datagram(s) without a valid frame dropped unread (%d in all)",
+                                 self.what, self._pending, self.link.discarded)
+                self._pending, self._warn_at = 0, now + FLOOD_WARN_S
+        return True

@@ -22,7 +22,9 @@ this module generates, on a link's first use of the class, straight-line code fr
   order, which the GCS batches into Rerun columns). Anything unusual goes to pymavlink's
   ``parse_buffer``: signing enabled, a signed frame, MAVLink 1, unknown ids,
   garbage, a partial frame (a serial read) and everything after it, or bytes
-  pymavlink still holds from an earlier partial frame.
+  pymavlink still holds from an earlier partial frame. A frame of an id the dialect does not know
+  (pymavlink's ``MAVLink_unknown``) is never passed on: without its CRC_EXTRA its CRC cannot be
+  checked, so about one random 40-byte datagram in 250 would pass as one (see :attr:`LinkCodec.on_unknown`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ mavlink = load()
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # None when pymavlink fell back to its pure-Python CRC
 _new = object.__new__
 _Header = mavlink.MAVLink_header
+_Unknown = mavlink.MAVLink_unknown  # what parse_buffer returns for an id the dialect does not know
 _head6 = struct.Struct("<6B").pack  # len, incompat, compat, seq, sysid, compid
 _crc_le = struct.Struct("<H").pack
 
@@ -217,6 +220,8 @@ class LinkCodec:
         self._dec: dict = {}
         self.fast = 0  # frames decoded here
         self.slow = 0  # parse_buffer hand-overs
+        #: Called with each frame of an unknown id (dropped, not a message); None: counted as a bad frame.
+        self.on_unknown = None
 
     # ------------------------------------------------------------- encode
     def encode(self, msg) -> bytes:
@@ -335,7 +340,8 @@ class LinkCodec:
         return m
 
     def parse(self, data: bytes, on_message, on_bad) -> None:
-        """Decode ``data`` (one read or datagram); ``on_message(m)`` per message, ``on_bad()`` per bad frame."""
+        """Decode ``data`` (one read or datagram); ``on_message(m)`` per message, ``on_bad()`` per bad frame
+        (and per frame of an unknown id unless :attr:`on_unknown` takes those)."""
         mav = self.mav
         if mav.signing.secret_key is not None or mav.buf_index < len(mav.buf) or mav.callback is not None:
             self._slow(data, on_message, on_bad)
@@ -375,7 +381,12 @@ class LinkCodec:
             on_bad()  # with robust_parsing off; the links keep it on
             return
         for m in msgs:
-            if m.get_type() == "BAD_DATA":
+            if m.__class__ is _Unknown:  # its CRC was not checked: random bytes, as far as anyone can tell
+                if self.on_unknown is not None:
+                    self.on_unknown(m)
+                else:
+                    on_bad()
+            elif m.get_type() == "BAD_DATA":
                 on_bad()
             else:
                 on_message(m)

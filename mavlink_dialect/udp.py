@@ -1,9 +1,10 @@
 """UDP transport (``udpin:`` / ``udpout:``): one datagram per write, parsed one datagram at a time.
 
 ``udpin`` answers at most ``MAX_PEERS`` peers, most recently heard first: an address becomes a peer only
-once a datagram of its own held a decodable message, the least recently heard one makes room for a new
-one, and one not heard during ``PEER_TTL_READS`` datagrams (+1/8) is forgotten (datagrams, not seconds: a
-transport reads no clock), so a burst of one-shot senders cannot multiply every send for good.
+once a datagram of its own held a decodable message (a frame of an unknown id is none: its CRC cannot be
+checked, so random bytes would pass), the least recently heard one makes room for a new one, and one not
+heard during ``PEER_TTL_READS`` datagrams (+1/8) is forgotten (datagrams, not seconds: a transport reads
+no clock), so a burst of one-shot senders cannot multiply every send for good.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import struct
 import time
 
 from mavlink_dialect.bytelink import LinkError, _ByteLink
+from mavlink_dialect.fastcodec import crc16, mavlink
 
 _MAX_DATAGRAM = 65535
 #: UDP waits at least this long happen in the receive call itself (SO_RCVTIMEO): one system call per frame
@@ -24,10 +26,30 @@ LOCKSTEP_SPIN_S = 0.0003  # a lockstep peer's answer comes within ~50 µs; see U
 SPIN_MISSES = 4
 SPIN_BACKOFF = 256
 _DONTWAIT = socket.MSG_DONTWAIT
+_PEEK = socket.MSG_PEEK | socket.MSG_DONTWAIT
 _spin_clock_s = time.perf_counter  # the spin budget is wall time by nature: it stands in for a wake-up
 _TIMEVAL = struct.Struct("@ll").pack  # struct timeval {tv_sec; tv_usec}
 MAX_PEERS = 8
 PEER_TTL_READS = 512
+
+
+#: The longest MAVLink frame: a MAVLink 2 header, 255 payload bytes, CRC and signature.
+MAX_FRAME_LEN = 10 + 255 + 2 + 13
+
+
+def starts_with_frame(data, n: int | None = None) -> bool:
+    """``data[:n]`` (a datagram) begins with a whole MAVLink 2 or 1 frame of a known id whose CRC checks out:
+    what a link may judge a sender by without decoding (no parse state is touched, signatures are not checked)."""
+    if n is None:
+        n = len(data)
+    if n >= 12 and data[0] == 0xFD:
+        end, msgid = 10 + data[1], data[7] | (data[8] << 8) | (data[9] << 16)
+    elif n >= 8 and data[0] == 0xFE:
+        end, msgid = 6 + data[1], data[5]
+    else:
+        return False
+    cls = mavlink.mavlink_map.get(msgid)
+    return cls is not None and end + 2 <= n and crc16(data[1:end], cls.crc_extra) == data[end] | (data[end + 1] << 8)
 
 
 class UdpLink(_ByteLink):
@@ -58,6 +80,7 @@ class UdpLink(_ByteLink):
         self._spin_misses = 0  # watches in a row that ended without a datagram
         self._spin_skip = 0  # waits left that go straight to the kernel (see SPIN_MISSES)
         self._scratch = bytearray(_MAX_DATAGRAM)
+        self.discarded = 0  # datagrams dropped unparsed by discard()
         self._last_peer = None  # the newest peer: hearing it again needs no reordering
         self._peer_sweep = PEER_TTL_READS // 8  # rx_reads at which peers not heard for PEER_TTL_READS are dropped
         poller = select.poll()
@@ -175,8 +198,8 @@ class UdpLink(_ByteLink):
             except (BlockingIOError, ConnectionRefusedError):
                 break
             self.rx_reads += 1
-            # Parsed only when the impairment releases it, so the frame is judged by its start and length here.
-            if self.mode == "udpin" and len(data) >= 12 and data[0] in (0xFD, 0xFE):
+            # Parsed only when the impairment releases it, so the sender is judged by its first frame here.
+            if self.mode == "udpin" and starts_with_frame(data):
                 self._heard(addr)
             imp.push(data, self._now())
             budget -= 1
@@ -187,16 +210,32 @@ class UdpLink(_ByteLink):
                 self._end_of_datagram()
         return out
 
-    def discard(self, max_packets: int) -> int:
-        """Read and drop up to ``max_packets`` pending datagrams unparsed (a flood's excess); returns how many."""
-        sock, buf, poll = self.sock, self._scratch, self._poll
+    def discard(self, max_packets: int, keep_frames: bool = False) -> int:
+        """Read and drop up to ``max_packets`` pending datagrams unparsed (a flood's excess); returns how many.
+
+        ``keep_frames``: stop at the first datagram that begins with a valid frame (a known id, its CRC right:
+        :func:`starts_with_frame`), which is left for the next :meth:`recv`. Junk is then dropped at two system
+        calls a datagram (a few µs, where parsing it costs 3 to 60 times that, by its length), and no datagram
+        that starts with a frame is lost to it.
+        """
+        sock, buf = self.sock, self._scratch
         n = 0
-        while n < max_packets and poll(0):
-            try:
-                sock.recv_into(buf, 0, _DONTWAIT)
-            except (BlockingIOError, ConnectionRefusedError):
-                break
-            n += 1
+        try:
+            if keep_frames:
+                head = memoryview(buf)
+                while n < max_packets:
+                    if starts_with_frame(head, sock.recv_into(buf, MAX_FRAME_LEN, _PEEK)):
+                        break
+                    sock.recv_into(buf, 1, _DONTWAIT)  # a datagram is read whole: the rest of it is dropped
+                    n += 1
+            else:
+                poll = self._poll
+                while n < max_packets and poll(0):
+                    sock.recv_into(buf, 0, _DONTWAIT)
+                    n += 1
+        except (BlockingIOError, ConnectionRefusedError):  # nothing pending, or an ICMP error came back
+            pass
+        self.discarded += n
         return n
 
     def close(self) -> None:
