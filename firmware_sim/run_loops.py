@@ -11,6 +11,8 @@ Both hand every frame to the SITL's HIL link (-> ``Sitl._on_frame``) and end whe
 * external plant (``hil_url``): one datagram per receive; before the first frame the firmware sends
   heartbeats until the plant speaks or ``hil_timeout_s`` passes; once flying, a silent plant makes the
   sensors stale after SENS_TIMEOUT_S and is given up after ``hil_timeout_s`` (plant lost), on wall time.
+  Datagrams that complete no frame go through a :class:`~mavlink_dialect.bytelink.FloodGuard`: in a flood,
+  pending junk is dropped unparsed, so that it cannot queue the frames behind it (no frame is lost to it).
 
 Both judge silence with :func:`_silence`. A plant that is lost (or whose simulation fails) ends the flight
 with ``plant_lost`` and ``plant_lost_reason`` set and a last word to every ground station. These are the
@@ -79,19 +81,21 @@ def _external_loop(sitl) -> None:
         from mavlink_dialect.transport import watch_for_lockstep
 
         watch_for_lockstep(link)
+    from mavlink_dialect.bytelink import FloodGuard
+
     recv, handle, monotonic_s = link.recv, hil.handle, wall.monotonic_s
+    unanswered = FloodGuard(link, f"plant link {cfg.hil_url}", log).unanswered
     last_rx = last_idle = monotonic_s()
     last_hb = -1e9
     while not sitl.stop:
         # One datagram per call: a frame is one datagram, read by the same system call that waited for it.
         msgs = recv(0.02, 1)
         now = monotonic_s()
-        if msgs:
-            if handle(msgs):
-                last_rx = now
-                continue
-            if now - last_idle < 0.02:
-                continue  # traffic that completes no frame: the checks below still run every 20 ms
+        if msgs and handle(msgs):
+            last_rx = now
+            continue
+        if unanswered(now) and now - last_idle < 0.02:
+            continue  # a datagram that completed no frame: the checks below still run every 20 ms
         last_idle = now
         if hil.stats["frames"] == 0:
             if now - last_hb >= 0.5:

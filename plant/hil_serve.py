@@ -8,6 +8,8 @@ control), and exits once the firmware has been silent for ``--idle-timeout-s``
 or ``--duration-s`` of simulated time has passed. Time-outs read the monotonic clock that
 :func:`run` passes to the serving loop (a flood that never lets a receive wait time out still
 counts as silence when it answers nothing); the bridge and the physics never read a clock.
+The firmware speaks with its answers, and with its other messages at the rate of a firmware that
+waits (``CHATTER_HZ``); bytes that hold no message of a known id never count.
 """
 
 from __future__ import annotations
@@ -23,6 +25,13 @@ from plant.argtypes import SEED, ranged
 from plant.hil import HilBridge, bridge_for_scenario
 
 log = logging.getLogger(__name__)
+
+#: The firmware's messages that step nothing (HEARTBEAT, HIL_ACTUATOR_CONTROLS of another frame, AIRSHIP_FAULT)
+#: count as it speaking only up to this average rate, a leaky bucket of CHATTER_BURST messages. A waiting
+#: firmware sends 2 HEARTBEATs a second and one answer per re-sent frame, so this is 2.5 times what it sends;
+#: a flood, of valid messages too, is silence (the bucket is capped, so its end is forgotten within 2 s).
+CHATTER_HZ = 10.0
+CHATTER_BURST = 20.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -81,15 +90,24 @@ def run(args: argparse.Namespace) -> int:
 
 def _serve(bridge: HilBridge, link, args, monotonic_s) -> int:
     """Serve the flight until the firmware goes silent or ``--duration-s``; ``monotonic_s()`` times the waits.
-    Only a message that answers the current frame counts as an answer, and only a decoded message as the
-    firmware speaking: a flood of anything else neither stops the re-sends nor hides a silent firmware."""
+    Only a message that answers the current frame counts as an answer. The firmware speaks with its answers
+    and the HEARTBEAT that starts the flight, and with its other messages (HEARTBEAT, HIL_ACTUATOR_CONTROLS of
+    another frame, AIRSHIP_FAULT; nothing else is the firmware's) only at the rate of a firmware that waits
+    (CHATTER_HZ): a flood of anything neither stops the re-sends nor hides a silent firmware. A UDP flood's
+    junk is discarded unparsed (``FloodGuard``), so that it cannot queue the answers behind it."""
+    from mavlink_dialect import mavlink
+    from mavlink_dialect.bytelink import FloodGuard
     from mavlink_dialect.transport import watch_for_lockstep
 
     watch_for_lockstep(link)  # a lockstep firmware answers within µs; a real-time one backs the watch off
     poll_s = 0.02
     limit_us = None if args.duration_s is None else int(args.duration_s * 1e6)
     recv, handle = link.recv, bridge.handle
-    heard = answered = monotonic_s()  # the firmware's last message, the last answer that stepped the plant
+    guard = FloodGuard(link, f"firmware link {args.url}", log) if hasattr(link, "discard") else None
+    firmware_kinds = (mavlink.MAVLink_heartbeat_message, mavlink.MAVLink_hil_actuator_controls_message,
+                      mavlink.MAVLink_airship_fault_message)
+    heard = answered = monotonic_s()  # the firmware last spoke; the last answer that stepped the plant
+    chatter, chatter_t = 0.0, heard  # the CHATTER_HZ bucket's level, and when it was last drained
     last_beat = -math.inf
     ignored = 0  # messages since the last answer that answered nothing
     while True:
@@ -98,18 +116,28 @@ def _serve(bridge: HilBridge, link, args, monotonic_s) -> int:
         msgs = recv(poll_s, 1)
         now = monotonic_s()
         if msgs:
-            heard = now
             started = bridge.started
             if handle(msgs):
-                answered, ignored = now, 0
+                heard = answered = now
+                ignored = 0
                 if limit_us is not None and bridge.time_us >= limit_us:
                     log.info("duration reached after %d steps", bridge.steps)
                     return 0
                 continue
             if bridge.started and not started:  # the firmware spoke: frame 0 went out just now
-                answered = now
+                heard = answered = now
                 continue
             ignored += len(msgs)
+            n = sum(m.__class__ in firmware_kinds for m in msgs)
+            if n:
+                chatter = max(0.0, chatter - (now - chatter_t) * CHATTER_HZ) + n
+                chatter_t = now
+                if chatter <= CHATTER_BURST:
+                    heard = now
+                else:
+                    chatter = min(chatter, 2 * CHATTER_BURST)
+        if guard is not None:
+            guard.unanswered(now)
         if not bridge.started:
             if now - last_beat >= 0.5:
                 bridge.send_heartbeat()  # lets a udpin firmware learn where the plant is

@@ -58,14 +58,51 @@ def test_garbage_is_not_the_firmware_speaking_but_does_not_end_the_wait_early():
     assert 2.0 <= clock.t < 2.05 and bridge.heartbeats == 4  # at 0, 0.5, 1 and 1.5 s while waiting
 
 
-def test_messages_that_answer_nothing_do_not_stop_the_re_sends(caplog):
+def test_a_heartbeat_flood_neither_stops_the_re_sends_nor_is_the_firmware_speaking(caplog):
     clock = _Clock()
     beat = mavlink.MAVLink_heartbeat_message(0, 8, 0, 0, 3, 3)
-    link, bridge = _Link(clock, [beat] * 3000), _Bridge(started=True)  # 3 s of a 1 kHz heartbeat flood
-    assert _serve(bridge, link, _args(), clock) == 0  # then silence: done after 5 s without a message
-    assert bridge.resends == 2 * 3 + 9  # every 0.5 s during the flood and the 5 s of silence after it
-    assert "answer nothing" in caplog.text
-    assert 8.0 <= clock.t < 8.1
+    link, bridge = _Link(clock, [beat] * 8000), _Bridge(started=True)  # 8 s of a 1 kHz heartbeat flood
+    assert _serve(bridge, link, _args(), clock) == 0  # silent 5 s after the flood's first CHATTER_BURST
+    assert 5.0 <= clock.t < 5.1 and link.script  # ended during the flood
+    assert bridge.resends == 10 and "answer nothing" in caplog.text  # every 0.5 s
+
+
+def test_heartbeats_at_the_rate_of_a_waiting_firmware_keep_it_speaking():
+    clock = _Clock()
+    beat = mavlink.MAVLink_heartbeat_message(0, 8, 0, 0, 3, 3)
+    link, bridge = _Link(clock, ([beat] + ["garbage"] * 499) * 20), _Bridge(started=True)  # 2 Hz for 10 s
+    assert _serve(bridge, link, _args(), clock) == 0
+    assert 14.5 <= clock.t < 14.6  # 5 s after the last heartbeat (at 9.5 s)
+
+
+def test_random_bytes_on_a_real_link_are_not_the_firmware_speaking():
+    """Junk through the real codec: about one random datagram in 250 holds a frame of an unknown id."""
+    import random
+    import socket
+
+    from mavlink_dialect.transport import open_link
+
+    clock, rnd = _Clock(), random.Random(3)
+    udp = open_link("udpin:127.0.0.1:0")
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    class JunkLink:
+        """One random datagram per read (1 ms each) for 20 s, then silence."""
+
+        def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
+            if clock.t >= 20.0:
+                clock.t += timeout_s
+                return []
+            sender.sendto(bytes(rnd.randrange(256) for _ in range(40)), udp.address)
+            clock.t += 0.001
+            return udp.recv(1.0, max_packets)
+
+    try:
+        assert _serve(_Bridge(started=True), JunkLink(), _args(), clock) == 0
+        assert 5.0 <= clock.t < 5.01 and udp.rx_reads >= 4900 and not udp.peers
+    finally:
+        sender.close()
+        udp.close()
 
 
 def test_a_garbage_flood_after_the_start_is_silence():
@@ -89,3 +126,34 @@ def test_frame_0_is_not_re_sent_before_resend_s_after_the_start():
     link, bridge = _Link(clock, ["garbage"] * 1500 + [beat]), _StartingBridge()  # the firmware speaks after 1.5 s
     assert _serve(bridge, link, _args(idle_timeout_s=0.7), clock) == 0
     assert bridge.resends == 1  # at 0.5 s after the start, not at once (the wait before it does not count)
+
+
+def test_a_backlog_of_junk_past_the_flood_budget_is_discarded_unread(caplog):
+    import socket
+
+    from mavlink_dialect.bytelink import FLOOD_READS
+    from mavlink_dialect.transport import open_link
+
+    clock = _Clock()
+    udp = open_link("udpin:127.0.0.1:0")
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    class ClockedLink:
+        """The real link, read without waits; each read takes 1 ms of the clock, a read of nothing its timeout."""
+
+        def __getattr__(self, name):
+            return getattr(udp, name)
+
+        def recv(self, timeout_s: float = 0.0, max_packets: int | None = None) -> list:
+            clock.t += 0.001 if udp._poll(0) else timeout_s
+            return udp.recv(0.0, max_packets)
+
+    try:
+        for k in range(200):  # a backlog the smallest socket buffer holds
+            sender.sendto(b"\x00junk %d" % k, udp.address)
+        assert _serve(_Bridge(started=True), ClockedLink(), _args(), clock) == 0
+        assert udp.discarded > 0 and udp.rx_reads <= FLOOD_READS and udp.rx_reads + udp.discarded == 200
+        assert "flooded" in caplog.text
+    finally:
+        sender.close()
+        udp.close()
