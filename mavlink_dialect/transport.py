@@ -28,7 +28,8 @@ is left of a truncated frame at the end of a datagram is dropped (and counted in
 ``recv(max_packets=N)`` reads at most N datagrams (serial: N reads' worth of bytes,
 in-process: N messages); the rest waits in the kernel buffer, so a caller with a
 time budget (the vehicle's control loop) bounds its own work. ``UdpLink.discard(N)``
-drops up to N pending datagrams unparsed (a flood's excess). ``rx_reads`` counts the datagrams (serial:
+drops up to N pending datagrams unparsed (a flood's excess; ``keep_frames=True`` stops at the first
+datagram that begins with a valid frame). A frame of an unknown message id is never returned. ``rx_reads`` counts the datagrams (serial:
 non-empty reads) taken in, so a caller can tell a wait that timed out from a read that held no message.
 
 Lockstep HIL over UDP costs two system calls a frame on each side: the receive that waits for the
