@@ -98,6 +98,7 @@ def test_ground_link_defects_fail_their_checks(tmp_path):
     assert st["mission"][0] == "FAIL" and "DENIED in IDLE" in st["mission"][1], out
 
 
+@pytest.mark.slow
 def test_a_mission_refused_while_decelerating_is_not_checked(tmp_path):
     rc, st, out, _ = run_against(tmp_path, ("mission_deny", "decelerating"), "--checks", "gcs", *GCS)
     assert rc == 0 and st["mission"][0] == "SKIP" and "DECELERATION" in st["mission"][1], out
@@ -105,8 +106,9 @@ def test_a_mission_refused_while_decelerating_is_not_checked(tmp_path):
 
 @pytest.mark.parametrize("defect, words", [
     ("critical", "no new failsafe indication"),  # CRITICAL all along: nothing the stop changed
-    ("warn_boot", "no new failsafe indication"),  # a warning that does not name the loss
-    ("early", "too early"),  # 0.2 s after the stop, with SENS_TIMEOUT_S = 2 s
+    # each waits out the check's whole window (16 s): the two below run with -m slow
+    pytest.param("warn_boot", "no new failsafe indication", marks=pytest.mark.slow),  # a warning not naming the loss
+    pytest.param("early", "too early", marks=pytest.mark.slow),  # 0.2 s after the stop, with SENS_TIMEOUT_S = 2 s
 ])
 def test_a_plant_loss_failsafe_not_caused_by_the_stop_fails(tmp_path, defect, words):
     rc, st, out, _ = run_against(tmp_path, (defect,), "--checks", "failsafe", *GCS)
