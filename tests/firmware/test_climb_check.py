@@ -61,3 +61,14 @@ def test_a_disagreement_needs_a_whole_window_and_an_untrusted_sample_restarts_it
     assert not any(bad[:60]) and all(bad[60:])  # the first full window is at 30 s
     assert c.update(60.5, 130.25, 0.8, 80.25, False) is False
     assert not any(_feed(c, 29, 0.5, 0.8, 0.5, t0=61.0))  # a new window: not full yet
+
+
+def test_gps_noise_needs_the_margin_the_parameter_describes():
+    """PLS_CLIMB_ERR's description: 1 m of GPS altitude noise wants at least 0.25 m/s (at 30 s); the ideal-sensor
+    default then raises false alarms, the described value none."""
+    from firmware_sim.flight import run_flight
+    from plant.overrides import with_overrides
+
+    noisy = with_overrides(load_scenario(), {"sensors.gps_altitude_m.noise_std": 1.0})
+    assert run_flight(noisy, None, 2, max_sim_s=1800).alarms_ever & ALT_MISMATCH
+    assert not run_flight(noisy, {"PLS_CLIMB_ERR": 0.25}, 2, max_sim_s=1800).alarms_ever & ALT_MISMATCH
