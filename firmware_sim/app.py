@@ -366,7 +366,8 @@ class Sitl:
         overruns = self.control_task.overruns + self.pace_overruns
         v = self.vehicle
         return RunResult(summary=self.recorder.summary(wall_s, sim_s, overruns), sim_s=sim_s, wall_s=wall_s,
-                         hil_stats=dict(self.hil.stats), phase=v.phase, alarms=v.alarms.flags,
+                         hil_stats=dict(self.hil.stats, discarded=getattr(self.link, "discarded", 0)),  # + flood drops
+                         phase=v.phase, alarms=v.alarms.flags,
                          alarms_ever=v.alarms.ever, events=list(self.events), records=self.records,
                          mission_done=v.mission_done, plant_lost=self.plant_lost,
                          plant_lost_reason=self.plant_lost_reason)

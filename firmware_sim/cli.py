@@ -203,7 +203,8 @@ def _print_human(r) -> None:
         f"{fmt(s['ballonet_empty_at_m'], '{:.0f} m') if s['ballonet_empty_at_m'] is not None else 'never'}; "
         f"alarms now: {describe(r.alarms)}; ever: {describe(r.alarms_ever)}; loop overruns {s['loop_overruns']}; "
         f"HIL frames {r.hil_stats['frames']} lost {r.hil_stats['lost']} dup {r.hil_stats['duplicates']} "
-        f"resets {r.hil_stats['resets']}",
+        f"resets {r.hil_stats['resets']}"
+        + (f"; {r.hil_stats['discarded']} flood datagrams discarded" if r.hil_stats.get("discarded") else ""),
     ]
     print("\n".join(lines), file=sys.stderr)
 

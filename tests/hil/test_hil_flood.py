@@ -80,3 +80,4 @@ def test_a_junk_flood_on_the_hil_link_leaves_lockstep_frames_answered(tmp_path):
     assert fw.returncode == 0, err
     assert "HIL frames 601 lost 0" in err and "ever: none" in err, err  # no SENSOR_TIMEOUT, no plant lost
     assert "flooded" in err and flood_during_flight > 2000 and bridge.steps == 601, err
+    assert "flood datagrams discarded" in err, err  # the summary line counts what the flood cost
