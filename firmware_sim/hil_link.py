@@ -77,7 +77,8 @@ from typing import Callable
 
 from firmware_sim.hil_sequence import DEFAULT_PERIOD_US as _DEFAULT_PERIOD_US, SEQ_MASK as _SEQ_MASK, SequenceRules
 from firmware_sim.params import ParamTable, default_table
-from firmware_sim.records import NO_SAMPLE, ActuatorCommand, FilmMap, SensorChannel, SensorSample
+from firmware_sim.records import (HIL_GPS_CHANNELS, HIL_SENSOR_CHANNELS, NO_SAMPLE, ActuatorCommand, FilmMap,
+                                  SensorChannel, SensorSample)
 from mavlink_dialect import mavlink
 from mavlink_dialect.contract import FILM_MAP_CELLS, HIL_GRAVITY_MPS2 as G0  # the zacc convention shared with the plant
 from mavlink_dialect.fastcodec import factory
@@ -96,10 +97,6 @@ _LOCKSTEP = mavlink.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _RESET = mavlink.ENVELOPE_SENSOR_FLAGS_RESET
 _ZEROS14 = [0.0] * 14
 _TIME, _FRAME_SEQ = SensorChannel.TIME.value, SensorChannel.FRAME_SEQ.value
-#: The channels each message carries: when a frame lacks the message, they hold stale values and are rejected
-#: (so that FS_SENS_REJ_S and FS_SENS_ACTION judge a lost GPS as they judge a GPS reading NaN).
-_HIL_SENSOR_BITS = (SensorChannel.P_ATM | SensorChannel.DP | SensorChannel.ACCEL_UP).value
-_HIL_GPS_BITS = (SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.LAT | SensorChannel.LON).value
 
 C = SensorChannel
 #: Physical range of each channel, (low, high) inclusive; outside it (or NaN/inf) a value is rejected.
@@ -206,7 +203,9 @@ class HilLink(SequenceRules):
         hs, gps = self._hs, self._gps
         if hs.time_usec != t_raw or gps.time_usec != t_raw:
             self.stats["partial"] += 1  # HIL_SENSOR or HIL_GPS of this frame missing: previous values kept, rejected
-            rej |= (_HIL_SENSOR_BITS if hs.time_usec != t_raw else 0) | (_HIL_GPS_BITS if gps.time_usec != t_raw else 0)
+            # the missing message's channels are stale: rejected (FS_SENS_REJ_S judges a lost GPS as a NaN one)
+            rej |= ((HIL_SENSOR_CHANNELS if hs.time_usec != t_raw else 0)
+                    | (HIL_GPS_CHANNELS if gps.time_usec != t_raw else 0))
         t_us = t_raw
         last_t = self.last_time_us
         stale = suspect = recovered = False

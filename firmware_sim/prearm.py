@@ -10,11 +10,9 @@ from __future__ import annotations
 from typing import Callable
 
 from firmware_sim.alarms import ballonet_reads_empty, describe
-from firmware_sim.records import SensorChannel
+from firmware_sim.records import MEASURED_CHANNELS, SensorChannel
 from mavlink_dialect.contract import Alarm
 
-#: The measured channels (not TIME, FRAME_SEQ): a rejected one is a stand-in value.
-_VALUE_CHANNELS = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME.value | SensorChannel.FRAME_SEQ.value)  # an int: IntFlag ops are slow
 #: Pre-arm plausibility of the latest sample: (label, SensorSample field, low, high).
 PREARM_CHECKS = (("P_atm", "p_atm_pa", 100.0, 120000.0), ("dP", "dp_pa", -2000.0, 5000.0),
                  ("T_air", "t_air_k", 150.0, 400.0), ("T_He", "t_he_k", 150.0, 400.0),
@@ -41,8 +39,8 @@ def sensor_health(smp, stale: bool) -> tuple[bool, str]:
         return False, "sensor frames stale"
     if smp.failed:
         return False, "sensor values rejected"
-    if smp.rejected & _VALUE_CHANNELS:  # a stand-in value this frame (the last good one, or none yet)
-        names = ", ".join(c.name for c in SensorChannel if smp.rejected & _VALUE_CHANNELS & c.value)
+    if smp.rejected & MEASURED_CHANNELS:  # a stand-in value this frame (the last good one, or none yet)
+        names = ", ".join(c.name for c in SensorChannel if smp.rejected & MEASURED_CHANNELS & c.value)
         return False, f"sensor values rejected ({names})"
     if _prearm_ok(smp):
         return True, ""

@@ -44,6 +44,13 @@ class SensorChannel(enum.IntFlag):
     FILM_MAX = enum.auto()
 
 
+#: The measured channels (not TIME, FRAME_SEQ): a rejected one holds a stand-in value. Ints: IntFlag ops are slow.
+MEASURED_CHANNELS = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME.value | SensorChannel.FRAME_SEQ.value)
+#: The channels HIL_SENSOR and HIL_GPS carry (a frame without one of them has these stale; HIL_GPS's are the GPS).
+HIL_SENSOR_CHANNELS = (SensorChannel.P_ATM | SensorChannel.DP | SensorChannel.ACCEL_UP).value
+HIL_GPS_CHANNELS = (SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.LAT | SensorChannel.LON).value
+
+
 class FilmMap(NamedTuple):
     """FILM_TEMPERATURE_MAP as received: rows × cols cells, row-major, in centikelvin."""
 

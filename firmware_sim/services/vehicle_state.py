@@ -9,7 +9,7 @@ ArduPilot does, a healthy-but-absent GEOFENCE bit (no fence means no breach).
 from __future__ import annotations
 
 from firmware_sim.phases import ON_GROUND_M
-from firmware_sim.records import SensorChannel
+from firmware_sim.records import HIL_GPS_CHANNELS, MEASURED_CHANNELS, SensorChannel
 from mavlink_dialect import mavlink
 
 M = mavlink
@@ -41,11 +41,9 @@ _ALARM_UNHEALTHY = (
 _CHANNEL_SENSORS = (
     ((SensorChannel.P_ATM | SensorChannel.P_IN).value, M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
     ((SensorChannel.DP | SensorChannel.P_IN).value, M.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE),
-    ((SensorChannel.ALTITUDE | SensorChannel.CLIMB | SensorChannel.LAT | SensorChannel.LON).value,
-     M.MAV_SYS_STATUS_SENSOR_GPS),
+    (HIL_GPS_CHANNELS, M.MAV_SYS_STATUS_SENSOR_GPS),
     (SensorChannel.ACCEL_UP.value, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
 )
-_MEASURED = sum(c.value for c in SensorChannel) & ~(SensorChannel.TIME | SensorChannel.FRAME_SEQ).value
 
 
 def system_status(phase: int, alarms: int = 0) -> int:
@@ -65,7 +63,7 @@ def sensor_health(tel) -> int:
     or a time fault (no channel to blame) condemn them all."""
     health = SYS_PRESENT
     if not tel.sensors_healthy:
-        rejected = getattr(tel, "sensors_rejected", 0) & _MEASURED
+        rejected = getattr(tel, "sensors_rejected", 0) & MEASURED_CHANNELS
         if not rejected:
             return 0
         health &= ~M.MAV_SYS_STATUS_PREARM_CHECK
