@@ -333,18 +333,18 @@ class Sitl:
                 g.service(self.clock.now_us)
 
     def _on_reboot(self) -> None:
-        """A reboot of the onboard computer: its checks and failsafes start afresh; the plant flies on."""
+        """A reboot of the onboard computer (after the vehicle's own restart): the held answer, checks and
+        failsafes start afresh; the plant flies on."""
+        self.command = self.vehicle.command
         self.plausibility.reset()
         self.failsafe.reset()
         self.auto_started = False
 
     def _on_reset(self) -> None:
+        """A plant reset: a reboot in a new sim time (the schedule and the ground links' timing restart too)."""
         self.sched.reset()
         self.vehicle.on_plant_reset()
-        self.command = self.vehicle.command
-        self.plausibility.reset()
-        self.failsafe.reset()
-        self.auto_started = False
+        self._on_reboot()
         for g in self.ground:
             g.on_plant_reset()
 

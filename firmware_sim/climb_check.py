@@ -42,8 +42,11 @@ class ClimbCheck:
         self.rates: ClimbRates | None = None  # of the last window that disagreed (to tell which sensor)
 
     def reload(self, get) -> None:
-        self.window_s, self.err_mps = get("PLS_CLIMB_WIN_S"), get("PLS_CLIMB_ERR")
-        self.reset()
+        """Bound parameters; a changed window or margin starts the window again."""
+        limits = get("PLS_CLIMB_WIN_S"), get("PLS_CLIMB_ERR")
+        if limits != (self.window_s, self.err_mps):
+            self.window_s, self.err_mps = limits
+            self.reset()
 
     def reset(self) -> None:
         self._samples.clear()
@@ -57,15 +60,14 @@ class ClimbCheck:
         # Samples are (t_s, GPS altitude, GPS climb integrated since the window began, pressure altitude);
         # internal to the window, so plain tuples (this runs every evaluation).
         samples = self._samples
+        climb_int = 0.0
         if samples:
             last_t, _, last_int, _ = samples[-1]
             dt = t_s - last_t
-            if not 0.0 < dt <= self.window_s:
+            if 0.0 < dt <= self.window_s:
+                climb_int = last_int + 0.5 * (climb_mps + self._last_climb) * dt
+            else:  # time went back or jumped: a new window from this sample
                 self.reset()
-                return self.update(t_s, gps_alt_m, climb_mps, baro_alt_m, trusted)
-            climb_int = last_int + 0.5 * (climb_mps + self._last_climb) * dt
-        else:
-            climb_int = 0.0
         samples.append((t_s, gps_alt_m, climb_int, baro_alt_m))
         self._last_climb = climb_mps
         window = self.window_s

@@ -151,8 +151,7 @@ class PlausibilityMonitor:
         self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
         self.valve_check.reload(g)
         self.thrust_check.reload(g)
-        if (g("PLS_CLIMB_WIN_S"), g("PLS_CLIMB_ERR")) != (self.climb_check.window_s, self.climb_check.err_mps):
-            self.climb_check.reload(g)
+        self.climb_check.reload(g)
 
     def reset(self) -> None:
         """A new flight (plant reset)."""
