@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-import struct
 from types import MappingProxyType
 from typing import Callable
 
@@ -17,6 +16,7 @@ from gcs.client import ClientError
 from gcs.telemetry import FIELD_NAMES, PHASE_VALUES
 from mavlink_dialect import faults as fault_contract
 from mavlink_dialect import mavlink, modes
+from mavlink_dialect.contract import as_float32
 
 #: The largest float32: COMMAND_LONG params and PARAM_SET values are float32 on the wire.
 FLOAT32_MAX = 3.4028235e38
@@ -100,15 +100,11 @@ def fault_params(a: list[str]) -> tuple:
     """The seven MAV_CMD_AIRSHIP_FAULT params of ``fault ...``, checked against the fault contract (the
     vehicle would DENY them; refusing here tells the operator why before anything is sent)."""
     params = _fault_params(a)
-    why = fault_contract.check_command(tuple(_as_float32(x) for x in params))  # as the vehicle will read them
+    # as the vehicle reads them (``number`` has already refused what float32 cannot hold)
+    why = fault_contract.check_command(tuple(as_float32(x) for x in params))
     if why:
         raise ClientError(f"fault: {why}")
     return params
-
-
-def _as_float32(x: float) -> float:
-    """``x`` as a float32 COMMAND_LONG param carries it (``number`` has already refused what float32 cannot hold)."""
-    return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
 def _fault_params(a: list[str]) -> tuple:

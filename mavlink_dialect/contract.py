@@ -9,12 +9,14 @@ a severity: adding an entry to the XML is the one edit.
 * :class:`EnvelopeFlags` — ENVELOPE_SENSOR_FLAGS bits (plant -> firmware);
 * :class:`Severity` — MAV_SEVERITY (STATUSTEXT);
 * :data:`FILM_MAP_CELLS` — the FILM_TEMPERATURE_MAP payload size;
-* :data:`HIL_GRAVITY_MPS2` — the HIL_SENSOR.zacc convention.
+* :data:`HIL_GRAVITY_MPS2` — the HIL_SENSOR.zacc convention;
+* :func:`as_float32` — a number as a float field carries it (COMMAND_LONG params, PARAM_VALUE/SET).
 """
 
 from __future__ import annotations
 
 import enum
+import struct
 
 from mavlink_dialect.bindings import load
 
@@ -62,3 +64,12 @@ def alarm_names(mask: int) -> list[str]:
         known |= a.value
     names += [f"BIT{i}" for i in range(32) if mask & ~known & (1 << i)]
     return names
+
+
+_F32 = struct.Struct("<f")
+
+
+def as_float32(x: float) -> float:
+    """``x`` as a MAVLink float field carries it (rounded to float32; the caller has refused what float32
+    cannot hold: a value beyond its range raises OverflowError)."""
+    return _F32.unpack(_F32.pack(x))[0]

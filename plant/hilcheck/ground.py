@@ -8,10 +8,10 @@ the mission download/upload handshake. The plant-loss failsafe is in :mod:`plant
 from __future__ import annotations
 
 import math
-import struct
 from typing import Callable
 
 from mavlink_dialect import mavlink
+from mavlink_dialect.contract import as_float32
 from mavlink_dialect.modes import PHASE_NAMES, phase_of_custom_mode
 
 from plant.hilcheck.report import Report
@@ -162,10 +162,6 @@ def _writable(params: dict):
                  and abs(m.param_value) < 1e30), None)
 
 
-def _f32(x: float) -> float:
-    return struct.unpack("<f", struct.pack("<f", x))[0]
-
-
 def _set(g: Ground, m, value: float) -> tuple[bool, list[float]]:
     """PARAM_SET; (echoed with ``value``, the values every PARAM_VALUE of that name carried)."""
     seen: list[float] = []
@@ -190,13 +186,13 @@ def _check_write(g: Ground, params: dict) -> str:
     old = m.param_value
     step = max(abs(old), 1.0) * 2.0 ** -16  # far below any meaning, far above a float32 step
     seen: list[float] = []
-    for new in (_f32(old + step), _f32(old - step)):  # the other way if the first is out of its range
+    for new in (as_float32(old + step), as_float32(old - step)):  # the other way if the first is out of its range
         ok, got = _set(g, m, new)
         seen += got
         if ok:
             break
     else:
-        return (f"PARAM_SET {m.param_id} from {old!r} to {_f32(old + step)!r} or {new!r}: "
+        return (f"PARAM_SET {m.param_id} from {old!r} to {as_float32(old + step)!r} or {new!r}: "
                 + (f"echoed {seen[-1]!r}, not the new value" if seen else "no PARAM_VALUE echoed"))
     back, got = _set(g, m, old)
     return "" if back else f"PARAM_SET {m.param_id} back to {old!r}: " + (
