@@ -34,7 +34,6 @@ from firmware_sim import phases
 from firmware_sim.records import SensorChannel
 
 _ACCEL = SensorChannel.ACCEL_UP.value
-R_HE = 2078.0  # J/(kg K); the gas-state ΔP of the plausibility monitor uses it too
 
 
 class ValveCheck:
@@ -46,7 +45,7 @@ class ValveCheck:
     def reload(self, get) -> None:
         self.vlv_res, self.vlv_s, self.vlv_rel = get("PLS_VLV_RES_PA"), get("PLS_VLV_S"), get("PLS_VLV_REL")
         self.m_he, self.volume, self.vlv_min_m3 = get("M_HE_KG"), get("HULL_VOL_M3"), get("PLS_VLV_MIN_M3")
-        self.r_air = get("R_AIR_JKGK")  # the vehicle's R_air, as the ECS and the estimator use it
+        self.r_air, self.r_he = get("R_AIR_JKGK"), get("R_HE_JKGK")  # the vehicle's (R_air as the ECS uses it)
 
     def reset(self) -> None:
         self._prev = None
@@ -78,7 +77,7 @@ class ValveCheck:
             return False
         r_air = self.r_air
         exhaust = r_air * t_air * dm_air / self.volume
-        pred = exhaust + (v.est.m_air_kg * r_air * (t_air - prev[1]) + self.m_he * R_HE * (t_he - prev[2])) / self.volume
+        pred = exhaust + (v.est.m_air_kg * r_air * (t_air - prev[1]) + self.m_he * self.r_he * (t_he - prev[2])) / self.volume
         last = win[-1]
         cum, cum_exhaust = last[2] + pred, last[3] + exhaust
         win.append((t_us, p_in, cum, cum_exhaust))

@@ -14,8 +14,8 @@ the fully open valve passes at most ṁ_max = C_air S_air √(2 P_in ΔP/(R_air 
 (eq 33, S_air = π d²/4); anti-windup clamps the filter state u to [0, ṁ_max]
 so that it never integrates demand the valve cannot deliver (nor negative
 flow, which an exhaust-only valve cannot make), and recovery after a
-saturated stretch is immediate. ``saturated`` reports when u' asked for more
-than ṁ_max.
+saturated stretch is immediate. ``saturated`` reports when the filtered demand u
+asked for more than ṁ_max.
 
 Gains, valve geometry, period and R_air are bound parameters (ECS_*, VALVE_*,
 CTRL_RATE_HZ, R_AIR_JKGK); :meth:`params_changed` derives the filter and the

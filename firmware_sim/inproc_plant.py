@@ -59,6 +59,7 @@ def vehicle_config(source: "Path | str | Scenario | None") -> dict[str, float]:
         "M_S_KG": s.masses.structure_kg,
         "HULL_VOL_M3": s.volume_m3,
         "R_AIR_JKGK": s.gas.r_air_jkgk,
+        "R_HE_JKGK": s.gas.r_he_jkgk,
     }
 
 

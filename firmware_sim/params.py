@@ -317,6 +317,7 @@ PARAM_DEFS: tuple[ParamDef, ...] = (
     P("FS_VLV_ACTION", "", 0, 2, 2, "Action on VALVE_INEFFECTIVE: 0 continue, 1 hold, 2 abort (default: a valve that cannot vent lets dP rise even in hold as the sun heats the gas; the descent lowers dP, and an overpressure bursts the hull while a slack one does not).", "int"),
     P("FS_THR_ACTION", "", 0, 2, 2, "Action on THRUST_INEFFECTIVE: 0 continue, 1 hold, 2 abort.", "int"),
     P("GCS_PACE_S", "s", 0, 3600, 0, "Lockstep only: run at most this far (sim time) ahead of the newest TIMESYNC request a ground station has answered, so that a slow one loses no telemetry; 0 = free run. A station that never answers, or stops answering for 5 s of wall time, is not waited for."),
+    P("R_HE_JKGK", "J/(kg K)", 1500, 2500, 2078.0, "Specific gas constant of helium R_He (eq 6, 31): the plausibility monitor's gas-state dP and valve check."),
 )
 
 

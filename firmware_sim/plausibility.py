@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 
-from firmware_sim.actuator_checks import R_HE, ThrustCheck, ValveCheck
+from firmware_sim.actuator_checks import ThrustCheck, ValveCheck
 from firmware_sim.climb_check import ClimbCheck
 from firmware_sim.records import SensorChannel
 from firmware_sim.alarms import (ALT_MISMATCH, DP_SENSOR_FAULT, FRAME_LOSS, TEMP_IMPLAUSIBLE, THRUST_INEFFECTIVE,
@@ -147,7 +147,7 @@ class PlausibilityMonitor:
         self.alt_err, self.t_min, self.t_max = g("PLS_ALT_ERR_M"), g("PLS_T_MIN_K"), g("PLS_T_MAX_K")
         self.tjump_s, self.delay_s = g("PLS_TJUMP_S"), g("ALM_DELAY_S")
         self.loss_pct, self.loss_s = g("PLS_LOSS_PCT"), g("PLS_LOSS_S")
-        self.m_he, self.volume = g("M_HE_KG"), g("HULL_VOL_M3")
+        self.m_he, self.volume, self.r_he = g("M_HE_KG"), g("HULL_VOL_M3"), g("R_HE_JKGK")
         self.cal_s, self.trk_s = g("PLS_DP_CAL_S"), g("PLS_DP_TRK_S")
         self.valve_check.reload(g)
         self.thrust_check.reload(g)
@@ -247,7 +247,7 @@ class PlausibilityMonitor:
     def _p_gas_pa(self, smp) -> float:
         """P_in from the helium side of eq 31: M_HE_KG R_He T_He over the volume the ballonet leaves."""
         v_he = self.volume - smp.ballonet_volume_m3
-        return self.m_he * R_HE * smp.t_he_k / v_he if v_he > 0.0 else math.nan
+        return self.m_he * self.r_he * smp.t_he_k / v_he if v_he > 0.0 else math.nan
 
     def _evaluate(self, smp, v, t_us: int, jump: bool) -> int:
         t = t_us * 1e-6

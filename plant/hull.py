@@ -1,6 +1,7 @@
 """Hull: the double-ellipsoid envelope (paper section 2, Figure 1) and its panel mesh.
 
-Body frame: x along the axis towards the nose, z up, y to starboard.  The
+Body frame: x along the axis towards the nose, z up, y to port
+(right-handed).  The
 forward half is a semi-ellipsoid of semi-axes (a1, b, b), the aft half
 (a2, b, b); both share the circular section of radius b at x = 0, so the
 surface is axisymmetric, convex and C1-smooth.

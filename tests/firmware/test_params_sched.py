@@ -31,7 +31,8 @@ def test_defaults_equal_the_default_scenario():
     t = default_table()
     expected = {"THR_MIN_N": s.thrust.min_n, "THR_MAX_N": s.thrust.max_n, "VALVE_DIAM_M": s.valve.diameter_m,
                 "VALVE_CD": s.valve.flow_coefficient, "M_HE_KG": s.helium_kg,
-                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3, "R_AIR_JKGK": s.gas.r_air_jkgk}
+                "M_S_KG": s.masses.structure_kg, "HULL_VOL_M3": s.volume_m3, "R_AIR_JKGK": s.gas.r_air_jkgk,
+                "R_HE_JKGK": s.gas.r_he_jkgk}
     assert vehicle_config(None) == expected
     for name, value in expected.items():
         assert t.get(name) == pytest.approx(value, rel=1e-9), name
@@ -127,3 +128,18 @@ def test_derived_values_follow_their_parameters():
     assert v.ecs.valve_area_m2 == pytest.approx(math.pi * 0.01)
     v.params.set("CTRL_RATE_HZ", 20)
     assert v.ecs.period_s == 0.05
+
+
+def test_the_flown_gas_constants_reach_the_plausibility_checks():
+    """R_He, like R_air, is the flown scenario's: the gas-state ΔP and the valve check use the vehicle's value."""
+    from firmware_sim.app import Sitl, SitlConfig
+    from firmware_sim.inproc_plant import apply_overrides, load
+
+    scenario = apply_overrides(load(None), {"gas.r_he_jkgk": 2100.0, "gas.r_air_jkgk": 288.0})
+    sitl = Sitl(SitlConfig(scenario=scenario, until_done=False, max_sim_s=1.0, manual=False))
+    try:
+        assert sitl.params.get("R_HE_JKGK") == 2100.0 and sitl.params.get("R_AIR_JKGK") == 288.0
+        pls = sitl.plausibility
+        assert pls.r_he == pls.valve_check.r_he == 2100.0 and pls.valve_check.r_air == 288.0
+    finally:
+        sitl.close()
