@@ -162,7 +162,8 @@ class Sitl:
                 hub = InprocHub()
                 link = open_link("inproc:hil", source_system=cfg.sysid, source_component=cfg.compid, hub=hub)
                 try:
-                    self.plant = InprocPlant(cfg.scenario, cfg.seed, hub, "hil", dt_s=self.frame_period_s)
+                    self.plant = InprocPlant(cfg.scenario, cfg.seed, hub, "hil", dt_s=self.frame_period_s,
+                                             wind_profile=cfg.wind_profile)
                 except ConfigError as exc:
                     link.close()
                     raise SitlError(str(exc)) from None

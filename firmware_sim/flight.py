@@ -97,15 +97,20 @@ def run_flight(scenario: "Path | str | Any | None" = None, params: Mapping[str, 
                seed: int = 0, *, overrides: Mapping[str, Any] | None = None,
                vehicle_scenario: "Path | str | Any | None" = None, max_sim_s: float | None = DEFAULT_MAX_SIM_S,
                until_done: bool = True, control_rate_hz: float | None = None, plant_dt_s: float | None = None,
-               track_period_s: float = 0.0, hil_timeout_s: float = 10.0) -> Summary:
+               track_period_s: float = 0.0, hil_timeout_s: float = 10.0, wind_profile=None) -> Summary:
     """Fly one lockstep mission in process and return its summary.
 
     ``params``: firmware parameters by name, numbers (not bool or str), checked against their ranges.
     ``vehicle_scenario``: where the firmware's vehicle constants come from (default: the flown scenario).
     ``track_period_s`` > 0 keeps a decimated :class:`Track`, one entry per period (at least the plant frame
     period: plant_dt_s, default min(0.1 s, 1/CTRL_RATE_HZ)). ``hil_timeout_s``: sim seconds without a plant
-    frame (HIL loss) after which the plant is lost. Bad input raises :class:`SitlError` (one line).
+    frame (HIL loss) after which the plant is lost. ``wind_profile``: ``(altitude_m, time_s) -> Wind``
+    (``plant.environment.Wind``, ENU m/s) of the plant's environment, default calm; a profile that raises or
+    gives a non-finite wind loses the plant (``plant_lost_reason`` says why). Bad input raises
+    :class:`SitlError` (one line).
     """
+    if wind_profile is not None and not callable(wind_profile):
+        raise SitlError(f"wind_profile {wind_profile!r}: expected a function (altitude_m, time_s) -> Wind")
     for name, given in (("params", params), ("overrides", overrides)):
         if given is not None and not isinstance(given, Mapping):
             raise SitlError(f"{name} {given!r}: expected a mapping NAME -> value")
@@ -128,7 +133,7 @@ def run_flight(scenario: "Path | str | Any | None" = None, params: Mapping[str, 
     cfg = SitlConfig(scenario=flown, seed=seed, lockstep=True, until_done=until_done,
                      max_sim_s=max_sim_s, control_rate_hz=control_rate_hz, plant_dt_s=plant_dt_s, manual=False,
                      gcs_urls=[], param_file=None, record_hz=1.0 / track_period_s if track_period_s > 0 else 0.0,
-                     hil_timeout_s=hil_timeout_s, param_overrides=fw_params)
+                     hil_timeout_s=hil_timeout_s, param_overrides=fw_params, wind_profile=wind_profile)
     sitl = Sitl(cfg)  # checks the configuration and the parameters; knows the plant's frame period
     frame_s = sitl.frame_period_s
     if cfg.record_hz and int(round(1e6 / cfg.record_hz)) < int(round(frame_s * 1e6)):  # in µs, as scheduled

@@ -67,13 +67,14 @@ class InprocPlant:
     """A plant + HilBridge on the far end of ``inproc:NAME`` of ``hub``."""
 
     def __init__(self, scenario: "Path | str | Scenario | None", seed: int, hub, name: str, dt_s: float = 0.1,
-                 film_every_s: float = 10.0):
+                 film_every_s: float = 10.0, wind_profile=None):
         from mavlink_dialect.transport import open_link
         from plant.hil import bridge_for_scenario
 
         self.scenario = load(scenario)
         self.link = open_link(f"inproc:{name}", source_system=1, source_component=200, hub=hub)
-        self.bridge = bridge_for_scenario(self.scenario, self.link, seed=seed, dt_s=dt_s, film_every_s=film_every_s)
+        self.bridge = bridge_for_scenario(self.scenario, self.link, seed=seed, dt_s=dt_s, film_every_s=film_every_s,
+                                          wind_profile=wind_profile)
         self._recv = self.link.recv
         self._handle = self.bridge.handle
 

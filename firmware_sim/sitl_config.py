@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 
 class SitlError(Exception):
@@ -33,6 +34,7 @@ class SitlConfig:
     hil_timeout_s: float = 10.0  # plant silence that loses the plant: wall s (external), sim s (in process)
     record_hz: float = 0.0  # >0: keep vehicle.telemetry() snapshots at this sim rate (tests)
     param_overrides: dict = field(default_factory=dict)
+    wind_profile: Callable | None = None  # in-process plant: (altitude_m, time_s) -> plant.environment.Wind
 
 
 @dataclass

@@ -63,7 +63,18 @@ class Environment:
         return sunmod.solar_fluxes(elevation_deg, p_atm_pa, sunmod.day_of_year(self.launch_utc), self.flux)
 
     def wind(self, altitude_m: float, time_s: float) -> Wind:
-        return self.wind_profile(altitude_m, time_s)
+        """The profile's wind, checked: a profile is the caller's code, and a NaN would reach every film
+        temperature without a word."""
+        w = self.wind_profile(altitude_m, time_s)
+        if w is CALM:
+            return w
+        try:
+            e, n, u = float(w.east_mps), float(w.north_mps), float(w.up_mps)
+        except (AttributeError, TypeError, ValueError):
+            raise ValueError(f"wind profile at {altitude_m:.0f} m, t={time_s:.1f} s gave {w!r}, not a Wind") from None
+        if not (math.isfinite(e) and math.isfinite(n) and math.isfinite(u)):
+            raise ValueError(f"wind profile at {altitude_m:.0f} m, t={time_s:.1f} s gave {w!r}: not finite")
+        return Wind(e, n, u)
 
 
 def environment_for_scenario(scenario, wind_profile: Callable[[float, float], Wind] = calm) -> Environment:

@@ -333,11 +333,15 @@ def answer_fault_request(faults, m, now_s: float) -> List[str]:
     return [f"fault #{fid} {spec.describe()}"]
 
 
-def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0) -> HilBridge:
+def bridge_for_scenario(scenario, link, seed: int = 0, dt_s: float = 0.1, film_every_s: float = 10.0,
+                        wind_profile=None) -> HilBridge:
+    """``wind_profile``: ``(altitude_m, time_s) -> Wind`` of the plant's environment (default calm)."""
     from plant import Plant
+    from plant.environment import environment_for_scenario
     from plant.faults import FaultInjector
 
-    plant = Plant(scenario, seed=seed)
+    env = environment_for_scenario(scenario, wind_profile) if wind_profile is not None else None
+    plant = Plant(scenario, seed=seed, environment=env)
     return HilBridge(plant, link, dt_s=dt_s, film_every=int(round(film_every_s / dt_s)) if film_every_s > 0 else 0,
                      lat_deg=scenario.site.latitude_deg, lon_deg=scenario.site.longitude_deg,
                      thrust_max_n=scenario.thrust.max_n,
