@@ -1,4 +1,5 @@
 """Plant API, invariants and sealed-envelope energy balance."""
+import dataclasses
 import logging
 import math
 
@@ -41,12 +42,16 @@ def test_ideal_gas_consistency(plant_after_10min):
 
 
 def test_ideal_sensors_equal_truth(plant_after_10min):
-    """Sensors are ideal by default."""
+    """Sensors are ideal by default: every channel by name (Plant.sensors builds the frame positionally)."""
     p = plant_after_10min
     s, m = p.state, p.sensors()
-    assert (m.p_atm_pa, m.dp_pa, m.gps_altitude_m, m.gps_climb_mps) == (s.p_atm_pa, s.dp_pa, s.altitude_m, s.climb_mps)
-    assert (m.t_air_k, m.t_he_k, m.t_atm_k, m.ballonet_volume_m3) == (s.t_air_k, s.t_he_k, s.t_atm_k, s.v_air_m3)
-    assert m.accel_up_mps2 == s.accel_mps2
+    truth = dict(p_atm_pa=s.p_atm_pa, dp_pa=s.dp_pa, t_air_k=s.t_air_k, t_he_k=s.t_he_k, t_atm_k=s.t_atm_k,
+                 gps_altitude_m=s.altitude_m, gps_climb_mps=s.climb_mps, accel_up_mps2=s.accel_mps2,
+                 ballonet_volume_m3=s.v_air_m3, film_t_min_k=s.film_t_min_k, film_t_mean_k=s.film_t_mean_k,
+                 film_t_max_k=s.film_t_max_k)
+    assert set(truth) == {f.name for f in dataclasses.fields(m)} - {"time_s"}
+    assert {k: getattr(m, k) for k in truth} == truth
+    assert s.film_t_min_k < s.film_t_mean_k < s.film_t_max_k  # the check tells the film channels apart
 
 
 def test_actuators_are_clipped():
