@@ -63,8 +63,10 @@ Validation (each frame becomes one :class:`~firmware_sim.records.SensorSample`):
 
 A rejected value is replaced by the last good one and counted per channel
 (:attr:`HilLink.rejections`); a channel rejected for longer than FS_SENS_REJ_S is
-set in ``SensorSample.failed`` (the SENSOR_REJECTED alarm). A frame after a gap
-longer than SENS_TIMEOUT_S is marked ``stale`` (SENSOR_TIMEOUT). Every event is
+set in ``SensorSample.failed`` (the SENSOR_REJECTED alarm). A frame whose time is more than
+SENS_TIMEOUT_S after the last is believed only when the next frame continues it: until then its TIME is
+rejected and the clock moves one period (one corrupt stamp is no sensor loss); the frame that confirms the
+gap is marked ``stale`` (SENSOR_TIMEOUT). Every event is
 counted in :attr:`HilLink.stats` and logged. Before the first frame the firmware
 sends HEARTBEATs, so that a ``udpin`` plant learns where to send. The HIL link
 never writes into the vehicle: it hands each sample to ``on_frame``.
@@ -221,8 +223,12 @@ class HilLink(SequenceRules):
                         suspect = abs(dt - self.period_us) > self.period_us >> 6  # one odd step: an outlier?
                 self._last_dt_us = dt if steps == 1 else -1
                 if dt > self.sensor_timeout_us:
-                    self.stats["gaps"] += 1
-                    stale = True
+                    if self._held_seq == last and t_raw > self.last_raw_time_us:
+                        self.stats["gaps"] += 1  # this frame continues the held one: the gap was real
+                        stale, suspect = True, False
+                    else:
+                        t_us, suspect = self._hold_gap(seq, t_raw, last_t)
+                        rej |= _TIME
             elif (self._suspect and self._prev_time_us >= 0
                   and 0 < t_raw - self._prev_raw_time_us <= (steps + 1) * self.time_jump_us):
                 # This frame continues the one before the last: the last frame's time was the outlier (a

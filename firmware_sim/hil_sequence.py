@@ -40,6 +40,7 @@ class SequenceRules:
         # The frame before the last used one (outliers), and whether the last was accepted with a jump.
         self._prev_seq = self._prev_raw_seq = self._prev_time_us = self._prev_raw_time_us = -1
         self._suspect = False
+        self._held_seq = -1  # seq of a frame whose time gap was not yet believed (see _hold_gap)
         self._last_lost = 0  # frames the last frame was counted as having lost
         self._last_dt_us = -1  # the last single-step time step (the period is learned from two alike)
         self._pending_reset: tuple[int, int] | None = None  # (frame_seq, time_usec) of an undecided RESET frame
@@ -125,6 +126,7 @@ class SequenceRules:
             self.period_us, self._last_dt_us = DEFAULT_PERIOD_US, -1
             self._prev_seq = self._prev_raw_seq = self._prev_time_us = self._prev_raw_time_us = -1
             self._suspect = False
+            self._held_seq = -1
             self._rej_since.clear()
             if self.on_reset is not None:
                 self.on_reset()
@@ -133,6 +135,17 @@ class SequenceRules:
         self.stats["stale"] += 1
         log.warning("RESET frame 0 followed by frame %d, not frame 1: a late copy, dropped", raw)
         return None
+
+    def _hold_gap(self, seq: int, t_raw: int, last_t: int) -> tuple[int, bool]:
+        """A frame whose time is more than SENS_TIMEOUT_S after the last: a gap only when the next frame
+        continues it (one corrupt stamp must not read as a sensor loss, whose failsafe may abort). Until then its
+        time is rejected and the firmware's clock moves one frame period. Returns (time to use, suspect)."""
+        self._held_seq = seq
+        self._last_dt_us = -1  # no period is learnt from it
+        self.stats["time_rejected"] += 1
+        log.warning("frame %d: time_usec %d is %.1f s after the last frame: a gap if the next frame continues it",
+                    seq, t_raw, (t_raw - self.last_raw_time_us) * 1e-6)
+        return last_t + self.period_us, True
 
     def _follow(self, raw: int) -> None:
         self.last_raw_seq = self._got_raw_seq = raw

@@ -152,3 +152,15 @@ def test_a_lasting_telemetry_dropout_leaves_the_valve_check_watching():
     sitl, r = _faulted([_fault("film_t_mean_k", "dropout"), _fault("valve", "stuck_closed", at_s=320.0)],
                        sim_s=340.0)
     assert r.alarms_ever & A.VALVE_INEFFECTIVE and r.phase == ABORT
+
+
+@pytest.mark.parametrize("offset_s, duration_s, aborts", [(3.0, 0.1, False), (30.0, 0.1, False), (3.0, 5.0, True)])
+def test_one_corrupt_frame_stamp_is_no_sensor_loss_but_a_real_clock_jump_is(offset_s, duration_s, aborts):
+    """One frame stamped 3 s or 30 s late (beyond SENS_TIMEOUT_S) is an outlier: the ascent goes on. A plant
+    whose clock stays 3 s ahead for 5 s has really left a gap: SENSOR_TIMEOUT and FS_SENS_ACTION (abort)."""
+    from firmware_sim.flight import run_flight
+
+    fault = {"target": "hil", "kind": "time_offset", "magnitude": offset_s, "at_s": 300.0, "duration_s": duration_s}
+    s = run_flight(None, max_sim_s=360.0, until_done=False, overrides={"faults": [fault]})
+    assert s.aborted is aborts and s.phase == ("ABORT" if aborts else "ASCENT")
+    assert bool(s.alarms_ever & A.SENSOR_TIMEOUT) is aborts

@@ -207,9 +207,11 @@ def test_a_corrupt_copy_of_a_frame_whose_number_and_time_jump_costs_that_frame(p
 
 def test_time_gap_marks_the_sample_stale(pair):
     hil, plant_end, ticks, resets = pair
-    hil.handle([env(0, 0), env(1, 5_000_000)])
+    hil.handle([env(0, 0), env(1, 5_000_000)])  # not yet believed: the next frame decides
+    assert not hil.sample.stale and hil.stats["gaps"] == 0
+    hil.handle([env(2, 5_100_000)])  # continues it: the gap was real
     assert hil.sample.stale and hil.stats["gaps"] == 1
-    hil.handle([env(2, 5_100_000)])
+    hil.handle([env(3, 5_200_000)])
     assert not hil.sample.stale
 
 
@@ -256,3 +258,29 @@ def test_firmware_answer_follows_the_mapping(pair):
     assert len(a.controls) == 16
     hil.send_actuators(ActuatorCommand(0.0, 0.0, 0.0, armed=True))
     assert answers(plant_end)[0].mode == mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_one_frame_stamped_beyond_the_sensor_timeout_is_no_gap(pair):
+    """A single corrupt stamp 3 s late (SENS_TIMEOUT_S 2 s) is not believed until the next frame continues
+    it; the next frame continues the frame before, so no sample is stale and the firmware's clock never jumps."""
+    hil, plant_end, ticks, resets = pair
+    times = [k * 100_000 for k in range(200)]
+    times[100] += 3_000_000
+    _frames(hil, plant_end, list(enumerate(times)))
+    assert hil.stats["gaps"] == 0 and hil.stats["time_rejected"] == 1
+    assert ticks == [k * 100_000 for k in range(200)]  # frame 100 at one period after frame 99: its true time
+    assert hil.period_us == 100_000 and not hil.sample.stale
+
+
+def test_a_time_gap_is_believed_when_the_next_frame_continues_it(pair):
+    """The plant's time really moved 3 s in one frame: the frame after the jump confirms it, and that frame
+    is stale (SENSOR_TIMEOUT), one frame later than the jump."""
+    hil, plant_end, ticks, resets = pair
+    stale = []
+    on_frame = hil.on_frame
+    hil.on_frame = lambda sample: (stale.append(sample.stale), on_frame(sample))
+    times = [k * 100_000 + (3_000_000 if k >= 100 else 0) for k in range(200)]
+    _frames(hil, plant_end, list(enumerate(times)))
+    assert hil.stats["gaps"] == 1 and hil.stats["time_rejected"] == 1
+    assert [k for k, s in enumerate(stale) if s] == [101]
+    assert ticks[100] == 10_000_000 and ticks[101:] == times[101:]
