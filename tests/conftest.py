@@ -17,6 +17,12 @@ if "AIRSHIP_DIALECT_CACHE" not in os.environ:
     atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 os.environ.setdefault("MAVLINK20", "1")
 
+# A suite started in the background by a shell without job control inherits SIGINT ignored, and every process a
+# test starts would inherit that too: the Ctrl-C tests would see no Ctrl-C. A handler (unlike an ignore) is
+# reset to the default in the children at exec, so they answer SIGINT as they do for a user.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 
 @pytest.fixture
