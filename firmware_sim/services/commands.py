@@ -9,7 +9,11 @@ a request that repeats it - same command and parameters, same confirmation withi
 ``DUP_WINDOW_S`` or a higher confirmation within ``RETRY_WINDOW_S`` (monotonic
 clock) - is answered with the cached result and not executed again. Only ACCEPTED
 results are cached: a refused command changed nothing, so evaluating its repeat
-again is both safe and up to date (the user may have fixed the cause). Queries
+again is both safe and up to date (the user may have fixed the cause). A fault
+injection adds a fault each time, so an asked-again inject is a second fault: with
+the same confirmation it is a duplicate only as the same frame (MAVLink sequence
+number) again, which is what a network duplicate is; a retry says so by its
+confirmation (the airship GCS retries with confirmation + 1). Queries
 (REQUEST_MESSAGE, GET/SET_MESSAGE_INTERVAL, capabilities) have no side effects
 and are simply executed again. Either way every request gets one ACK.
 
@@ -55,6 +59,7 @@ class Request:
     src_component: int
     is_int: bool
     frame: int = 0
+    seq: int = -1  # MAVLink sequence number of the frame that carried it (-1: unknown)
 
 
 @dataclasses.dataclass
@@ -113,7 +118,8 @@ class CommandService:
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
             confirmation, frame = msg.confirmation, 0
         params = tuple(float32_decimal(p) if math.isfinite(p) else p for p in params)
-        req = Request(msg.command, params, confirmation, msg.get_srcSystem(), msg.get_srcComponent(), is_int, frame)
+        req = Request(msg.command, params, confirmation, msg.get_srcSystem(), msg.get_srcComponent(), is_int, frame,
+                      msg.get_seq())
         self.gl.stats["commands"] += 1
         self.gl.note_peer()  # a command that arrives proves the link, heartbeat or not
         handler = self._handlers.get(req.command)
@@ -164,6 +170,8 @@ class CommandService:
             return False
         age = now_s - cached.time_s
         if req.confirmation == old.confirmation:
+            if req.command == M.MAV_CMD_AIRSHIP_FAULT and req.seq != old.seq:
+                return False  # asked again, not copied: a second fault (see the module docstring)
             return age < DUP_WINDOW_S
         return req.confirmation > old.confirmation and age < RETRY_WINDOW_S
 

@@ -155,6 +155,7 @@ class Gcs:
 
     def send(self, msg):
         buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256  # as MAVLink.send numbers its frames (pack alone does not)
         self.send_raw(bytes(buf))
         return buf
 

@@ -120,9 +120,10 @@ def test_unknown_and_foreign_commands(harness):
     assert [a.result for a in _acks(h, M.MAV_CMD_COMPONENT_ARM_DISARM)] == [M.MAV_RESULT_ACCEPTED]
 
 
-def test_a_fault_list_asked_again_is_answered_again_while_a_repeated_inject_runs_once(harness):
-    """LIST changes nothing, so a second LIST within the duplicate window is a new question, not a network
-    duplicate; an inject repeated within it is still taken as the duplicate of the first."""
+def test_a_fault_asked_again_is_a_second_fault_while_a_copy_or_a_retry_runs_once(harness):
+    """LIST changes nothing, so a second LIST within the duplicate window is a new question. An inject asked
+    again (a new frame) is a second fault; the same frame again (a network duplicate) or a retry with a higher
+    confirmation is answered without a second fault."""
     h = harness
     calls = []
 
@@ -136,9 +137,11 @@ def test_a_fault_list_asked_again_is_answered_again_while_a_repeated_inject_runs
     h.command(M.MAV_CMD_AIRSHIP_FAULT, LIST)
     h.command(M.MAV_CMD_AIRSHIP_FAULT, LIST)
     h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)
-    h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)
-    assert [a.result for a in _acks(h, M.MAV_CMD_AIRSHIP_FAULT)] == [M.MAV_RESULT_ACCEPTED] * 4
-    assert calls == [LIST, LIST, INJECT]
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0)  # asked again at once, as a script may: a second fault
+    h.gcs.send_raw(h.gcs.sent_raw[-1])  # the same frame again: a network duplicate
+    h.command(M.MAV_CMD_AIRSHIP_FAULT, INJECT, 0, 1, 10.0, confirmation=1)  # a retry: the ACK was lost
+    assert [a.result for a in _acks(h, M.MAV_CMD_AIRSHIP_FAULT)] == [M.MAV_RESULT_ACCEPTED] * 6
+    assert calls == [LIST, LIST, INJECT, INJECT]
 
 
 def test_reboot_reboots_the_autopilot_only_when_asked_for_it(harness):
