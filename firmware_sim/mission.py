@@ -11,7 +11,9 @@ v_r -> 2 v_r with a = 0.005 (ASC_A_CHANGE); eq 37 is 2 v_r -> 0 with a = 0.01
 happens when the measured altitude passes the segment top (t_s1 of §4.1.3);
 v_prev is the reference at that instant, so r_v stays continuous.
 The deceleration (t_s2) starts at top - h_d where h_d = 1.5 v / a is the
-integral of eq 37 from 0 to ∞ (∫ v[1 - (1-e^{-aτ})²] dτ = v (2/a - 1/(2a))).
+integral of eq 37 from 0 to ∞ (∫ v[1 - (1-e^{-aτ})²] dτ = v (2/a - 1/(2a))), with v the
+reference it starts from: the segment speed once reached, less while a short last
+segment is still accelerating (so that it stops at its top instead of at the start).
 
 Pressure-difference reference (eq 34, generalised): r_ΔP(t) = DP_REF_PA +
 50 e^{-0.05 t} + 100 e^{-0.01 t}, t since takeoff (500 Pa at t = 0). A
@@ -99,8 +101,8 @@ class ClimbReference:
         self.settled = False
 
     def decel_distance_m(self) -> float:
-        """h_d = 1.5 v / a (integral of eq 37)."""
-        return 1.5 * self.v_to / self.a_decel
+        """h_d = 1.5 r / a (integral of eq 37) from the current reference r."""
+        return 1.5 * self.r / self.a_decel
 
     def set_speed(self, t_s: float, v_mps: float) -> None:
         self.profile = self.profile.with_speed(self.segment, v_mps)
@@ -123,11 +125,13 @@ class ClimbReference:
                 self.segment += 1
                 self._eval(t_s)
                 self._transition(t_s, self.r, segs[self.segment].climb_mps, self.a_change)
-            if self.segment == last and altitude_m >= segs[last].top_altitude_m - 1.5 * self.v_to / self.a_decel:
-                self._eval(t_s)
-                self.decelerating = True
-                self.h_d_m = self.decel_distance_m()
-                self._transition(t_s, self.r, 0.0, self.a_decel)
+            if self.segment == last:
+                if not self.settled:
+                    self._eval(t_s)  # the reference the deceleration would start from
+                if altitude_m >= segs[last].top_altitude_m - 1.5 * self.r / self.a_decel:
+                    self.decelerating = True
+                    self.h_d_m = self.decel_distance_m()
+                    self._transition(t_s, self.r, 0.0, self.a_decel)
         if not self.settled:
             self._eval(t_s)
         return self.r

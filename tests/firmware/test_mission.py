@@ -90,3 +90,20 @@ def test_dp_reference_eq34_and_commanded_target():
     assert d.update(3000.0) == pytest.approx(400.0, abs=1e-3)
     d.command(3000.0, 0.0, 60.0)  # back to eq 34
     assert d.update(4000.0) == pytest.approx(d.eq34(4000.0), abs=1e-3)
+
+
+@pytest.mark.parametrize("top_m, v_mps", [(150.0, 1.0), (60.0, 1.0), (300.0, 2.0)])
+def test_a_last_segment_shorter_than_its_speed_needs_stops_at_its_top(top_m, v_mps):
+    """h_d = 1.5 v / a is 150 m at 1 m/s: a 150 m profile would start decelerating on the ground (from a
+    reference still at 0) and hold there. The deceleration starts from the reference reached, and ends at the top."""
+    c = ref(AscentProfile((AscentSegment(top_m, v_mps),)))
+    c.start(0.0)
+    h, t, dt, decel_at = 0.0, 0.0, 0.1, None
+    while t < 5000.0:
+        r = c.update(t, h)
+        if c.decelerating and decel_at is None:
+            decel_at = h
+        h += r * dt
+        t += dt
+    assert decel_at is not None and 0.0 < decel_at < top_m
+    assert h == pytest.approx(top_m, abs=0.5) and c.r == pytest.approx(0.0, abs=1e-9)
