@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from gcs import cmdargs, mission, trajectory
+from gcs import cmdargs, mission, paramfile, trajectory
 from gcs.client import ClientError
 from gcs.session import Session
 from gcs.telemetry import FIELD_NAMES, PHASE_NAMES, alarm_text
@@ -164,18 +164,28 @@ def _param(s, a):
         Path(a[1]).write_text("\n".join(lines) + "\n")
         return Outcome(True, f"saved {len(lines)} parameters to {a[1]}")
     if sub == "load" and len(a) == 2:
-        bad = []
-        n = 0
-        for line in Path(a[1]).read_text().splitlines():
-            parts = line.split("#", 1)[0].replace(",", " ").split()
-            if len(parts) < 2:
-                continue
-            ok, _ = c.param_set(parts[0].upper(), _float(parts[1], parts[0]))
-            n += 1
-            if not ok:
-                bad.append(parts[0])
-        return Outcome(not bad, f"set {n - len(bad)} of {n}" + (f"; rejected: {', '.join(bad)}" if bad else ""))
+        return _param_load(c, a[1])
     return Outcome(False, "usage: param list [PATTERN] | get NAME | set NAME VALUE | save FILE | load FILE")
+
+
+def _param_load(c, path: str) -> Outcome:
+    # Names are checked against the vehicle's list only when it was fetched whole (param list).
+    fetched = c.param_count > 0 and len(c.params) >= c.param_count
+    pf = paramfile.parse(paramfile.read_text(path), c.params if fetched else None)
+    skipped = list(pf.skipped)
+    done = 0
+    for e in pf.entries:
+        try:
+            ok, _ = c.param_set(e.name, e.value)
+        except ClientError as exc:  # e.g. a name this vehicle lacks: no PARAM_VALUE answers it
+            skipped.append(f"line {e.lineno} {exc}")
+            continue
+        if ok:
+            done += 1
+        else:
+            skipped.append(f"line {e.lineno} {e.name}: rejected, unchanged")
+    skipped.sort(key=lambda t: int(t.split()[1]))
+    return Outcome(not skipped, f"set {done} of {pf.total}" + (f" (skipped: {'; '.join(skipped)})" if skipped else ""))
 
 
 def _mission(s, a):
