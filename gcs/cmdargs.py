@@ -24,8 +24,9 @@ FLOAT32_MAX = 3.4028235e38
 MAX_WAIT_S = 1e6
 #: The vehicle streams at most every 1000 µs (1 kHz); a faster request would round to 0 µs, "default".
 MAX_RATE_HZ = 1000.0
-#: Slowest stream rate: its interval (1e12 µs) still fits the float32 parameter.
-MIN_RATE_HZ = 1e-6
+#: Slowest stream rate: every 2000 s. The vehicle refuses an interval above int32 µs (MESSAGE_INTERVAL's
+#: field, about 2147 s); 2e9 µs is also exact as the float32 parameter.
+MIN_RATE_HZ = 5e-4
 WAIT_OPTIONS = ("timeout=", "sim_timeout=")
 
 
@@ -107,23 +108,50 @@ def fault_params(a: list[str]) -> tuple:
     return params
 
 
+FAULT_OPTIONS = ("in", "at")
+#: Kinds whose magnitude may be left out: nan's is only a sign (0 = NaN, +1 = +inf, -1 = -inf).
+_OPTIONAL_MAGNITUDE = frozenset({"nan"})
+
+
 def _fault_params(a: list[str]) -> tuple:
     M = mavlink
     if not a:
         raise ClientError(FAULT_USAGE)
     if a[0] == "list":
+        _surplus(a[1:], "fault list")
         return (M.AIRSHIP_FAULT_ACTION_LIST, 0, 0, 0, 0, 0, 0)
     if a[0] == "clear":
+        _surplus(a[2:], "fault clear [ID]")
         return (M.AIRSHIP_FAULT_ACTION_CLEAR, number(a[1], "fault id") if len(a) > 1 else 0, 0, 0, 0, 0, 0)
     if len(a) < 2 or a[0] not in FAULT_TARGETS or a[1] not in FAULT_KINDS:
         raise ClientError(f"{FAULT_USAGE}; targets {'|'.join(FAULT_TARGETS)}; kinds {'|'.join(FAULT_KINDS)}")
-    opts = {k: number(v, k) for k, _, v in (x.partition("=") for x in a[2:] if "=" in x)}
+    kind = a[1]
+    opts: dict[str, float] = {}
+    for k, _, v in (x.partition("=") for x in a[2:] if "=" in x):
+        if k not in FAULT_OPTIONS:  # a mistyped onset (delay=300) must not inject now
+            raise ClientError(f"fault: unknown option {k}=; accepted: {', '.join(o + '=' for o in FAULT_OPTIONS)}")
+        opts[k] = number(v, k)
     nums = [number(x, "number") for x in a[2:] if "=" not in x]
-    if a[1] in _NO_MAGNITUDE:
+    if kind in _NO_MAGNITUDE:
+        _surplus(nums[1:], f"fault TARGET {kind} [DURATION_S] ({kind} takes no magnitude)", a)
         nums = [0.0] + nums
+    else:
+        if not nums and kind not in _OPTIONAL_MAGNITUDE:
+            raise ClientError(f"fault: {kind} needs a MAGNITUDE: fault {a[0]} {kind} MAGNITUDE [DURATION_S]")
+        _surplus(nums[2:], f"fault TARGET {kind} MAGNITUDE [DURATION_S]", a)
     mag, dur = (nums + [0.0, 0.0])[:2]
-    return (M.AIRSHIP_FAULT_ACTION_INJECT, FAULT_TARGETS[a[0]], FAULT_KINDS[a[1]], mag, dur,
+    return (M.AIRSHIP_FAULT_ACTION_INJECT, FAULT_TARGETS[a[0]], FAULT_KINDS[kind], mag, dur,
             opts.get("in", 0.0), opts.get("at", 0.0))
+
+
+def _surplus(extra: list, usage: str, words: list[str] | None = None) -> None:
+    """Refuse surplus arguments by name; ``words`` (an inject's) names them as typed and adds the options."""
+    if not extra:
+        return
+    if words is not None:
+        extra = [x for x in words[2:] if "=" not in x][-len(extra):]
+        usage += " " + " ".join(f"[{o}=...]" for o in FAULT_OPTIONS)
+    raise ClientError(f"fault: unexpected {' '.join(map(str, extra))}; usage: {usage}")
 
 
 def speed(a: list[str]) -> float:
