@@ -90,21 +90,26 @@ def parse_toml(text: str, default_name: str) -> Profile:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProfileError(f"{default_name}: {exc}") from None
-    unknown = sorted(set(doc) - set(TOML_KEYS) - {"segments"})
+    unknown = sorted(set(doc) - set(TOML_KEYS))
     if unknown:
         raise ProfileError(f"{default_name}: unknown key {unknown[0]!r} (allowed: {', '.join(TOML_KEYS)}; "
                            f"[[segment]] holds {', '.join(SEGMENT_KEYS)})")
-    rows = doc.get("segment") or doc.get("segments") or []
+    rows = doc.get("segment") or []
     if not isinstance(rows, list):
         raise ProfileError(f"{default_name}: 'segment' must be an array of tables ([[segment]])")
     for r in rows:
         extra = sorted(set(r) - set(SEGMENT_KEYS)) if isinstance(r, dict) else []
         if extra:
             raise ProfileError(f"{default_name}: [[segment]]: unknown key {extra[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
-    try:
-        segs = tuple(Segment(float(r["top_altitude_m"]), float(r["climb_mps"])) for r in rows)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ProfileError(f"{default_name}: each [[segment]] needs top_altitude_m and climb_mps ({exc})") from None
+        missing = [k for k in SEGMENT_KEYS if not isinstance(r, dict) or k not in r]
+        if missing:
+            raise ProfileError(f"{default_name}: each [[segment]] needs top_altitude_m and climb_mps "
+                               f"(missing {missing[0]!r})")
+        for k in SEGMENT_KEYS:
+            # TOML bool is an int subclass and float("5") parses: both would slip through float()
+            if isinstance(r[k], bool) or not isinstance(r[k], (int, float)):
+                raise ProfileError(f"{default_name}: [[segment]] {k} = {r[k]!r}: not a number")
+    segs = tuple(Segment(float(r["top_altitude_m"]), float(r["climb_mps"])) for r in rows)
     return Profile(str(doc.get("name", default_name)), segs).validate()
 
 
@@ -142,5 +147,6 @@ def from_mission(items: list[MissionItem], name: str = "downloaded") -> Profile:
 def to_toml(profile: Profile) -> str:
     out = [f'name = "{profile.name}"', ""]
     for s in profile.segments:
-        out += ["[[segment]]", f"top_altitude_m = {s.top_altitude_m:g}", f"climb_mps = {s.climb_mps:g}", ""]
+        # repr round-trips a float exactly, so upload(download(x)) == x
+        out += ["[[segment]]", f"top_altitude_m = {float(s.top_altitude_m)!r}", f"climb_mps = {float(s.climb_mps)!r}", ""]
     return "\n".join(out)
