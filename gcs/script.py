@@ -6,8 +6,10 @@ on line 3 does not leave the vehicle armed by line 2.
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
+from gcs import paramfile, trajectory
 from gcs.client import ClientError
 from gcs.commands import check, execute
 from gcs.session import Session
@@ -30,11 +32,27 @@ def read_script(path: Path) -> list[str]:
 
 
 def check_lines(lines: list[str], where: str = "") -> None:
-    """ScriptError naming the first line that cannot run."""
+    """ScriptError naming the first line that cannot run, its files (profiles, parameter files) included."""
     for n, raw in enumerate(lines, 1):
-        why = check(raw)
+        why = check(raw) or _check_files(raw)
         if why is not None:
             raise ScriptError(f"{where}line {n}: {why}: {raw.strip()}")
+
+
+def _check_files(raw: str) -> str | None:
+    """Why a file the line names cannot be used, or None: a bad profile on line 2 must not leave the
+    vehicle armed by line 1."""
+    words = shlex.split(raw.split("#", 1)[0])  # check() has parsed it already
+    if len(words) != 3 or (words[0].lower(), words[1]) not in (("mission", "upload"), ("param", "load")):
+        return None
+    try:
+        if words[0].lower() == "mission":
+            trajectory.load_profile(words[2])
+            return None
+        bad = paramfile.parse(paramfile.read_text(words[2])).skipped
+    except (ClientError, trajectory.ProfileError) as exc:
+        return str(exc)
+    return f"param load {words[2]}: {bad[0]}" if bad else None
 
 
 def run_lines(s: Session, lines: list[str], *, echo: bool = True) -> int:

@@ -95,3 +95,21 @@ def test_a_profile_with_a_bool_a_string_or_an_unknown_key_is_refused(body, words
     with pytest.raises(trajectory.ProfileError) as exc:
         trajectory.parse_toml(body, "p")
     assert words in str(exc.value)
+
+
+def test_the_script_check_loads_every_profile_and_parameter_file_before_the_first_line(tmp_path):
+    from gcs.script import ScriptError, check_lines
+
+    (tmp_path / "nonmono.toml").write_text(
+        "[[segment]]\ntop_altitude_m = 5000\nclimb_mps = 1\n[[segment]]\ntop_altitude_m = 4000\nclimb_mps = 1\n")
+    (tmp_path / "bad.parm").write_text("ASC_VMAX_MPS 1.5\nDP_BAND_MIN nan\n")
+    (tmp_path / "bin.parm").write_bytes(b"\xff\xfe\x00")
+    (tmp_path / "good.parm").write_text("ASC_VMAX_MPS 1.5\n")
+    cases = [(f"mission upload {tmp_path / 'nonmono.toml'}", "nonmono"), ("mission upload nosuchprofile", "no profile"),
+             (f"param load {tmp_path / 'bad.parm'}", "line 2 DP_BAND_MIN: not a finite"),
+             (f"param load {tmp_path / 'bin.parm'}", "not UTF-8")]
+    for line, words in cases:
+        with pytest.raises(ScriptError) as exc:
+            check_lines(["arm", line, "ascend"])
+        assert str(exc.value).startswith("line 2: ") and words in str(exc.value), str(exc.value)
+    check_lines(["arm", f"param load {tmp_path / 'good.parm'}", "mission upload paper", "ascend"])
