@@ -271,8 +271,9 @@ def fly(a) -> int:
 
 
 def _remove_stale_outputs(out: Path) -> None:
-    """A previous flight's report and fly.json in ``out`` would describe that flight beside this one's tlog."""
-    stale = [out / "fly.json"]
+    """A previous flight's report, recording and fly.json in ``out`` would describe that flight beside this
+    one's tlog. Only files fly itself writes are removed."""
+    stale = [out / "fly.json", out / "flight.rrd"]
     rep = out / "report"
     if rep.is_dir():
         stale += [*rep.glob("fig*.png"), rep / "summary.md", rep / "summary.json"]

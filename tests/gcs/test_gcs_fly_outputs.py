@@ -30,6 +30,7 @@ def test_fly_into_an_earlier_flights_folder_starts_a_new_tlog(tmp_path, capsys):
     (tmp_path / "report" / "summary.json").write_text('{"status": "OK"}')
     (tmp_path / "report" / "fig06_altitude.png").write_bytes(b"old")
     (tmp_path / "fly.json").write_text('{"status": "OK"}')
+    (tmp_path / "flight.rrd").write_bytes(b"old recording")  # --rerun off writes none this time
     rc = main(["fly", "--out", str(tmp_path), "--no-progress", "--rerun", "off", "--no-report",
                "--sitl-arg=--max-sim-s=30", "--timeout", "120"])
     assert rc == 1, capsys.readouterr().out
@@ -39,6 +40,7 @@ def test_fly_into_an_earlier_flights_folder_starts_a_new_tlog(tmp_path, capsys):
     assert not (tmp_path / "report" / "fig06_altitude.png").exists()
     s = _strict((tmp_path / "fly.json").read_text())  # strict JSON: NaN written as null
     assert s["status"] == "FAILED"
+    assert not (tmp_path / "flight.rrd").exists() and sorted(s["files_bytes"]) == ["flight.tlog"]
 
 
 def _processes_naming(text: str) -> list[int]:
