@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import asyncio
 import math
+import signal
+import threading
 from pathlib import Path
 
 from prompt_toolkit import PromptSession
@@ -15,7 +17,7 @@ from prompt_toolkit.completion import Completer, Completion
 from prompt_toolkit.history import FileHistory, InMemoryHistory
 from prompt_toolkit.patch_stdout import patch_stdout
 
-from gcs.commands import COMMANDS, execute
+from gcs.commands import CANCEL, COMMANDS, Outcome, execute
 from gcs.session import Session
 
 
@@ -52,6 +54,26 @@ async def _pump_forever(s: Session) -> None:
         await asyncio.sleep(0.02)
 
 
+def execute_cancellable(s: Session, line: str) -> tuple[Outcome, bool]:
+    """Run a line with Ctrl-C (SIGINT) cancelling it, as in MAVProxy or a shell: the handler only sets an
+    event that the waiting commands poll, so nothing is torn mid-protocol. Returns (outcome, interrupted)."""
+    cancel = threading.Event()
+    s.extra[CANCEL] = cancel
+    main = threading.current_thread() is threading.main_thread()  # signal handlers live in the main thread
+    old = signal.signal(signal.SIGINT, lambda *_: cancel.set()) if main else None
+    try:
+        return execute(s, line), cancel.is_set()
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+        s.extra.pop(CANCEL, None)
+
+
+def unshown(text: str, shown: list[str]) -> str:
+    """The outcome's lines less those the STATUSTEXT printer has just shown (fault answers came twice)."""
+    return "\n".join(ln for ln in text.splitlines() if ln not in shown and f"plant: {ln}" not in shown)
+
+
 async def _run(s: Session, history_path: Path | None) -> int:
     history = FileHistory(str(history_path)) if history_path else InMemoryHistory()
     ps = PromptSession(
@@ -63,15 +85,29 @@ async def _run(s: Session, history_path: Path | None) -> int:
     pump = asyncio.create_task(_pump_forever(s))
     try:
         with patch_stdout():
-            s.client.statustext_listeners.append(lambda st: s.out(str(st)))  # "[WARNING] text", chunks joined
+            shown: list[str] = []  # texts printed while the current command ran
+
+            def show(st) -> None:
+                s.out(str(st))  # "[WARNING] text", chunks joined
+                shown.append(st.text)
+
+            s.client.statustext_listeners.append(show)
             while not s.quit_requested:
                 try:
                     line = await ps.prompt_async("airship> ")
-                except (EOFError, KeyboardInterrupt):
+                except KeyboardInterrupt:  # Ctrl-C at the prompt clears the line; Ctrl-D or quit leaves
+                    continue
+                except EOFError:
                     break
-                res = execute(s, line)
-                if res.text:
-                    s.out(res.text if res.ok else f"FAILED: {res.text}")
+                shown.clear()
+                res, interrupted = execute_cancellable(s, line)
+                text = unshown(res.text, shown)
+                if text:
+                    s.out(text if res.ok else f"FAILED: {text}")
+                elif not res.ok:
+                    s.out("FAILED")
+                if interrupted and "cancelled" not in res.text:
+                    s.out("interrupted (the command had been sent and ran to its end)")
     finally:
         pump.cancel()
     return 0

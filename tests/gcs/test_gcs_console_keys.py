@@ -1,0 +1,59 @@
+"""The console's Ctrl-C and Ctrl-D: Ctrl-C cancels a running wait or clears the typed line; Ctrl-D leaves."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+from prompt_toolkit.application import create_app_session
+from prompt_toolkit.input import create_pipe_input
+from prompt_toolkit.output import DummyOutput
+
+from gcs.commands import CANCEL
+from gcs.console import run_console
+from gcs.session import Session
+
+
+def _console(s: Session, keys: str) -> int:
+    with create_pipe_input() as inp:
+        inp.send_text(keys)
+        with create_app_session(input=inp, output=DummyOutput()):
+            return run_console(s, None)
+
+
+def test_ctrl_c_cancels_a_running_wait_and_the_console_goes_on(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    lines: list[str] = []
+    s = Session(client, out=lines.append)
+    done = threading.Event()
+
+    def press_ctrl_c():  # once the wait runs (the console has armed its cancel event), as a terminal would
+        while not done.is_set():
+            if CANCEL in s.extra:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            done.wait(0.01)
+
+    t = threading.Thread(target=press_ctrl_c, daemon=True)
+    t.start()
+    try:
+        assert _console(s, "wait altitude>1e9 timeout=60\nstatus\nquit\n") == 0
+    finally:
+        done.set()
+        t.join(10)
+    text = "\n".join(lines)
+    assert "FAILED: altitude>1e9: wait cancelled" in text, text
+    assert "phase" in text and "bye" in text  # the console went on to the next lines
+
+
+def test_ctrl_c_at_the_prompt_clears_the_line_and_ctrl_d_leaves(client, make_vehicle):
+    make_vehicle()
+    client.wait_heartbeat(5)
+    lines: list[str] = []
+    s = Session(client, out=lines.append)
+    assert _console(s, "arm\x03status\n\x04") == 0
+    text = "\n".join(lines)
+    assert "phase IDLE" in text and "unknown command" not in text and "ACCEPTED" not in text, text
+    assert "bye" not in text  # left by Ctrl-D, not quit
