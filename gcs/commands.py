@@ -240,6 +240,14 @@ def _log(s, a):
 
 BATCH_MIN = 64
 BATCH_SLEEP_S = 0.004
+#: Session.extra key of a threading.Event the console sets on Ctrl-C; wait and sleep poll it and give up.
+CANCEL = "cancel"
+
+
+def cancelled(s: Session) -> bool:
+    ev = s.extra.get(CANCEL)
+    return ev is not None and ev.is_set()
+
 
 def field_value(s: Session, name: str) -> float:
     c = s.client
@@ -278,6 +286,8 @@ def _wait(s, a):
             err = s.health_check()
             if err:
                 return Outcome(False, f"{expr}: {err}")
+            if cancelled(s):
+                return Outcome(False, f"{expr}: wait cancelled ({name} = {_shown(name, value)})")
             if now > deadline:
                 return Outcome(False, f"{expr}: timed out ({name} = {_shown(name, value)})")
             t = s.client.telemetry.get("time")
@@ -292,7 +302,12 @@ def _wait(s, a):
 
 
 def _sleep(s, a):
-    s.client.wait_message(lambda m: False, cmdargs.seconds(a[0], "seconds") if a else 1.0)
+    c = s.client
+    end = c.clock.monotonic_s() + (cmdargs.seconds(a[0], "seconds") if a else 1.0)
+    while (left := end - c.clock.monotonic_s()) > 0:
+        if cancelled(s):
+            return Outcome(False, "sleep cancelled")
+        c.wait_message(lambda m: False, min(left, 0.1))
     return Outcome(True, "")
 
 
