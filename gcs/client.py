@@ -27,6 +27,8 @@ log = logging.getLogger(__name__)
 
 RESULT_NAMES = MappingProxyType({k: v.name.replace("MAV_RESULT_", "") for k, v in mavlink.enums["MAV_RESULT"].items()})
 MISSION_RESULT_NAMES = MappingProxyType({k: v.name for k, v in mavlink.enums["MAV_MISSION_RESULT"].items()})
+#: Wall seconds without a frame from the vehicle after which the link is down (MAVProxy's "link 1 down").
+LINK_TIMEOUT_S = 5.0
 #: Seconds between 1970-01-01 and 2015-01-01, the MAVLink signing epoch.
 _SIGNING_EPOCH_S = 1420070400
 
@@ -79,6 +81,7 @@ class VehicleClient:
         command_timeout_s: float = 1.0,
         retries: int = 5,
         backoff: float = 1.5,
+        link_timeout_s: float = LINK_TIMEOUT_S,
     ):
         self.link = link
         self.clock = clock
@@ -92,7 +95,7 @@ class VehicleClient:
         self.seq = SequenceTracker()
         #: Missing ENVELOPE_STATUS by timestamp (catches bursts that 8-bit sequence gaps undercount).
         self.envelope_gaps = TimeGapTracker()
-        self.telemetry = TelemetryState()
+        self.telemetry = TelemetryState(target_system)
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
         self._texts = StatusTextAssembler()
         #: fn(StatusText) for every whole STATUSTEXT (chunks joined).
@@ -106,13 +109,24 @@ class VehicleClient:
         self._next_heartbeat_s = 0.0
         #: Clock time of the last pump that received something (-inf before the first).
         self.last_rx_s = -math.inf
+        self.link_timeout_s = link_timeout_s
+        #: Clock time of the last frame from the vehicle telemetry follows (-inf before the first).
+        self.last_vehicle_rx_s = -math.inf
+        #: None before the vehicle's first frame, then whether one arrived within link_timeout_s.
+        self.link_up: bool | None = None
+        #: fn(text) when the link goes down or comes back ("link 1 down", "link 1 OK").
+        self.link_listeners: list[Callable[[str], None]] = []
 
     # ------------------------------------------------------------------ pumping
     def pump(self, timeout_s: float = 0.0) -> list:
         msgs = self.link.recv(timeout_s)
         seq_update, tel_update, listeners = self.seq.update, self.telemetry.update, self.listeners
+        vehicle = self.telemetry.system
+        from_vehicle = False
         for m in msgs:
             hdr = m._header
+            if hdr.srcSystem == vehicle:
+                from_vehicle = True
             seq_update(hdr.srcSystem, hdr.srcComponent, hdr.seq, m.__dict__.get("time_boot_ms"))
             tel_update(m)
             t = m.get_type()
@@ -134,6 +148,7 @@ class VehicleClient:
         now = self.clock.monotonic_s()
         if msgs:
             self.last_rx_s = now
+        self._check_link(now, from_vehicle)
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self.send_heartbeat()
@@ -141,10 +156,40 @@ class VehicleClient:
             fn(now)
         return msgs
 
+    def _check_link(self, now: float, from_vehicle: bool) -> None:
+        if from_vehicle or (self.link_up is None and self.telemetry.system):  # locked in this pump
+            self.last_vehicle_rx_s = now
+            if self.link_up is False:
+                self._say_link("link 1 OK")
+            self.link_up = True
+        elif self.link_up and now - self.last_vehicle_rx_s > self.link_timeout_s:
+            self.link_up = False
+            self._say_link(f"link 1 down (nothing from sysid {self.telemetry.system} for {self.link_timeout_s:g} s)")
+
+    def _say_link(self, text: str) -> None:
+        log.info("%s", text)
+        for fn in self.link_listeners:
+            fn(text)
+
+    def link_lost(self) -> str | None:
+        """A one-line failure while the link is down, else None (also before the first frame)."""
+        if self.link_up is False:
+            return f"link lost: no message from the vehicle for {self.clock.monotonic_s() - self.last_vehicle_rx_s:.1f} s"
+        return None
+
+    def link_text(self) -> str:
+        """The link as the status line shows it."""
+        if self.link_up is None:
+            return f"no link yet (received {self.seq.received})"
+        q = f"{100 * self.link_quality:.2f} %  received {self.seq.received}  lost {self.seq.lost}"
+        if self.link_up is False:
+            return f"link DOWN {self.clock.monotonic_s() - self.last_vehicle_rx_s:.0f} s ({q})"
+        return f"link {q}"
+
     def _on_heartbeat(self, m) -> None:
         if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
             return
-        if self.target_system == 0:
+        if self.target_system == 0 and m.get_srcSystem() == self.telemetry.system:  # the vehicle telemetry follows
             self.target_system = m.get_srcSystem()
             self.target_component = m.get_srcComponent()
 

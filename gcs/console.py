@@ -44,7 +44,7 @@ def toolbar_text(s: Session) -> str:
     dd = dp - ref if not (math.isnan(dp) or math.isnan(ref)) else math.nan
     return (
         f" {s.client.telemetry.phase_name:<12} alt {g('altitude'):8.1f} m  climb {g('climb'):+6.3f} m/s  "
-        f"dP {dp:6.1f} Pa ({dd:+5.1f} vs ref)  link {100 * s.client.link_quality:6.2f} %  lost {s.client.seq.lost}"
+        f"dP {dp:6.1f} Pa ({dd:+5.1f} vs ref)  {s.client.link_text()}"
     )
 
 

@@ -18,6 +18,7 @@ class Session:
     client: VehicleClient
     out: Callable[[str], None] = print
     #: Returns a one-line error when the run must stop (e.g. the SITL child died), else None.
+    #: Read back, it also fails while the vehicle's link is down (client.link_lost).
     health_check: Callable[[], str | None] = lambda: None
     signing_key_path: Path | None = None
     tlog_writer: tlog.TlogWriter | None = None
@@ -53,3 +54,17 @@ class Session:
         self.stop_tlog()
         if self.rerun_logger is not None:
             self.rerun_logger.close()
+
+
+def _combined_check(s: Session) -> Callable[[], str | None]:
+    def check() -> str | None:
+        return s._own_check() or s.client.link_lost()  # e.g. "SITL died" says more than "link lost"
+    return check
+
+
+def _set_check(s: Session, fn: Callable[[], str | None]) -> None:
+    s._own_check = fn
+
+
+# After the dataclass is built, so that __init__ (and `s.health_check = fn`) go through the setter.
+Session.health_check = property(_combined_check, _set_check)

@@ -1,20 +1,27 @@
 """Latest vehicle state as named fields, for the status line, `status` and script waits.
 
-Field names are the console's vocabulary (``wait altitude>=20000``). Each maps to a
-message attribute; the envelope stream (ENVELOPE_STATUS) is preferred and the
-standard messages fill in when it is absent (e.g. a non-airship vehicle).
+Field names are the console's vocabulary (``wait altitude>=20000``). Each maps to one or
+more message attributes; a field takes its value from whichever of its messages arrived
+last, so a stream turned off (``interval ENVELOPE_STATUS 0``) leaves the standard messages
+in charge instead of freezing the field at its last envelope sample.
+
+The state follows one vehicle: the given system id, else the first that sends an autopilot
+HEARTBEAT (not a ground station's). Messages from other systems never mix into it.
 """
 
 from __future__ import annotations
 
 from types import MappingProxyType
 
+import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mavlink_dialect import mavlink, modes
 from mavlink_dialect.contract import Phase
+
+log = logging.getLogger(__name__)
 
 PHASE_NAMES = MappingProxyType({p.value: p.name for p in Phase})  # from the dialect (mavlink_dialect.contract)
 PHASE_VALUES = MappingProxyType({v: k for k, v in PHASE_NAMES.items()})
@@ -69,33 +76,92 @@ DERIVED = ("armed", "link_quality", "lost", "received")
 FIELD_NAMES = tuple(FIELDS) + DERIVED
 
 
-class TelemetryState:
-    """Keeps the newest message of each type; fields are read lazily (cheap per message)."""
+def is_vehicle_heartbeat(msg) -> bool:
+    """An autopilot's HEARTBEAT (mavutil's rule): not a ground station's, not MAV_AUTOPILOT_INVALID."""
+    return (msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS
+            and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID)
 
-    def __init__(self):
-        self.latest: dict[str, object] = {}
+
+class TelemetryState:
+    """Keeps the newest message of each type from one vehicle; fields are read lazily (cheap per message).
+
+    ``system`` 0 locks onto the first vehicle heartbeat; until then each sender's messages are kept
+    apart, so the chosen vehicle's earlier frames count and nobody else's do.
+    """
+
+    def __init__(self, system: int = 0):
+        self.system = system
+        self._by_system: dict[int, dict[str, object]] = {}
+        #: Arrival number of each kept message type (the newest source of a field wins).
+        self._arrival: dict[int, dict[str, int]] = {}
+        self._n = 0
+        #: The messages shown: the locked vehicle's, or before the lock the first sender's.
+        self.latest: dict[str, object] = self._by_system.setdefault(system, {}) if system else {}
+        self._shown = system
+        self._shown_arrival: dict[str, int] = self._arrival.setdefault(system, {}) if system else {}
+        #: Other vehicles heard (autopilot heartbeats) and ignored: sysid -> messages dropped.
+        self.ignored: dict[int, int] = {}
 
     def update(self, msg) -> None:
         t = msg.get_type()
-        if t == "HEARTBEAT" and msg.type == mavlink.MAV_TYPE_GCS:
-            return  # another ground station, not the vehicle
-        self.latest[t] = msg
+        sysid = msg.get_srcSystem()
+        if t == "HEARTBEAT":
+            if not is_vehicle_heartbeat(msg):
+                return  # a ground station's, not the vehicle's
+            if not self.system:
+                self._lock(sysid)
+        if sysid == self._shown:  # the hot path: the vehicle's own stream
+            self._n += 1
+            self.latest[t] = msg
+            self._shown_arrival[t] = self._n
+        elif self.system:
+            if t == "HEARTBEAT" or sysid in self.ignored:
+                if sysid not in self.ignored:
+                    log.warning("another vehicle (sysid %d) ignored: following sysid %d", sysid, self.system)
+                    self.ignored[sysid] = 0
+                self.ignored[sysid] += 1
+        else:  # no vehicle heartbeat yet: kept per sender, the first one shown meanwhile
+            self._keep(sysid, t, msg)
+            if not self._shown:
+                self._show(sysid)
+
+    def _keep(self, sysid: int, t: str, msg) -> None:
+        self._n += 1
+        self._by_system.setdefault(sysid, {})[t] = msg
+        self._arrival.setdefault(sysid, {})[t] = self._n
+
+    def _show(self, sysid: int) -> None:
+        self._shown = sysid
+        self.latest = self._by_system.setdefault(sysid, {})
+        self._shown_arrival = self._arrival.setdefault(sysid, {})
+
+    def _lock(self, sysid: int) -> None:
+        self.system = sysid
+        self._show(sysid)
+        for other in [k for k in self._by_system if k != sysid]:
+            del self._by_system[other]
+            self._arrival.pop(other, None)
 
     def get(self, name: str) -> float:
-        """Value of a field, NaN when no message carrying it has arrived."""
+        """Value of a field from the newest message carrying it; NaN when none has arrived."""
         if name == "armed":
             hb = self.latest.get("HEARTBEAT")
             if hb is None:
                 return math.nan
             return float(bool(hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED))
+        arrival = self._shown_arrival
+        best, best_n = None, -1
         for fd in FIELDS[name]:
-            msg = self.latest.get(fd.msg_type)
-            if msg is not None:
-                if fd.attr == "custom_mode":  # the phase, in the layout of mavlink_dialect.modes
-                    phase = modes.phase_of_custom_mode(msg.custom_mode)
-                    return math.nan if phase is None else float(phase)
-                return float(getattr(msg, fd.attr)) * fd.scale
-        return math.nan
+            n = arrival.get(fd.msg_type, -1)
+            if n > best_n and fd.msg_type in self.latest:
+                best, best_n = fd, n
+        if best is None:
+            return math.nan
+        msg = self.latest[best.msg_type]
+        if best.attr == "custom_mode":  # the phase, in the layout of mavlink_dialect.modes
+            phase = modes.phase_of_custom_mode(msg.custom_mode)
+            return math.nan if phase is None else float(phase)
+        return float(getattr(msg, best.attr)) * best.scale
 
     @property
     def phase_name(self) -> str:
