@@ -164,28 +164,8 @@ def _param(s, a):
         Path(a[1]).write_text("\n".join(lines) + "\n")
         return Outcome(True, f"saved {len(lines)} parameters to {a[1]}")
     if sub == "load" and len(a) == 2:
-        return _param_load(c, a[1])
+        return Outcome(*paramfile.load(c, a[1]))
     return Outcome(False, "usage: param list [PATTERN] | get NAME | set NAME VALUE | save FILE | load FILE")
-
-
-def _param_load(c, path: str) -> Outcome:
-    # Names are checked against the vehicle's list only when it was fetched whole (param list).
-    fetched = c.param_count > 0 and len(c.params) >= c.param_count
-    pf = paramfile.parse(paramfile.read_text(path), c.params if fetched else None)
-    skipped = list(pf.skipped)
-    done = 0
-    for e in pf.entries:
-        try:
-            ok, _ = c.param_set(e.name, e.value)
-        except ClientError as exc:  # e.g. a name this vehicle lacks: no PARAM_VALUE answers it
-            skipped.append(f"line {e.lineno} {exc}")
-            continue
-        if ok:
-            done += 1
-        else:
-            skipped.append(f"line {e.lineno} {e.name}: rejected, unchanged")
-    skipped.sort(key=lambda t: int(t.split()[1]))
-    return Outcome(not skipped, f"set {done} of {pf.total}" + (f" (skipped: {'; '.join(skipped)})" if skipped else ""))
 
 
 def _mission(s, a):
@@ -207,6 +187,10 @@ def _mission(s, a):
     return Outcome(False, "usage: mission upload FILE|NAME | download [FILE] | clear")
 
 
+#: Wall seconds for the vehicle's first frame signed with a new key (it streams heartbeats at 1 Hz at least).
+SIGNING_CONFIRM_S = 5.0
+
+
 def _signing(s, a):
     from gcs.client import load_signing_key
 
@@ -223,8 +207,26 @@ def _signing(s, a):
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)  # never readable by others
         with os.fdopen(fd, "wb") as f:
             f.write(os.urandom(32))
-    s.client.setup_signing(load_signing_key(path))
-    return Outcome(True, f"signing on with {'new ' if created else ''}key {path}")
+    c = s.client
+    before = len(c.statustexts)
+    sig = c.link.mav.signing
+    was = (sig.secret_key, sig.sign_outgoing, sig.allow_unsigned_callback)
+    c.setup_signing(load_signing_key(path))
+    # SETUP_SIGNING has no ACK: the vehicle took the key when its frames come signed with it (others are
+    # dropped as BAD_DATA); one that refuses says so in a STATUSTEXT.
+    deadline = c.clock.monotonic_s() + SIGNING_CONFIRM_S
+    refused: list[str] = []
+    while c.clock.monotonic_s() < deadline:
+        if any(getattr(m, "_signed", False) and m.get_srcSystem() == c.target_system for m in c.pump(0.05)):
+            return Outcome(True, f"signing on with {'new ' if created else ''}key {path}")
+        refused = [t for _, t in list(c.statustexts)[before:] if "SETUP_SIGNING" in str(t)]
+        if refused:
+            break
+    sig.secret_key, sig.sign_outgoing, sig.allow_unsigned_callback = was  # as before: a failed setup changes nothing
+    if refused:
+        return Outcome(False, f"signing setup: the vehicle did not take the key: {refused[-1]}")
+    return Outcome(False, f"signing setup: nothing signed with key {path} came from the vehicle within "
+                          f"{SIGNING_CONFIRM_S:g} s; signing left as it was")
 
 
 def _log(s, a):

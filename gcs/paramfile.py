@@ -65,3 +65,25 @@ def parse(text: str, known: Iterable[str] | None = None) -> ParamFile:
             except ClientError as exc:
                 skipped.append(f"line {n} {exc}")
     return ParamFile(tuple(entries), tuple(skipped))
+
+
+def load(client, path: str | Path) -> tuple[bool, str]:
+    """``param load``: check the file, set each good line, name the skipped ones -> (all set, summary)."""
+    c = client
+    # Names are checked against the vehicle's list only when it was fetched whole (param list).
+    fetched = c.param_count > 0 and len(c.params) >= c.param_count
+    pf = parse(read_text(path), c.params if fetched else None)
+    skipped = list(pf.skipped)
+    done = 0
+    for e in pf.entries:
+        try:
+            ok, _ = c.param_set(e.name, e.value)
+        except ClientError as exc:  # e.g. a name this vehicle lacks: no PARAM_VALUE answers it
+            skipped.append(f"line {e.lineno} {exc}")
+            continue
+        if ok:
+            done += 1
+        else:
+            skipped.append(f"line {e.lineno} {e.name}: rejected, unchanged")
+    skipped.sort(key=lambda t: int(t.split()[1]))
+    return not skipped, f"set {done} of {pf.total}" + (f" (skipped: {'; '.join(skipped)})" if skipped else "")
