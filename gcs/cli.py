@@ -162,7 +162,7 @@ def _open_session(a) -> Session:
 
 def _run_link_command(a) -> int:
     from gcs.commands import execute
-    from gcs.script import check_lines, read_script, run_lines
+    from gcs.script import check_lines, read_script, run_on_vehicle
 
     if a.cmd == "run":  # the whole script is checked before the link opens
         lines = read_script(a.script)
@@ -174,7 +174,7 @@ def _run_link_command(a) -> int:
             res = execute(s, f"signing setup {a.signing_key}")
             print(res.text)
         if a.cmd == "run":
-            return run_lines(s, lines)
+            return run_on_vehicle(s, lines)
         from gcs.console import run_console
 
         return run_console(s, a.history)

@@ -14,6 +14,7 @@ from gcs.client import ClientError
 from gcs.commands import check, execute
 from gcs.session import Session
 from gcs.textfile import TextFileError, read_user_text
+from mavlink_dialect import mavlink
 
 #: A script is a few hundred lines; anything this large is the wrong file.
 SCRIPT_MAX_BYTES = 1 << 20
@@ -71,6 +72,27 @@ def run_lines(s: Session, lines: list[str], *, echo: bool = True) -> int:
         if s.quit_requested:
             break
     return 0
+
+
+#: Wall seconds to wait for the vehicle's first heartbeat before a script's first line.
+VEHICLE_WAIT_S = 30.0
+
+
+def run_on_vehicle(s: Session, lines: list[str], heartbeat_timeout_s: float = VEHICLE_WAIT_S) -> int:
+    """``run``: the lines after the vehicle's first heartbeat (a command sent before it would be lost and a
+    first status all NaN), with the vehicle's warnings (WARNING or worse) printed, as the console does; a
+    refusal the vehicle explains only in a STATUSTEXT then shows. ClientError without a heartbeat."""
+    s.client.wait_heartbeat(heartbeat_timeout_s)
+
+    def warn(st) -> None:
+        if st.severity <= mavlink.MAV_SEVERITY_WARNING:  # lower is more severe
+            s.out(str(st))
+
+    s.client.statustext_listeners.append(warn)
+    try:
+        return run_lines(s, lines)
+    finally:
+        s.client.statustext_listeners.remove(warn)
 
 
 def run_script(s: Session, path: Path) -> int:

@@ -5,7 +5,7 @@ heartbeats, an ENVELOPE_STATUS/standard telemetry stream in fake simulated time
 (``speedup`` x wall), FILM_TEMPERATURE_MAP, COMMAND_ACKs, the parameter and
 mission protocols, message intervals and signing. Kinematics are trivial: the
 climb follows the current segment speed until the ceiling, then HOLD.
-Failure injection: ``drop_commands`` ignores the first N COMMAND_LONGs,
+Failure injection: ``drop_commands`` ignores the first N COMMAND_LONGs, ``refuse_signing`` SETUP_SIGNING,
 ``drop_mission_requests`` skips answering the first N MISSION_ITEM_INTs.
 """
 
@@ -32,7 +32,7 @@ PARAMS = {  # name: (value, type, min, max)
 
 class FakeVehicle:
     def __init__(self, gcs_port: int | None, *, speedup: float = 100.0, drop_commands: int = 0,
-                 drop_mission_requests: int = 0, ceiling_m: float = 2000.0):
+                 drop_mission_requests: int = 0, ceiling_m: float = 2000.0, refuse_signing: bool = False):
         # gcs_port None: listen on an ephemeral port (``.port``) and answer whoever connects.
         url = f"udpout:127.0.0.1:{gcs_port}" if gcs_port else "udpin:127.0.0.1:0"
         self.link = open_link(url, source_system=1, source_component=1)
@@ -40,6 +40,8 @@ class FakeVehicle:
         self.speedup = speedup
         self.drop_commands = drop_commands
         self.drop_mission_requests = drop_mission_requests
+        #: ignore SETUP_SIGNING with a WARNING, as the SITL does (its key is configuration)
+        self.refuse_signing = refuse_signing
         self.params = {k: list(v) for k, v in PARAMS.items()}
         self.params["ASC_CEIL_M"][0] = ceiling_m
         self.phase = IDLE
@@ -225,6 +227,9 @@ class FakeVehicle:
         elif t == "MISSION_CLEAR_ALL":
             self.mission = []
             self._send(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_ACCEPTED, 0))
+        elif t == "SETUP_SIGNING" and self.refuse_signing:
+            self._send(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_WARNING,
+                                                          b"SETUP_SIGNING ignored: the key is configuration"))
         elif t == "SETUP_SIGNING":
             sig = self.link.mav.signing
             sig.secret_key = bytes(m.secret_key)

@@ -1,0 +1,60 @@
+"""``run`` against a vehicle: it starts after the first heartbeat, shows the vehicle's warnings, and
+``signing setup`` fails when the vehicle did not take the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from fake_vehicle import FakeVehicle
+from gcs.cli import main
+from gcs.commands import execute
+from gcs.session import Session
+
+
+@pytest.fixture
+def start():
+    made = []
+
+    def make(**kw) -> FakeVehicle:
+        made.append(FakeVehicle(None, **kw).start())
+        return made[-1]
+
+    try:
+        yield make
+    finally:
+        for v in made:
+            v.stop()
+
+
+def test_run_starts_after_the_first_heartbeat(start, tmp_path, capsys):
+    v = start()
+    script = tmp_path / "s.txt"
+    script.write_text("status\narm\n")
+    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 0
+    out = capsys.readouterr().out
+    assert "phase IDLE" in out and "armed no" in out, out  # the first status knows the vehicle
+    assert "ACCEPTED" in out and "tries" not in out, out  # the first command was not sent into the void
+
+
+def test_run_shows_the_vehicles_warning_and_signing_setup_fails_when_it_is_refused(start, tmp_path, capsys):
+    v = start(refuse_signing=True)
+    key = tmp_path / "k.key"
+    script = tmp_path / "s.txt"
+    script.write_text(f"signing setup {key}\nstatus\n")
+    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 1
+    out = capsys.readouterr().out
+    assert "[WARNING] SETUP_SIGNING ignored" in out, out
+    assert "did not take the key" in out and "line 1: FAILED" in out, out
+
+
+@pytest.mark.parametrize("refuse", [False, True])
+def test_signing_setup_succeeds_once_the_vehicle_signs_and_changes_nothing_when_refused(
+        client, make_vehicle, tmp_path, refuse):
+    make_vehicle(refuse_signing=refuse)
+    client.wait_heartbeat(5)
+    r = execute(Session(client, out=lambda t: None), f"signing setup {tmp_path / 'a.key'}")
+    if refuse:
+        assert not r.ok and "SETUP_SIGNING ignored" in r.text and not client.link.mav.signing.sign_outgoing, r.text
+    else:
+        assert r.ok and r.text.startswith("signing on with new key"), r.text
+        assert client.link.mav.signing.sign_outgoing
