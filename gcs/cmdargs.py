@@ -224,6 +224,7 @@ def _none(name):
 CHECKS: MappingProxyType = MappingProxyType({
     "status": _none("status"), "arm": _none("arm"), "disarm": _none("disarm"), "ascend": _ascend,
     "hold": _none("hold"), "mode": _mode, "speed": speed, "dp-target": _dp_target, "abort": _none("abort"),
+    "reboot": _none("reboot"),
     "fault": fault_params, "interval": _interval, "param": _param, "mission": _mission,
     "signing": _nargs(1, 2, "signing setup [KEYFILE]"), "log": _nargs(1, 2, "log start [FILE] | stop"),
     "wait": wait_args, "sleep": _sleep, "help": lambda a: None, "quit": lambda a: None,

@@ -94,6 +94,15 @@ def _abort(s, a):
     return _cmd_result(s.client.abort())
 
 
+def _reboot(s, a):
+    """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=1, as MAVProxy's reboot; the vehicle takes it only disarmed."""
+    c = s.client
+    before = len(c.statustexts)
+    r = c.command_long(mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
+    why = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("Reboot")]  # its reason, before the ACK
+    return Outcome(r.ok, _cmd_result(r).text + (f": {why[-1]}" if why and not r.ok else ""))
+
+
 def _speed(s, a):
     return _cmd_result(s.client.set_climb_speed(cmdargs.speed(a)))
 
@@ -332,6 +341,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("speed", "speed V", "set the climb speed v_r (m/s)", _speed),
     Command("dp-target", "dp-target PA [TAU_S]", "set the dP target (0 = eq 34 reference)", _dp_target),
     Command("abort", "abort", "abort: thrust off, ECS keeps dP", _abort),
+    Command("reboot", "reboot", "restart the onboard computer (disarmed only)", _reboot),
     Command("fault", "fault TARGET KIND [MAG] [DUR_S]|list|clear [ID]", "plant fault injection (SIM_* style)",
             _fault, ("list", "clear") + tuple(_FAULT_TARGETS)),
     Command("interval", "interval MESSAGE HZ", "set a message rate (0 off, -1 default)", _interval),

@@ -248,6 +248,11 @@ class FakeVehicle:
                 ok = self.phase in (IDLE, ARMED)
                 self.phase = IDLE if ok else self.phase
             self._ack(c, A if ok else D)
+        elif c == mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and m.param1 == 1:
+            if self.phase != IDLE:
+                self._send(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_WARNING,
+                                                              b"Reboot denied: disarm first"))
+            self._ack(c, A if self.phase == IDLE else D)
         elif c == mavlink.MAV_CMD_NAV_TAKEOFF:
             if self.phase != ARMED:
                 self._ack(c, D)

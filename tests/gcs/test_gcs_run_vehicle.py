@@ -58,3 +58,15 @@ def test_signing_setup_succeeds_once_the_vehicle_signs_and_changes_nothing_when_
     else:
         assert r.ok and r.text.startswith("signing on with new key"), r.text
         assert client.link.mav.signing.sign_outgoing
+
+
+def test_reboot_is_accepted_disarmed_and_denied_armed_with_the_vehicles_reason(client, make_vehicle):
+    v = make_vehicle()
+    client.wait_heartbeat(5)
+    s = Session(client, out=lambda t: None)
+    assert execute(s, "reboot").ok
+    assert execute(s, "arm").ok
+    r = execute(s, "reboot")
+    assert not r.ok and r.text == "DENIED: Reboot denied: disarm first", r.text
+    assert [c for c, _ in v.commands].count(__import__("mavlink_dialect").mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) == 2
+    assert not execute(s, "reboot now").ok  # no arguments
