@@ -57,3 +57,22 @@ def test_ctrl_c_at_the_prompt_clears_the_line_and_ctrl_d_leaves(client, make_veh
     text = "\n".join(lines)
     assert "phase IDLE" in text and "unknown command" not in text and "ACCEPTED" not in text, text
     assert "bye" not in text  # left by Ctrl-D, not quit
+
+
+def test_a_fault_answer_the_console_has_shown_as_statustext_is_not_printed_again(client, make_vehicle, monkeypatch):
+    import gcs.commands as commands
+    from gcs.commands import Command, Outcome
+
+    make_vehicle()
+    client.wait_heartbeat(5)
+
+    def fake_fault(s, a):  # the plant's answer arrives as STATUSTEXT "plant: ..." and is the outcome too
+        from gcs.statustext import StatusText
+        for fn in s.client.statustext_listeners:
+            fn(StatusText(6, "plant: fault #1 dp_pa bias 20", 1, 1))
+        return Outcome(True, "fault #1 dp_pa bias 20")
+
+    monkeypatch.setattr(commands, "_BY_NAME", {**commands._BY_NAME, "fault": Command("fault", "", "", fake_fault)})
+    lines: list[str] = []
+    assert _console(Session(client, out=lines.append), "fault dp_pa bias 20\nquit\n") == 0
+    assert sum("fault #1 dp_pa bias 20" in ln for ln in lines) == 1, lines
