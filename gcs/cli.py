@@ -11,7 +11,7 @@ import logging
 import sys
 from pathlib import Path
 
-from gcs.client import ClientError, VehicleClient
+from gcs.client import LINK_TIMEOUT_S, ClientError, VehicleClient
 from gcs.clock import WallClock
 from gcs.hull import HullGeometry
 from gcs.power import PropellerModel
@@ -68,6 +68,9 @@ def _common(p: argparse.ArgumentParser, *, link: bool = True, rerun_default: str
         p.add_argument("--target-system", type=_ranged(0, 255, integer=True), default=0, help="vehicle system id (0 = first heard)")
         p.add_argument("--signing-key", type=Path, help="32-byte key file: sign everything sent")
         p.add_argument("--tlog", type=Path, help="record every frame to this .tlog")
+        p.add_argument("--link-timeout", type=_ranged(0.1, 3600.0), default=LINK_TIMEOUT_S, metavar="S",
+                       help=f"wall seconds without a frame from the vehicle before the link is down and a wait "
+                            f"fails (default {LINK_TIMEOUT_S:g})")
     p.add_argument("--rerun", nargs="+", metavar="MODE",
                    help=f"spawn | connect URL | serve | save FILE.rrd | off (default {rerun_default})")
     g = p.add_argument_group("hull and propeller (gcs does not read the plant's scenario)")
@@ -150,8 +153,10 @@ def make_logger(a, default_save: Path | None, *, always_save: bool = False):
 
 def _open_session(a) -> Session:
     link = open_link(a.connect, source_system=a.sysid, source_component=a.compid)
-    client = VehicleClient(link, WallClock(), target_system=a.target_system, target_component=1 if a.target_system else 0)
+    client = VehicleClient(link, WallClock(), target_system=a.target_system, target_component=1 if a.target_system else 0,
+                           link_timeout_s=a.link_timeout)
     s = Session(client, signing_key_path=a.signing_key)
+    client.link_listeners.append(lambda text: s.out(text))  # "link 1 down" / "link 1 OK", as MAVProxy says
     if a.tlog:
         s.start_tlog(a.tlog)
     logger = make_logger(a, None)
