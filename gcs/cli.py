@@ -125,7 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--compare", type=Path, metavar="OTHER.tlog",
                      help="set this flight beside it: dashed on the same figures, a second column in summary.md")
     rep.add_argument("--compare-label", metavar="TEXT", help="the compared flight's name (default as --label)")
-    rep.add_argument("--ceiling", type=_ranged(1.0, 100_000.0), help="ceiling (m) the flight had to reach (default: max altitude)")
+    rep.add_argument("--ceiling", type=_ranged(1.0, 100_000.0),
+                     help="ceiling (m) the flight had to reach (default: the one the vehicle took off for, from its "
+                          "phase text in the log; unknown without it)")
+    rep.add_argument("--system", type=_MAV_ID, default=None,
+                     help="report this vehicle (sysid) of a log holding several (default: the first heard)")
     rep.add_argument("--rotor-diameter", type=_ranged(0.01, 100.0), default=2.5)
     rep.add_argument("--rotors", type=_ranged(1, 64, integer=True), default=2)
     rep.add_argument("--figure-of-merit", type=_ranged(0.01, 1.0), default=0.7)
@@ -229,10 +233,11 @@ def main(argv: list[str] | None = None) -> int:
             if a.compare_label is not None and a.compare is None:
                 print("airship-gcs report: --compare-label needs --compare OTHER.tlog", file=sys.stderr)
                 return 2
-            s = write_report(a.tlog, a.out, ceiling_m=a.ceiling, flight=read_flight(a.tlog),
+            s = write_report(a.tlog, a.out, ceiling_m=a.ceiling, flight=read_flight(a.tlog, system=a.system or 0),
                              propeller=PropellerModel(a.rotor_diameter, a.rotors, a.figure_of_merit),
                              label=a.label, compare=a.compare, compare_label=a.compare_label)
-            keys = ("ok", "failures", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa", "thrust_max_n", "thermal_regime")
+            keys = ("ok", "failures", "notes", "time_to_ceiling_h", "dp_min_pa", "dp_max_pa", "thrust_max_n",
+                    "thermal_regime")
             shown = {k: s.get(k) for k in keys}
             if "compare" in s:
                 shown["compare"] = {"label": s["compare"]["label"], **{k: s["compare"]["summary"].get(k) for k in keys}}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.linkstats import SequenceTracker
+from gcs.linkstats import RESTART_TOLERANCE_MS, SequenceTracker
 from gcs.statustext import StatusTextAssembler
 from gcs.tlog import TlogReader
 from mavlink_dialect import mavlink
@@ -25,6 +25,11 @@ class FlightData:
     frames: int = 0
     params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen (last value wins)
     skipped_bytes: int = 0  # corrupt bytes the tlog reader stepped over
+    #: Earlier boots of the vehicle in the same file (a tlog appended to), oldest first; this one is the last.
+    earlier: list["FlightData"] = field(default_factory=list)
+    system: int = 0  # the vehicle's sysid (0: not known)
+    #: Other vehicles in the file, not in this flight: sysid -> frames.
+    other_systems: dict[int, int] = field(default_factory=dict)
 
     @property
     def t_s(self) -> np.ndarray:
@@ -46,7 +51,11 @@ def _columns(rows: list, chunks: tuple = ()) -> dict[str, np.ndarray]:
 
 
 class FlightRecorder:
-    """Client listener that keeps the flight in memory (so `fly` need not re-read its tlog)."""
+    """Client listener that keeps the flight in memory (so `fly` need not re-read its tlog).
+
+    ENVELOPE_STATUS time going back by more than RESTART_TOLERANCE_MS is a new boot of the vehicle: what was
+    recorded so far becomes an earlier flight (``FlightData.earlier``) instead of being sorted into this one.
+    """
 
     def __init__(self, seq: SequenceTracker):
         self.seq = seq
@@ -58,6 +67,8 @@ class FlightRecorder:
         self._last_t = 0.0
         self._assembler = StatusTextAssembler()
         self.params: dict[str, float] = {}
+        self._earlier: list[FlightData] = []
+        self._last_ms = -1
 
     def on_message(self, m) -> None:
         self.frames += 1
@@ -75,20 +86,32 @@ class FlightRecorder:
 
     def add_envelope_row(self, row: tuple) -> None:
         """One ENVELOPE_STATUS as its field values in _ES order (time_boot_ms first)."""
+        if row[0] + RESTART_TOLERANCE_MS < self._last_ms:
+            self._earlier.append(self._this_boot())
+            self.rows, self._chunks, self.texts, self.maps = [], [], [], []
+        self._last_ms = row[0]
         self.rows.append(row)
         if len(self.rows) >= 8192:
             self._chunks.append(np.asarray(self.rows, dtype=np.float64))
             self.rows = []
         self._last_t = row[0] * 1e-3
 
-    def flight(self) -> FlightData:
+    def _this_boot(self) -> FlightData:
         return FlightData(_columns(self.rows, tuple(self._chunks)), self.texts, self.maps, self.seq, self.frames,
                           dict(self.params))
 
+    def flight(self) -> FlightData:
+        """The last boot's flight; the earlier ones in its ``earlier``."""
+        fd = self._this_boot()
+        fd.earlier = list(self._earlier)
+        return fd
 
-def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
+
+def load_flight(path: Path, *, gcs_sysid: int = 255, system: int = 0) -> FlightData:
     """Parse the tlog; sequence gaps are recounted for every sender except the GCS itself.
 
+    One vehicle only: ``system``, else the first that sent an autopilot HEARTBEAT (else the first
+    ENVELOPE_STATUS sender); the others are counted in ``other_systems``, never mixed in.
     ENVELOPE_STATUS rows (the bulk) are unpacked straight from the frame bytes: the
     tlog reader has checked their CRC.
     """
@@ -98,8 +121,10 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
     rare = {mavlink.MAVLINK_MSG_ID_STATUSTEXT, mavlink.MAVLINK_MSG_ID_FILM_TEMPERATURE_MAP,
             mavlink.MAVLINK_MSG_ID_PARAM_VALUE}
     mav = mavlink.MAVLink(None)
-    rec = FlightRecorder(SequenceTracker())
-    update, add_row = rec.seq.update, rec.add_envelope_row
+    recs: dict[int, FlightRecorder] = {}
+    chosen = system
+    first_es = 0
+    vehicles: set[int] = set()  # senders of ENVELOPE_STATUS or an autopilot heartbeat
     n = 0
     reader = TlogReader(path)
     for _, f in reader.frames():
@@ -111,22 +136,35 @@ def load_flight(path: Path, *, gcs_sysid: int = 255) -> FlightData:
             mlen, s_seq, sysid, compid, msgid, off = f[1], f[2], f[3], f[4], f[5], 6
         if sysid == gcs_sysid:
             continue
+        rec = recs.get(sysid)
+        if rec is None:
+            rec = recs[sysid] = FlightRecorder(SequenceTracker())
         if msgid != es_id:
-            update(sysid, compid, s_seq)
-            if msgid in rare:
+            rec.seq.update(sysid, compid, s_seq)
+            if msgid == mavlink.MAVLINK_MSG_ID_HEARTBEAT and mlen >= 6:
+                if f[off + 4] != mavlink.MAV_TYPE_GCS and f[off + 5] != mavlink.MAV_AUTOPILOT_INVALID:
+                    vehicles.add(sysid)
+                    chosen = chosen or sysid  # the first vehicle heard, as the live station locks on
+            elif msgid in rare:
                 try:
                     m = mav.decode(bytearray(f))
                 except mavlink.MAVError:
                     continue
                 rec.on_message(m)  # the live recorder's handling of STATUSTEXT and film maps
             continue
+        first_es = first_es or sysid
+        vehicles.add(sysid)
         payload = f[off : off + mlen]
         if mlen < size:
             payload += bytes(size - mlen)
         row = reorder(unpacker.unpack_from(payload))
-        update(sysid, compid, s_seq, row[0])  # time_boot_ms tells a vehicle restart from loss
-        add_row(row)
+        rec.seq.update(sysid, compid, s_seq, row[0])  # time_boot_ms tells a vehicle restart from loss
+        rec.add_envelope_row(row)
+    chosen = chosen or first_es
+    rec = recs.pop(chosen, None) or FlightRecorder(SequenceTracker())
     rec.frames = n
     fd = rec.flight()
     fd.skipped_bytes = reader.skipped_bytes
+    fd.system = chosen
+    fd.other_systems = {k: r.seq.received for k, r in sorted(recs.items()) if k in vehicles}
     return fd

@@ -6,6 +6,12 @@ plant model flew (the vehicle never learns it), so each flight is named by its l
 ``--label`` / ``--compare-label``, by default the file's name (its folder for a ``fly``
 DIR/flight.tlog).
 
+One vehicle and one boot are reported: the first vehicle heard (or ``--system``), and of a tlog
+appended to over several boots the last, with the earlier ones' results counted (a failed one
+fails the report). The ceiling is the one the vehicle took off for (its phase text), or
+``--ceiling``; time to ceiling is takeoff to the first sample within HOLD_TOL_M of it, as the
+SITL's own summary counts it.
+
 Headline numbers sit beside the paper's claims (§5.2): ceiling 20 km within 8 h;
 dP within the 340-420 Pa band after the first 10 minutes (300-600 Pa before);
 thrust within its 0-1000 N range; "supercool" T_air < T_He < T_atm. "After the
@@ -18,6 +24,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import re
 from dataclasses import asdict
 from pathlib import Path
 
@@ -51,16 +58,60 @@ def _first(mask: np.ndarray) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
+#: The vehicle's takeoff text (firmware phase change): "phase ARMED -> ASCENT: ceiling 150 m".
+_CEILING_TEXT = re.compile(r"-> ASCENT: ceiling (\d+(?:\.\d+)?) m")
+#: The vehicle's default HOLD_TOL_M: the ceiling counts as reached within this distance.
+HOLD_TOL_DEFAULT_M = 10.0
+
+
+def vehicle_ceiling_m(fd: FlightData) -> float | None:
+    """The ceiling the vehicle last took off for, from its own phase text; None when the log does not say."""
+    found = [float(m.group(1)) for _, _, text in fd.statustexts if (m := _CEILING_TEXT.search(text))]
+    return found[-1] if found else None
+
+
 def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: PropellerModel = PropellerModel()) -> dict:
+    """This flight's summary; with earlier boots in the file (fd.earlier) their results count too."""
+    s = _summarize_one(fd, ceiling_m, propeller)
+    if not fd.earlier:
+        return s
+    flights = []
+    for k, e in enumerate(fd.earlier, 1):
+        es = _summarize_one(e, ceiling_m, propeller) if len(e) else {"status": "NO FLIGHT", "failures": []}
+        flights.append({"flight": k, "status": es["status"], "failures": es["failures"],
+                        "max_altitude_m": es.get("max_altitude_m"), "time_to_ceiling_s": es.get("time_to_ceiling_s")})
+    n = len(flights) + 1
+    flights.append({"flight": n, "status": s["status"], "failures": s["failures"],
+                    "max_altitude_m": s.get("max_altitude_m"), "time_to_ceiling_s": s.get("time_to_ceiling_s")})
+    s["flights"] = flights
+    s["notes"] = [f"this file holds {n} boots of the vehicle (flights appended to one tlog); "
+                  f"the figures and numbers are of the last one (flight {n})", *s.get("notes", [])]
+    for f in flights[:-1]:
+        if f["status"] == "FAILED":
+            s["failures"].append(f"flight {f['flight']} of {n} in this file FAILED: {'; '.join(f['failures'])}")
+        elif f["status"] == "DEGRADED" and s["status"] == "OK":
+            s["status"] = "DEGRADED"
+    if s["failures"]:
+        s["status"] = "FAILED"
+    s["ok"] = s["status"] == "OK"
+    return s
+
+
+def _summarize_one(fd: FlightData, ceiling_m: float | None, propeller: PropellerModel) -> dict:
     es, t = fd.es, fd.t_s
     if len(t) == 0:
-        return {"ok": False, "failures": ["no ENVELOPE_STATUS in the log"]}
+        return {"ok": False, "status": "FAILED", "failures": ["no ENVELOPE_STATUS in the log"]}
     phase = es["phase"].astype(int)
     i_asc = _first(phase == mavlink.AIRSHIP_PHASE_ASCENT)
-    i_hold = _first((phase == mavlink.AIRSHIP_PHASE_HOLD) & (np.arange(len(t)) > (i_asc or 0)))
     t0 = t[i_asc] if i_asc is not None else t[0]
     alt = es["altitude_m"]
-    ceiling = ceiling_m if ceiling_m else float(alt.max())
+    notes = []
+    if fd.other_systems:
+        notes.append(f"the file holds other vehicles ({', '.join(f'sysid {k}' for k in fd.other_systems)}), "
+                     f"ignored: this report is of sysid {fd.system}")
+    # The mission's ceiling (given, or the one the vehicle took off for), never the highest altitude seen.
+    ceiling = ceiling_m if ceiling_m else vehicle_ceiling_m(fd)
+    tol = fd.params.get("HOLD_TOL_M", HOLD_TOL_DEFAULT_M)
     flying = t >= t0
     settled = t >= t0 + SETTLE_S
     early = flying & ~settled
@@ -90,15 +141,23 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
         i = _first(flying & (alt >= km * 1000))
         temps[f"{km}km"] = None if i is None else {
             "t_air_k": float(es["t_air_k"][i]), "t_he_k": float(es["t_he_k"][i]), "t_atm_k": float(es["t_atm_k"][i])}
-    # Reached: holding within 1 % (at least 5 m, the vehicle's hold tolerance scale) of the ceiling.
-    reached = i_hold is not None and float(alt[i_hold:].max()) >= ceiling - max(0.01 * ceiling, 5.0)
-    ttc = float(t[i_hold] - t0) if reached else None
+    # As the SITL's summary: from takeoff to the first sample within HOLD_TOL_M of the ceiling.
+    i_reach = None if ceiling is None or i_asc is None else _first(flying & (np.abs(alt - ceiling) <= tol))
+    ttc = float(t[i_reach] - t0) if i_reach is not None else None
     failures = []
-    if not reached:
+    no_flight = i_asc is None
+    if no_flight:
+        failures.append(f"no flight in this log: the vehicle never started an ascent "
+                        f"(phase {PHASE_NAMES.get(int(phase[-1]), str(phase[-1]))}, max altitude {alt.max():.0f} m)")
+        thermal = "n/a (no flight)"
+    elif ceiling is None:
+        failures.append(f"ceiling unknown: the log does not hold the vehicle's takeoff ceiling (give --ceiling M); "
+                        f"max altitude {alt.max():.0f} m")
+    elif ttc is None:
         failures.append(f"ceiling {ceiling:g} m not reached (max altitude {alt.max():.0f} m)")
-    if out_set.any():
+    if out_set.any() and not no_flight:
         failures.append(f"dP outside {TARGET_BAND[0]:g}-{TARGET_BAND[1]:g} Pa for {float(dt[out_set].sum()):.1f} s after the first 10 min")
-    if out_early.any():
+    if out_early.any() and not no_flight:
         failures.append(f"dP outside {SAFE_BAND[0]:g}-{SAFE_BAND[1]:g} Pa for {float(dt[out_early].sum()):.1f} s in the first 10 min")
     # ENVELOPE_STATUS missing by timestamp; a long gap makes the flight DEGRADED, not OK.
     gaps = gaps_from_times(t)
@@ -107,11 +166,14 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
     ballonet = _first(flying & ((es["alarms"].astype(int) & mavlink.AIRSHIP_ALARM_BALLONET_EMPTY) != 0))
     return {
         "ok": not failures and not long_gaps,
-        "status": "FAILED" if failures else "DEGRADED" if long_gaps else "OK",
+        "status": "NO FLIGHT" if no_flight else "FAILED" if failures else "DEGRADED" if long_gaps else "OK",
         "failures": failures,
+        "notes": notes,
+        "system": fd.system,
         "telemetry_gaps": [{**asdict(g), "duration_s": g.duration_s} for g in long_gaps],
         "samples": len(t),
         "ceiling_m": ceiling,
+        "ceiling_tolerance_m": tol,
         "max_altitude_m": float(alt.max()),
         "time_to_ceiling_s": ttc,
         "time_to_ceiling_h": None if ttc is None else ttc / 3600,
@@ -192,6 +254,7 @@ def _rows(s: dict) -> list[tuple[str, str, str]]:
 def _markdown(s: dict) -> str:
     out = ["# Flight report", "", f"Result: **{s['status']}**", ""]
     out += [f"- {x}" for x in s["failures"]]
+    out += [f"- note: {x}" for x in s.get("notes", [])]
     out += [f"- telemetry gap {g['start_s']:.1f}-{g['end_s']:.1f} s ({g['duration_s']:.1f} s, {g['missing']} "
             f"ENVELOPE_STATUS missing)" for g in s["telemetry_gaps"]]
     if s["link"].get("corrupt_bytes_skipped"):
@@ -222,12 +285,12 @@ def flight_label(path: Path) -> str:
     return path.parent.name if path.name == "flight.tlog" and path.parent.name else path.stem
 
 
-def read_flight(path: Path, option: str = "") -> FlightData:
-    """The flight in a tlog, or ReportError naming ``option`` and the file (missing, unreadable, or no
-    ENVELOPE_STATUS in it)."""
+def read_flight(path: Path, option: str = "", *, system: int = 0) -> FlightData:
+    """The flight in a tlog (of vehicle ``system``, 0 = the first heard), or ReportError naming ``option`` and
+    the file (missing, unreadable, or no ENVELOPE_STATUS in it)."""
     where = f"{option} {path}".strip()
     try:
-        fd = load_flight(path)
+        fd = load_flight(path, system=system)
     except OSError as exc:
         raise ReportError(f"{where}: {exc.strerror or exc}") from None
     if not len(fd):

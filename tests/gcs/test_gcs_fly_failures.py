@@ -41,7 +41,8 @@ def test_summary_checks():
     phase = np.full(n, mavlink.AIRSHIP_PHASE_ASCENT)
     phase[-10:] = mavlink.AIRSHIP_PHASE_HOLD
     good = summarize(_flight(np.full(n, 380.0), alt, phase), ceiling_m=20000)
-    assert good["ok"] and good["time_to_ceiling_s"] == 1990 and good["thermal_regime"] == "supercool"
+    # Time to ceiling as the SITL counts it: to the first sample within HOLD_TOL_M (10 m), not to HOLD.
+    assert good["ok"] and good["time_to_ceiling_s"] == 1999 and good["thermal_regime"] == "supercool"
     dp = np.full(n, 380.0)
     dp[1500] = 430  # after 10 min: outside 340-420
     bad = summarize(_flight(dp, alt, phase), ceiling_m=20000)
