@@ -79,6 +79,11 @@ def _decimated(pf: PlottedFlight, propeller: PropellerModel) -> tuple[np.ndarray
     return pf.flight.t_s[::step] / 3600, {k: v[::step] for k, v in full.items()}
 
 
+#: Every figure plot_figures may write (NAME.png): the report removes an earlier run's that this one did not write.
+FIGURE_NAMES = ("fig06", "fig07", "fig08", "fig09", "fig09b", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
+                "fig16", "fig16b", "fig17", "fig18", "fig19")
+
+
 def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_s: float, *,
                  label: str | None = None, compare: PlottedFlight | None = None) -> list[Path]:
     """Write the PNGs into ``out``; return their paths in report order. ``compare``: a second flight drawn
@@ -122,6 +127,7 @@ def plot_figures(fd: FlightData, out: Path, propeller: PropellerModel, t_ascent_
                 ax.legend(fontsize=8, loc="best")
         axes[-1].set_xlabel(xlabel)
         fig.tight_layout()
+        assert name in FIGURE_NAMES, name  # else an earlier report's copy would never be cleaned up
         p = out / f"{name}.png"
         fig.savefig(p)
         plt.close(fig)

@@ -322,11 +322,30 @@ def write_report(tlog_path: Path, out: Path, *, ceiling_m: float | None = None,
         from gcs.figures import PlottedFlight
 
         plotted = PlottedFlight(other, s["compare"]["label"], c["ascent_start_s"])
+    written = {"summary.json"}
     if len(fd):
         from gcs.figures import plot_figures
 
         s["figures"] = [p.stem for p in plot_figures(fd, out, propeller, s["ascent_start_s"], label=s["label"],
                                                      compare=plotted)]
         (out / "summary.md").write_text(_markdown(s))
+        written |= {f"{k}.png" for k in s["figures"]} | {"summary.md"}
     (out / "summary.json").write_text(to_json(s))
+    _remove_stale(out, written)
     return s
+
+
+def report_files() -> tuple[str, ...]:
+    """Every file name a report may write in its folder (and so may remove when this run did not write it)."""
+    from gcs.figures import FIGURE_NAMES
+
+    return tuple(f"{k}.png" for k in FIGURE_NAMES) + ("summary.md", "summary.json")
+
+
+def _remove_stale(out: Path, written: set[str]) -> None:
+    """An earlier report's outputs this one did not write (fig16b after a --compare run): only the report's own names."""
+    for name in report_files():
+        p = out / name
+        if name not in written and p.is_file() and not p.is_symlink():
+            log.info("removing %s from an earlier report", p)
+            p.unlink()

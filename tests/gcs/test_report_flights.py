@@ -134,6 +134,23 @@ def test_the_report_follows_one_vehicle_and_says_which(tmp_path):
     assert s2["system"] == 2 and s2["status"] == "NO FLIGHT"
 
 
+def test_a_report_removes_its_own_stale_outputs_and_nothing_else(tmp_path):
+    log = Log(tmp_path / "f.tlog")
+    fly(log, 150, top_m=148, rate_hz=1.0)
+    out = tmp_path / "rep"
+    out.mkdir()
+    for name in ("fig16b.png", "fig19.png", "mine.txt", "fig_mine.png", "fig16c.png"):
+        (out / name).write_bytes(b"old")
+    s = write_report(log.close(), out)
+    written = {f"{k}.png" for k in s["figures"]}
+    assert "fig16b.png" not in written
+    assert not (out / "fig16b.png").exists()
+    assert (out / "fig19.png").exists() == ("fig19.png" in written)
+    assert all((out / n).read_bytes() == b"old" for n in ("mine.txt", "fig_mine.png", "fig16c.png"))
+    assert all((out / n).stat().st_size > 100 for n in written)
+    assert json.loads((out / "summary.json").read_text())["status"] == "OK"
+
+
 def test_a_log_where_the_vehicle_never_flew_says_so(tmp_path):
     log = Log(tmp_path / "console.tlog")
     log.heartbeat()
