@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -82,35 +83,40 @@ def load_profile(spec: str | Path) -> Profile:
         raise ProfileError(f"{path}: {exc}, not an ascent profile") from None
     if path.suffix.lower() == ".csv":
         return parse_csv(text, path.stem)
-    return parse_toml(text, path.stem)
+    return parse_toml(text, path.stem, str(path))
 
 
-def parse_toml(text: str, default_name: str) -> Profile:
+def parse_toml(text: str, default_name: str, where: str | None = None) -> Profile:
+    """``where`` (the file) begins each error; the name otherwise."""
+    where = where or default_name
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ProfileError(f"{default_name}: {exc}") from None
+        raise ProfileError(f"{where}: {exc}") from None
     unknown = sorted(set(doc) - set(TOML_KEYS))
     if unknown:
-        raise ProfileError(f"{default_name}: unknown key {unknown[0]!r} (allowed: {', '.join(TOML_KEYS)}; "
+        raise ProfileError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(TOML_KEYS)}; "
                            f"[[segment]] holds {', '.join(SEGMENT_KEYS)})")
     rows = doc.get("segment") or []
     if not isinstance(rows, list):
-        raise ProfileError(f"{default_name}: 'segment' must be an array of tables ([[segment]])")
+        raise ProfileError(f"{where}: 'segment' must be an array of tables ([[segment]])")
     for r in rows:
         extra = sorted(set(r) - set(SEGMENT_KEYS)) if isinstance(r, dict) else []
         if extra:
-            raise ProfileError(f"{default_name}: [[segment]]: unknown key {extra[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
+            raise ProfileError(f"{where}: [[segment]]: unknown key {extra[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
         missing = [k for k in SEGMENT_KEYS if not isinstance(r, dict) or k not in r]
         if missing:
-            raise ProfileError(f"{default_name}: each [[segment]] needs top_altitude_m and climb_mps "
+            raise ProfileError(f"{where}: each [[segment]] needs top_altitude_m and climb_mps "
                                f"(missing {missing[0]!r})")
         for k in SEGMENT_KEYS:
             # TOML bool is an int subclass and float("5") parses: both would slip through float()
             if isinstance(r[k], bool) or not isinstance(r[k], (int, float)):
-                raise ProfileError(f"{default_name}: [[segment]] {k} = {r[k]!r}: not a number")
+                raise ProfileError(f"{where}: [[segment]] {k} = {r[k]!r}: not a number")
     segs = tuple(Segment(float(r["top_altitude_m"]), float(r["climb_mps"])) for r in rows)
-    return Profile(str(doc.get("name", default_name)), segs).validate()
+    name = doc.get("name", default_name)
+    if not isinstance(name, str):
+        raise ProfileError(f"{where}: name = {name!r}: not a string")
+    return Profile(name, segs).validate()
 
 
 def parse_csv(text: str, name: str) -> Profile:
@@ -145,7 +151,7 @@ def from_mission(items: list[MissionItem], name: str = "downloaded") -> Profile:
 
 
 def to_toml(profile: Profile) -> str:
-    out = [f'name = "{profile.name}"', ""]
+    out = [f"name = {json.dumps(profile.name)}", ""]  # a JSON string is a valid TOML basic string
     for s in profile.segments:
         # repr round-trips a float exactly, so upload(download(x)) == x
         out += ["[[segment]]", f"top_altitude_m = {float(s.top_altitude_m)!r}", f"climb_mps = {float(s.climb_mps)!r}", ""]

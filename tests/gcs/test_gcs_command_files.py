@@ -81,9 +81,9 @@ def test_the_slowest_accepted_rate_is_one_the_vehicle_accepts():
 
 
 def test_a_profile_written_reads_back_exactly():
-    prof = trajectory.Profile("p", (trajectory.Segment(7000.125, 0.5), trajectory.Segment(19999.75, 1.2345678)))
+    prof = trajectory.Profile('a "quoted" \\ name', (trajectory.Segment(7000.125, 0.5), trajectory.Segment(19999.75, 1.2345678)))
     back = trajectory.parse_toml(trajectory.to_toml(prof), "p")
-    assert back.segments == prof.segments
+    assert back == prof
 
 
 @pytest.mark.parametrize("body, words", [
@@ -91,10 +91,12 @@ def test_a_profile_written_reads_back_exactly():
     ('[[segment]]\ntop_altitude_m = "5000"\nclimb_mps = 1\n', "top_altitude_m = '5000': not a number"),
     ("[[segments]]\ntop_altitude_m = 5000\nclimb_mps = 1\n", "unknown key 'segments'"),
 ])
-def test_a_profile_with_a_bool_a_string_or_an_unknown_key_is_refused(body, words):
+def test_a_profile_with_a_bool_a_string_or_an_unknown_key_is_refused(body, words, tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text(body)
     with pytest.raises(trajectory.ProfileError) as exc:
-        trajectory.parse_toml(body, "p")
-    assert words in str(exc.value)
+        trajectory.load_profile(f)
+    assert str(exc.value).startswith(f"{f}: ") and words in str(exc.value)
 
 
 def test_the_script_check_loads_every_profile_and_parameter_file_before_the_first_line(tmp_path):
