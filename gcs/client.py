@@ -148,7 +148,8 @@ class VehicleClient:
         now = self.clock.monotonic_s()
         if msgs:
             self.last_rx_s = now
-        self._check_link(now, from_vehicle)
+        # Locked onto the vehicle within this batch: its heartbeat is a frame from it.
+        self._check_link(now, from_vehicle or (not vehicle and bool(self.telemetry.system)))
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self.send_heartbeat()
@@ -157,7 +158,7 @@ class VehicleClient:
         return msgs
 
     def _check_link(self, now: float, from_vehicle: bool) -> None:
-        if from_vehicle or (self.link_up is None and self.telemetry.system):  # locked in this pump
+        if from_vehicle:
             self.last_vehicle_rx_s = now
             if self.link_up is False:
                 self._say_link("link 1 OK")

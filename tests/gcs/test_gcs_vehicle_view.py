@@ -121,11 +121,11 @@ class ScriptedLink:
         self.sent.append(msg)
 
 
-def _session():
+def _session(target_system: int = 0):
     clock = FakeClock()
     link = ScriptedLink(clock)
     said: list[str] = []
-    s = Session(VehicleClient(link, clock, link_timeout_s=5.0), out=said.append)
+    s = Session(VehicleClient(link, clock, target_system=target_system, link_timeout_s=5.0), out=said.append)
     s.client.link_listeners.append(said.append)
     return s, link, clock, said
 
@@ -169,3 +169,16 @@ def test_the_own_health_check_still_wins_over_link_lost():
     for _ in range(60):
         s.client.pump(0.1)
     assert s.health_check().startswith("link lost")
+
+
+def test_a_given_target_system_has_no_link_until_it_is_heard():
+    s, link, clock, said = _session(target_system=2)
+    for _ in range(100):
+        s.client.pump(0.1)
+    assert s.client.link_up is None and s.client.link_lost() is None
+    link.queue = [frame(1, heartbeat())]  # another vehicle is not the link
+    s.client.pump()
+    assert s.client.link_up is None
+    link.queue = [frame(2, envelope(100, 1.0, int(Phase.IDLE)))]
+    s.client.pump()
+    assert s.client.link_up is True
