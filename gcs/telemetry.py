@@ -48,7 +48,9 @@ class FieldDef:
 ES = "ENVELOPE_STATUS"
 #: name -> where it comes from. Order = order in `status`.
 FIELDS: Mapping[str, tuple[FieldDef, ...]] = MappingProxyType({
-    "time": (FieldDef(ES, "time_boot_ms", 1e-3, "s"), FieldDef("SYSTEM_TIME", "time_boot_ms", 1e-3, "s")),
+    "time": (FieldDef(ES, "time_boot_ms", 1e-3, "s"), FieldDef("SYSTEM_TIME", "time_boot_ms", 1e-3, "s"),
+             FieldDef("GLOBAL_POSITION_INT", "time_boot_ms", 1e-3, "s"),
+             FieldDef("SCALED_PRESSURE", "time_boot_ms", 1e-3, "s")),
     "phase": (FieldDef(ES, "phase"), FieldDef("HEARTBEAT", "custom_mode")),
     "altitude": (FieldDef(ES, "altitude_m", 1.0, "m"), FieldDef("GLOBAL_POSITION_INT", "relative_alt", 1e-3, "m")),
     "climb": (FieldDef(ES, "climb_mps", 1.0, "m/s"), FieldDef("VFR_HUD", "climb", 1.0, "m/s")),

@@ -84,6 +84,7 @@ def test_a_stream_turned_off_hands_the_field_to_the_newer_standard_message():
     for k in range(5):  # interval ENVELOPE_STATUS 0: only the standard stream goes on
         ts.update(frame(1, position(2000 + 1000 * k, 6.0 + k)))
     assert ts.get("altitude") == pytest.approx(10.0)
+    assert ts.get("time") == pytest.approx(6.0)  # sim time goes on too, so sim_timeout= still counts
     ts.update(frame(1, heartbeat(int(Phase.HOLD))))
     assert ts.phase_name == "HOLD"  # the heartbeat's mode is newer than the last ENVELOPE_STATUS phase
 
