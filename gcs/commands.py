@@ -56,7 +56,7 @@ def status_text(s: Session) -> str:
         f"dP {g('dp'):.1f} Pa (ref {g('dp_ref'):.1f})  P_in {g('p_in'):.0f} Pa  P_atm {g('p_atm'):.0f} Pa",
         f"T_air {g('t_air'):.2f} K  T_He {g('t_he'):.2f} K  T_atm {g('t_atm'):.2f} K",
         f"air {g('air_mass'):.2f} kg ({g('air_mass_rate'):.4f} kg/s)  valve {g('valve'):.3f}  thrust {g('thrust'):.1f} N",
-        f"link {100 * s.client.link_quality:.2f} %  received {s.client.seq.received}  lost {s.client.seq.lost}",
+        s.client.link_text(),
     ]
     return "\n".join(lines)
 

@@ -183,3 +183,17 @@ def test_a_given_target_system_has_no_link_until_it_is_heard():
     link.queue = [frame(2, envelope(100, 1.0, int(Phase.IDLE)))]
     s.client.pump()
     assert s.client.link_up is True
+
+
+def test_the_status_command_shows_the_link_as_it_is():
+    from gcs.commands import status_text
+
+    s, link, clock, said = _session()
+    s.client.pump()
+    assert status_text(s).splitlines()[-1].startswith("no link yet")  # not "link 100.00 %" before any frame
+    link.queue = [frame(1, heartbeat()), frame(1, envelope(100, 1.0, int(Phase.IDLE)))]
+    s.client.pump()
+    assert status_text(s).splitlines()[-1].startswith("link 100.00 %")
+    for _ in range(100):
+        s.client.pump(0.1)
+    assert status_text(s).splitlines()[-1].startswith("link DOWN")
