@@ -13,18 +13,9 @@ from gcs.cli import main
 from gcs.report import flight_label
 from gcs.tlog import TlogWriter
 from mavlink_dialect import mavlink
+from tlog_kit import TlogClock
 
 N = 900  # 1 Hz: 15 min of flight
-
-
-class _Clock:
-    t = 0.0
-
-    def monotonic_s(self):
-        return self.t
-
-    def epoch_us(self):
-        return 1_700_000_000_000_000 + int(self.t * 1e6)
 
 
 def _flight(path: Path, gas_minus_atm_k: float, air_minus_he_k: float) -> dict[str, np.ndarray]:
@@ -35,7 +26,7 @@ def _flight(path: Path, gas_minus_atm_k: float, air_minus_he_k: float) -> dict[s
     cols = {"t_he_k": t_atm + gas_minus_atm_k, "t_air_k": t_atm + gas_minus_atm_k + air_minus_he_k, "t_atm_k": t_atm,
             "altitude_m": alt, "dp_pa": 352.0 + 3.0 * np.sin(t / 60)}
     mav = mavlink.MAVLink(None, 1, 1)
-    w = TlogWriter(path, _Clock())
+    w = TlogWriter(path, TlogClock())
     for i in range(N):
         w.record(mavlink.MAVLink_envelope_status_message(
             int(t[i] * 1000), cols["dp_pa"][i], 352.0, 1e5, 1e5 - 352, cols["t_air_k"][i], cols["t_he_k"][i], t_atm[i],
@@ -116,7 +107,7 @@ def test_a_bad_compare_file_is_a_one_line_error(tmp_path, capsys):
     (tmp_path / "empty.tlog").write_bytes(b"")
     (tmp_path / "junk.tlog").write_bytes(bytes(range(256)) * 40)
     hb = tmp_path / "heartbeats.tlog"  # a valid tlog without a flight in it
-    w, mav = TlogWriter(hb, _Clock()), mavlink.MAVLink(None, 1, 1)
+    w, mav = TlogWriter(hb, TlogClock()), mavlink.MAVLink(None, 1, 1)
     for i in range(5):
         w.record(mavlink.MAVLink_heartbeat_message(1, 2, 3, i, 4, 3).pack(mav))
     w.close()

@@ -11,20 +11,11 @@ from gcs.flightdata import load_flight
 from gcs.report import summarize, write_report
 from gcs.tlog import TlogWriter
 from mavlink_dialect import mavlink
+from tlog_kit import TlogClock
 
 IDLE, ARMED, ASCENT, DECEL, HOLD, ABORT = (mavlink.AIRSHIP_PHASE_IDLE, mavlink.AIRSHIP_PHASE_ARMED,
                                            mavlink.AIRSHIP_PHASE_ASCENT, mavlink.AIRSHIP_PHASE_DECELERATION,
                                            mavlink.AIRSHIP_PHASE_HOLD, mavlink.AIRSHIP_PHASE_ABORT)
-
-
-class _Clock:
-    t = 0.0
-
-    def monotonic_s(self):
-        return self.t
-
-    def epoch_us(self):
-        return 1_700_000_000_000_000 + int(self.t * 1e6)
 
 
 class Log:
@@ -32,7 +23,7 @@ class Log:
 
     def __init__(self, path: Path):
         self.path = path
-        self.w = TlogWriter(path, _Clock())
+        self.w = TlogWriter(path, TlogClock())
         self.mavs: dict[int, mavlink.MAVLink] = {}
 
     def send(self, sysid: int, msg) -> None:
