@@ -11,7 +11,7 @@ from gcs.cli import main
 from gcs.flightdata import load_flight
 from gcs.tlog import TlogReader, TlogWriter, iter_frames, read_tlog
 from mavlink_dialect import mavlink
-from test_report_compare import _Clock  # the tlog writer's clock, stepped by hand
+from tlog_kit import TlogClock
 
 
 def _es(i: int, mav) -> bytes:
@@ -22,7 +22,7 @@ def _es(i: int, mav) -> bytes:
 
 def write_tlog(path: Path, n: int = 50) -> list[int]:
     """``n`` ENVELOPE_STATUS records; returns each record's end offset."""
-    mav, clock = mavlink.MAVLink(None, 1, 1), _Clock()
+    mav, clock = mavlink.MAVLink(None, 1, 1), TlogClock()
     w = TlogWriter(path, clock)
     ends, size = [], 0
     for i in range(n):
@@ -116,9 +116,9 @@ def test_each_tlog_reader_keeps_its_own_skipped_count(tmp_path):
 def test_a_fresh_tlog_writer_starts_a_new_file_and_the_console_one_appends(tmp_path):
     p = tmp_path / "f.tlog"
     write_tlog(p, 5)
-    TlogWriter(p, _Clock()).close()
+    TlogWriter(p, TlogClock()).close()
     assert len(list(iter_frames(p))) == 5  # appended to
-    TlogWriter(p, _Clock(), append=False).close()
+    TlogWriter(p, TlogClock(), append=False).close()
     assert p.read_bytes() == b""
 
 
@@ -181,7 +181,7 @@ def test_replay_reads_and_parses_the_tlog_once(tmp_path, monkeypatch):
 
 
 def test_replay_of_a_tlog_of_only_gcs_messages_keeps_the_existing_recording(tmp_path, capsys):
-    mav, clock = mavlink.MAVLink(None, 255, 190), _Clock()
+    mav, clock = mavlink.MAVLink(None, 255, 190), TlogClock()
     w = TlogWriter(tmp_path / "g.tlog", clock)
     for i in range(5):
         w.record(bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(mav)))

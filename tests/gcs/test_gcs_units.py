@@ -11,6 +11,7 @@ from gcs import hull, trajectory
 from gcs.power import PropellerModel
 from gcs.tlog import TlogWriter, read_tlog
 from mavlink_dialect import mavlink
+from tlog_kit import TlogClock
 
 
 def test_paper_profile_and_mission_items():
@@ -100,19 +101,8 @@ def test_power_model():
     assert pm.power_w(100.0, 1.0, 5500, 216.65) > pm.power_w(100.0, 1.0, 101325, 288.15)
 
 
-class _Clock:
-    def __init__(self):
-        self.t = 0.0
-
-    def monotonic_s(self):
-        return self.t
-
-    def epoch_us(self):
-        return 1_700_000_000_000_000 + int(self.t * 1e6)
-
-
 def test_tlog_flushes_within_a_second(tmp_path):
-    clock = _Clock()
+    clock = TlogClock()
     w = TlogWriter(tmp_path / "x.tlog", clock, flush_period_s=0.5)
     mav = mavlink.MAVLink(None, 1, 1)
     for i in range(10):
@@ -145,7 +135,7 @@ def test_tlog_readable_by_mavlogdump(tmp_path):
     import sys
     from pathlib import Path
 
-    clock = _Clock()
+    clock = TlogClock()
     w = TlogWriter(tmp_path / "d.tlog", clock)
     mav = mavlink.MAVLink(None, 1, 1)
     for i in range(5):
@@ -162,7 +152,7 @@ def test_tlog_readable_by_mavlogdump(tmp_path):
 
 def test_tlog_on_disk_is_never_more_than_half_a_second_behind(tmp_path):
     """What the OS holds survives a SIGKILL: with records only (no ticks), the file lags <= 0.5 s."""
-    clock = _Clock()
+    clock = TlogClock()
     path = tmp_path / "k.tlog"
     w = TlogWriter(path, clock)
     mav = mavlink.MAVLink(None, 1, 1)
