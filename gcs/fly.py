@@ -222,6 +222,7 @@ def fly(a) -> int:
     cpu_sitl = resource.getrusage(resource.RUSAGE_CHILDREN)
     t_post = clock.monotonic_s()
     fd = recorder.flight()
+    fd.system = client.telemetry.system  # the vehicle the station followed (0: none heard)
     if a.no_report or interrupted:
         summary = summarize(fd, ceiling_m=profile.ceiling_m)
     else:

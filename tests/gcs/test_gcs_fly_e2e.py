@@ -45,6 +45,7 @@ def test_fly_succeeds(flight):
     assert summary["sitl_exit_code"] == 0
     assert summary["time_to_ceiling_s"] < 8 * 3600
     assert summary["status"] == "OK" and summary["telemetry_gaps"] == []
+    assert summary["system"] == 1  # the vehicle the station followed
     # take-off at a set simulated time, whatever the wall clock: the flight repeats
     assert summary["ascent_start_s"] == pytest.approx(10.0, abs=0.05)
     assert "flight OK" in text
