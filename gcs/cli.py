@@ -1,6 +1,7 @@
 """``airship-gcs`` / ``python -m gcs``: console (default), run, fly, replay, report.
 
-Exit codes: 0 ok, 1 the flight/script failed, 2 bad input (URL, file, option).
+Exit codes: 0 ok, 1 the flight/script failed, 2 bad input (URL, file, option) or a --signing-key the
+vehicle did not take.
 """
 
 from __future__ import annotations
@@ -181,6 +182,9 @@ def _run_link_command(a) -> int:
         if a.signing_key:
             s.client.wait_heartbeat(30)
             res = execute(s, f"signing setup {a.signing_key}")
+            if not res.ok:  # never go on unsigned when the user asked for signing
+                print(f"airship-gcs: --signing-key: {res.text}", file=sys.stderr)
+                return 2
             print(res.text)
         if a.cmd == "run":
             return run_on_vehicle(s, lines)

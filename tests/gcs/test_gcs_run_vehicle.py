@@ -70,3 +70,20 @@ def test_reboot_is_accepted_disarmed_and_denied_armed_with_the_vehicles_reason(c
     assert not r.ok and r.text == "DENIED: Reboot denied: disarm first", r.text
     assert [c for c, _ in v.commands].count(__import__("mavlink_dialect").mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) == 2
     assert not execute(s, "reboot now").ok  # no arguments
+
+
+def test_run_with_a_signing_key_the_vehicle_refuses_stops_before_the_script(start, tmp_path, capsys):
+    from mavlink_dialect import mavlink
+
+    v = start(refuse_signing=True)
+    key = tmp_path / "k.key"
+    key.write_bytes(bytes(range(32)))
+    script = tmp_path / "s.txt"
+    script.write_text("arm\n")
+    rc = main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}", "--signing-key", str(key)])
+    cap = capsys.readouterr()
+    assert rc == 2, cap
+    err = [ln for ln in cap.err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "did not take the key" in err[0], cap.err
+    assert "ACCEPTED" not in cap.out, cap.out
+    assert mavlink.MAV_CMD_COMPONENT_ARM_DISARM not in [c for c, _ in v.commands]  # nothing went out unsigned
