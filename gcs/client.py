@@ -97,6 +97,8 @@ class VehicleClient:
         self.envelope_gaps = TimeGapTracker()
         self.telemetry = TelemetryState(target_system)
         self.statustexts: deque[tuple[int, str]] = deque(maxlen=200)
+        #: Whole STATUSTEXTs received so far (keeps counting once ``statustexts`` is full).
+        self.statustext_count = 0
         self._texts = StatusTextAssembler()
         #: fn(StatusText) for every whole STATUSTEXT (chunks joined).
         self.statustext_listeners: list[Callable] = []
@@ -137,6 +139,7 @@ class VehicleClient:
             elif t == "STATUSTEXT":
                 for st in self._texts.feed(m):  # chunked texts joined
                     self.statustexts.append((st.severity, st.text))
+                    self.statustext_count += 1
                     for fn in self.statustext_listeners:
                         fn(st)
             elif t == "PARAM_VALUE":
@@ -156,6 +159,12 @@ class VehicleClient:
         for fn in self.tick_listeners:
             fn(now)
         return msgs
+
+    def statustexts_since(self, count: int) -> list[str]:
+        """The texts received since ``statustext_count`` was ``count`` (the newest 200 at most): a command's
+        replies, also once the history is full."""
+        new = min(self.statustext_count - count, len(self.statustexts))
+        return [t for _, t in list(self.statustexts)[len(self.statustexts) - new:]] if new > 0 else []
 
     def _check_link(self, now: float, from_vehicle: bool) -> None:
         if from_vehicle:

@@ -97,9 +97,9 @@ def _abort(s, a):
 def _reboot(s, a):
     """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1=1, as MAVProxy's reboot; the vehicle takes it only disarmed."""
     c = s.client
-    before = len(c.statustexts)
+    before = c.statustext_count
     r = c.command_long(mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
-    why = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("Reboot")]  # its reason, before the ACK
+    why = [t for t in c.statustexts_since(before) if str(t).startswith("Reboot")]  # its reason, before the ACK
     return Outcome(r.ok, _cmd_result(r).text + (f": {why[-1]}" if why and not r.ok else ""))
 
 
@@ -122,16 +122,16 @@ def _fault(s, a):
     M = mavlink
     params = cmdargs.fault_params(a)
     c = s.client
-    before = len(c.statustexts)
+    before = c.statustext_count
     r = c.command_long(M.MAV_CMD_AIRSHIP_FAULT, *params)
     if not r.ok:  # the vehicle's reason comes as STATUSTEXT just before its ACK
-        why = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("Fault denied")]
+        why = [t for t in c.statustexts_since(before) if str(t).startswith("Fault denied")]
         return Outcome(False, _cmd_result(r).text + (f": {why[-1]}" if why else ""))
     lines: list[str] = []
     deadline = c.clock.monotonic_s() + 2.0
     while c.clock.monotonic_s() < deadline:
         c.pump(0.05)
-        texts = [t for _, t in list(c.statustexts)[before:] if str(t).startswith("plant: ")]
+        texts = [t for t in c.statustexts_since(before) if str(t).startswith("plant: ")]
         if texts and (a[0] != "list" or len(texts) > _listed(texts[0])):
             lines = texts
             break
@@ -217,7 +217,7 @@ def _signing(s, a):
         with os.fdopen(fd, "wb") as f:
             f.write(os.urandom(32))
     c = s.client
-    before = len(c.statustexts)
+    before = c.statustext_count
     sig = c.link.mav.signing
     was = (sig.secret_key, sig.sign_outgoing, sig.allow_unsigned_callback)
     c.setup_signing(load_signing_key(path))
@@ -228,7 +228,7 @@ def _signing(s, a):
     while c.clock.monotonic_s() < deadline:
         if any(getattr(m, "_signed", False) and m.get_srcSystem() == c.target_system for m in c.pump(0.05)):
             return Outcome(True, f"signing on with {'new ' if created else ''}key {path}")
-        refused = [t for _, t in list(c.statustexts)[before:] if "SETUP_SIGNING" in str(t)]
+        refused = [t for t in c.statustexts_since(before) if "SETUP_SIGNING" in str(t)]
         if refused:
             break
     sig.secret_key, sig.sign_outgoing, sig.allow_unsigned_callback = was  # as before: a failed setup changes nothing

@@ -87,3 +87,23 @@ def test_run_with_a_signing_key_the_vehicle_refuses_stops_before_the_script(star
     assert len(err) == 1 and "did not take the key" in err[0], cap.err
     assert "ACCEPTED" not in cap.out, cap.out
     assert mavlink.MAV_CMD_COMPONENT_ARM_DISARM not in [c for c, _ in v.commands]  # nothing went out unsigned
+
+
+def _fill_history(client) -> None:
+    """The station has run long: its STATUSTEXT history (200 kept) is full."""
+    for i in range(client.statustexts.maxlen):
+        client.statustexts.append((6, f"old text {i}"))
+        client.statustext_count += 1
+
+
+def test_reboot_and_signing_still_see_the_vehicles_reply_once_the_text_history_is_full(client, make_vehicle, tmp_path):
+    make_vehicle(refuse_signing=True)
+    client.wait_heartbeat(5)
+    s = Session(client, out=lambda t: None)
+    assert execute(s, "arm").ok
+    _fill_history(client)
+    r = execute(s, "reboot")
+    assert r.text == "DENIED: Reboot denied: disarm first", r.text
+    _fill_history(client)
+    r = execute(s, f"signing setup {tmp_path / 'a.key'}")
+    assert not r.ok and "did not take the key" in r.text and "SETUP_SIGNING ignored" in r.text, r.text
