@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -150,8 +149,20 @@ def from_mission(items: list[MissionItem], name: str = "downloaded") -> Profile:
     return Profile(name, segments)
 
 
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: backslash, quote and control characters escaped, the rest (beyond
+    the BMP too) as is; JSON's surrogate-pair escapes are not TOML."""
+    def esc(ch: str) -> str:
+        if ch in '"\\':
+            return "\\" + ch
+        if ch < " " or ch == "\x7f":
+            return f"\\u{ord(ch):04X}"
+        return ch
+    return '"' + "".join(esc(ch) for ch in text) + '"'
+
+
 def to_toml(profile: Profile) -> str:
-    out = [f"name = {json.dumps(profile.name)}", ""]  # a JSON string is a valid TOML basic string
+    out = [f"name = {toml_string(profile.name)}", ""]
     for s in profile.segments:
         # repr round-trips a float exactly, so upload(download(x)) == x
         out += ["[[segment]]", f"top_altitude_m = {float(s.top_altitude_m)!r}", f"climb_mps = {float(s.climb_mps)!r}", ""]

@@ -80,8 +80,9 @@ def test_the_slowest_accepted_rate_is_one_the_vehicle_accepts():
         rate_hz("0.000001")
 
 
-def test_a_profile_written_reads_back_exactly():
-    prof = trajectory.Profile('a "quoted" \\ name', (trajectory.Segment(7000.125, 0.5), trajectory.Segment(19999.75, 1.2345678)))
+@pytest.mark.parametrize("name", ['a "quoted" \\ name', "\U0001F388 balloon", "tab\tnew\nline\x7f\x00 é"])
+def test_a_profile_written_reads_back_exactly(name):
+    prof = trajectory.Profile(name, (trajectory.Segment(7000.125, 0.5), trajectory.Segment(19999.75, 1.2345678)))
     back = trajectory.parse_toml(trajectory.to_toml(prof), "p")
     assert back == prof
 
