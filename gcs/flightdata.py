@@ -8,12 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.linkstats import RESTART_TOLERANCE_MS, SequenceTracker
+from gcs.linkstats import SequenceTracker
 from gcs.statustext import StatusTextAssembler
 from gcs.tlog import TlogReader
 from mavlink_dialect import mavlink
 
 _ES = mavlink.MAVLink_envelope_status_message.fieldnames
+#: A new boot: ENVELOPE_STATUS time falls back by more than this AND to less than half of the last time. A
+#: restarted vehicle's clock starts again near 0; a late row (a reordered or held-back datagram, seconds of
+#: sim time at lockstep speed) falls back a little and is sorted into the flight (_columns).
+BOOT_FALLBACK_MS = 60_000
 
 
 @dataclass
@@ -53,7 +57,7 @@ def _columns(rows: list, chunks: tuple = ()) -> dict[str, np.ndarray]:
 class FlightRecorder:
     """Client listener that keeps the flight in memory (so `fly` need not re-read its tlog).
 
-    ENVELOPE_STATUS time going back by more than RESTART_TOLERANCE_MS is a new boot of the vehicle: what was
+    ENVELOPE_STATUS time going back to near 0 (``BOOT_FALLBACK_MS``) is a new boot of the vehicle: what was
     recorded so far becomes an earlier flight (``FlightData.earlier``) instead of being sorted into this one.
     """
 
@@ -86,10 +90,14 @@ class FlightRecorder:
 
     def add_envelope_row(self, row: tuple) -> None:
         """One ENVELOPE_STATUS as its field values in _ES order (time_boot_ms first)."""
-        if row[0] + RESTART_TOLERANCE_MS < self._last_ms:
-            self._earlier.append(self._this_boot())
-            self.rows, self._chunks, self.texts, self.maps = [], [], [], []
-        self._last_ms = row[0]
+        t_ms, last = row[0], self._last_ms
+        if t_ms < last:
+            if t_ms + BOOT_FALLBACK_MS < last and 2 * t_ms < last:
+                self._earlier.append(self._this_boot())
+                self.rows, self._chunks, self.texts, self.maps = [], [], [], []
+                self._last_ms = t_ms
+        else:
+            self._last_ms = t_ms
         self.rows.append(row)
         if len(self.rows) >= 8192:
             self._chunks.append(np.asarray(self.rows, dtype=np.float64))

@@ -141,8 +141,9 @@ def _summarize_one(fd: FlightData, ceiling_m: float | None, propeller: Propeller
         i = _first(flying & (alt >= km * 1000))
         temps[f"{km}km"] = None if i is None else {
             "t_air_k": float(es["t_air_k"][i]), "t_he_k": float(es["t_he_k"][i]), "t_atm_k": float(es["t_atm_k"][i])}
-    # As the SITL's summary: from takeoff to the first sample within HOLD_TOL_M of the ceiling.
-    i_reach = None if ceiling is None or i_asc is None else _first(flying & (np.abs(alt - ceiling) <= tol))
+    # As the SITL's summary: from takeoff to the first arrival within HOLD_TOL_M of the ceiling (from below: a
+    # sparse log or a telemetry gap may step over the band).
+    i_reach = None if ceiling is None or i_asc is None else _first(flying & (alt >= ceiling - tol))
     ttc = float(t[i_reach] - t0) if i_reach is not None else None
     failures = []
     no_flight = i_asc is None

@@ -76,6 +76,19 @@ def test_time_to_ceiling_is_the_first_arrival_within_hold_tol_of_the_vehicles_ce
     assert abs(s["time_to_ceiling_s"] - 140.0) < 0.15  # takeoff at 10 s, 140 m at 150 s: not the 0.2 s HOLD began
 
 
+def test_a_climb_that_steps_over_the_ceiling_band_between_two_samples_reached_it(tmp_path):
+    """One sample at 135 m, the next at 171 m (a telemetry gap): the ceiling of 150 m was reached at the second."""
+    log = Log(tmp_path / "gap.tlog")
+    log.heartbeat()
+    for k in range(10):
+        log.row(k, 0.0, IDLE)
+    log.text("phase ARMED -> ASCENT: ceiling 150 m")
+    for t_s, alt_m in ((10, 0.0), (100, 90.0), (145, 135.0), (181, 171.0), (200, 171.0)):
+        log.row(t_s, alt_m, ASCENT if alt_m < 150 else HOLD)
+    s = summarize(load_flight(log.close()))
+    assert s["time_to_ceiling_s"] == 171.0 and not any("not reached" in f for f in s["failures"]), s["failures"]
+
+
 def test_a_log_cut_below_the_mission_ceiling_is_not_ok(tmp_path):
     log = Log(tmp_path / "cut.tlog")
     fly(log, 20000, top_m=84.3, rate_hz=1.0)
@@ -152,3 +165,28 @@ def test_a_log_where_the_vehicle_never_flew_says_so(tmp_path):
     assert s["failures"] == [s["failures"][0]] and s["failures"][0].startswith("no flight in this log")
     assert "superheat" not in s["thermal_regime"] and "not reached" not in s["failures"][0]
     assert np.isfinite(s["max_altitude_m"])
+
+
+def test_late_rows_are_one_flight_and_a_restart_is_a_new_boot():
+    """A reordered or held-back ENVELOPE_STATUS (seconds late at lockstep speed, whole batches of rows) is sorted
+    into the flight; a restarted vehicle's clock starting again near 0 is a new boot."""
+    from gcs.flightdata import FlightRecorder
+    from gcs.linkstats import SequenceTracker
+
+    def row(t_s):
+        return (int(t_s * 1000),) + (0.0,) * (len(mavlink.MAVLink_envelope_status_message.fieldnames) - 1)
+
+    rec = FlightRecorder(SequenceTracker())
+    times = [k * 0.5 for k in range(2000)]
+    late = times[500:510]
+    del times[500:510]
+    times[540:540] = late  # a batch of ten rows arriving 20 s late ...
+    times[700], times[701] = times[701], times[700]  # ... and one swapped pair
+    for t in times:
+        rec.add_envelope_row(row(t))
+    fd = rec.flight()
+    assert fd.earlier == [] and len(fd) == 2000 and list(fd.t_s) == sorted(times)
+    for t in [k * 0.5 for k in range(400)]:  # the vehicle restarted: its clock runs from 0 again
+        rec.add_envelope_row(row(t))
+    fd = rec.flight()
+    assert len(fd.earlier) == 1 and len(fd.earlier[0]) == 2000 and len(fd) == 400
