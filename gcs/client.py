@@ -236,14 +236,18 @@ class VehicleClient:
                 return None
 
     def wait_heartbeat(self, timeout_s: float = 10.0):
-        m = self.wait_message(
-            lambda m: m.get_type() == "HEARTBEAT"
-            and m.type != mavlink.MAV_TYPE_GCS
-            and m.autopilot != mavlink.MAV_AUTOPILOT_INVALID,
-            timeout_s,
-        )
+        """The first vehicle heartbeat (not a ground station's) from the vehicle followed (--target-system, or
+        the one telemetry locked onto), from any vehicle while none is; ClientError on timeout."""
+        def match(m) -> bool:
+            if m.get_type() != "HEARTBEAT" or m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+                return False
+            want = self.telemetry.system or self.target_system  # read per message: telemetry locks on the first
+            return not want or m.get_srcSystem() == want
+
+        m = self.wait_message(match, timeout_s)
         if m is None:
-            raise ClientError(f"no vehicle heartbeat within {timeout_s:g} s")
+            want = self.telemetry.system or self.target_system
+            raise ClientError(f"no heartbeat from {f'vehicle sysid {want}' if want else 'a vehicle'} within {timeout_s:g} s")
         return m
 
     @property

@@ -18,6 +18,26 @@ def test_heartbeat_learns_target(client, make_vehicle):
     assert (client.target_system, client.target_component) == (1, 1)
 
 
+def test_wait_heartbeat_with_a_target_system_waits_for_that_vehicle(gcs_link):
+    from gcs.client import VehicleClient
+    from gcs.clock import WallClock
+    from mavlink_dialect.transport import open_link
+
+    client = VehicleClient(gcs_link, WallClock(), target_system=2, target_component=1)
+    senders = [open_link(f"udpout:127.0.0.1:{gcs_link.address[1]}", source_system=n, source_component=1) for n in (1, 2)]
+    try:
+        hb = mavlink.MAVLink_heartbeat_message
+        # Queued in this order before the wait: another vehicle, a ground station with sysid 2, then vehicle 2.
+        senders[0].send(hb(mavlink.MAV_TYPE_AIRSHIP, mavlink.MAV_AUTOPILOT_GENERIC, 0, 1, mavlink.MAV_STATE_STANDBY, 3))
+        senders[1].send(hb(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 2, mavlink.MAV_STATE_ACTIVE, 3))
+        senders[1].send(hb(mavlink.MAV_TYPE_AIRSHIP, mavlink.MAV_AUTOPILOT_GENERIC, 0, 3, mavlink.MAV_STATE_STANDBY, 3))
+        m = client.wait_heartbeat(30)
+        assert (m.get_srcSystem(), m.custom_mode) == (2, 3)
+    finally:
+        for link in senders:
+            link.close()
+
+
 def test_gcs_sends_heartbeats(client, make_vehicle, gcs_link):
     v = make_vehicle()
     client.wait_heartbeat(5)
