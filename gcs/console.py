@@ -58,15 +58,15 @@ def execute_cancellable(s: Session, line: str) -> tuple[Outcome, bool]:
     """Run a line with Ctrl-C (SIGINT) cancelling it, as in MAVProxy or a shell: the handler only sets an
     event that the waiting commands poll, so nothing is torn mid-protocol. Returns (outcome, interrupted)."""
     cancel = threading.Event()
-    s.extra[CANCEL] = cancel
     main = threading.current_thread() is threading.main_thread()  # signal handlers live in the main thread
     old = signal.signal(signal.SIGINT, lambda *_: cancel.set()) if main else None
     try:
+        s.extra[CANCEL] = cancel  # published once the handler is in place: from now on Ctrl-C cancels
         return execute(s, line), cancel.is_set()
     finally:
+        s.extra.pop(CANCEL, None)
         if main:
             signal.signal(signal.SIGINT, old)
-        s.extra.pop(CANCEL, None)
 
 
 def unshown(text: str, shown: list[str]) -> str:

@@ -29,7 +29,7 @@ def test_ctrl_c_cancels_a_running_wait_and_the_console_goes_on(client, make_vehi
     s = Session(client, out=lines.append)
     done = threading.Event()
 
-    def press_ctrl_c():  # once the wait runs (the console has armed its cancel event), as a terminal would
+    def press_ctrl_c():  # once the console has published its cancel event (its Ctrl-C handler is then in place)
         while not done.is_set():
             if CANCEL in s.extra:
                 os.kill(os.getpid(), signal.SIGINT)
@@ -46,6 +46,30 @@ def test_ctrl_c_cancels_a_running_wait_and_the_console_goes_on(client, make_vehi
     text = "\n".join(lines)
     assert "FAILED: altitude>1e9: wait cancelled" in text, text
     assert "phase" in text and "bye" in text  # the console went on to the next lines
+
+
+def test_a_ctrl_c_as_soon_as_the_cancel_event_is_published_cancels_the_command(client):
+    from gcs.console import execute_cancellable
+
+    class PressOnPublish(dict):  # Ctrl-C the instant the console publishes its cancel event
+        def __setitem__(self, key, value):
+            super().__setitem__(key, value)
+            if key == CANCEL:
+                signal.raise_signal(signal.SIGINT)
+
+    missed: list[int] = []  # SIGINTs that reached the handler outside the console's (asyncio's, in the console)
+
+    def outside(*_):
+        missed.append(1)
+
+    before = signal.signal(signal.SIGINT, outside)
+    try:
+        s = Session(client, out=lambda t: None, extra=PressOnPublish())
+        res, interrupted = execute_cancellable(s, "sleep 0.5")
+        assert not missed and interrupted and not res.ok and res.text == "sleep cancelled", res
+        assert CANCEL not in s.extra and signal.getsignal(signal.SIGINT) is outside
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def test_ctrl_c_at_the_prompt_clears_the_line_and_ctrl_d_leaves(client, make_vehicle):
