@@ -30,7 +30,6 @@ def test_param_load_checks_every_line_then_sets_the_good_ones_and_names_the_rest
 
 
 def test_param_load_without_a_fetched_list_skips_a_name_the_vehicle_does_not_answer(session, tmp_path):
-    session.client.retries = 0
     f = tmp_path / "p.parm"
     f.write_text("BOGUS 1\nDP_BAND_MAX 550\n")
     r = execute(session, f"param load {f}")
