@@ -19,6 +19,7 @@ from prompt_toolkit.patch_stdout import patch_stdout
 
 from gcs.commands import CANCEL, COMMANDS, Outcome, execute
 from gcs.session import Session
+from gcs.statustext import unshown
 
 
 class CommandCompleter(Completer):
@@ -67,11 +68,6 @@ def execute_cancellable(s: Session, line: str) -> tuple[Outcome, bool]:
         s.extra.pop(CANCEL, None)
         if main:
             signal.signal(signal.SIGINT, old)
-
-
-def unshown(text: str, shown: list[str]) -> str:
-    """The outcome's lines less those the STATUSTEXT printer has just shown (fault answers came twice)."""
-    return "\n".join(ln for ln in text.splitlines() if ln not in shown and f"plant: {ln}" not in shown)
 
 
 async def _run(s: Session, history_path: Path | None) -> int:

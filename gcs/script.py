@@ -13,6 +13,7 @@ from gcs import paramfile, trajectory
 from gcs.client import ClientError
 from gcs.commands import check, execute
 from gcs.session import Session
+from gcs.statustext import unshown
 from gcs.textfile import TextFileError, read_user_text
 from mavlink_dialect import mavlink
 
@@ -56,16 +57,20 @@ def _check_files(raw: str) -> str | None:
     return f"param load {words[2]}: {bad[0]}" if bad else None
 
 
-def run_lines(s: Session, lines: list[str], *, echo: bool = True) -> int:
+def run_lines(s: Session, lines: list[str], *, echo: bool = True, shown: list[str] | None = None) -> int:
+    """The lines in order; ``shown`` collects the vehicle texts printed meanwhile, left out of each result."""
     for n, raw in enumerate(lines, 1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
         if echo:
             s.out(f"> {line}")
+        if shown is not None:
+            shown.clear()
         res = execute(s, line)
-        if res.text:
-            s.out(res.text)
+        text = unshown(res.text, shown) if shown else res.text
+        if text:
+            s.out(text)
         if not res.ok:
             s.out(f"line {n}: FAILED: {line}")
             return 1
@@ -83,19 +88,15 @@ def run_on_vehicle(s: Session, lines: list[str], heartbeat_timeout_s: float = VE
     first status all NaN), with the vehicle's warnings (WARNING or worse) printed, as the console does; a
     refusal the vehicle explains only in a STATUSTEXT then shows. ClientError without a heartbeat."""
     s.client.wait_heartbeat(heartbeat_timeout_s)
+    shown: list[str] = []
 
     def warn(st) -> None:
         if st.severity <= mavlink.MAV_SEVERITY_WARNING:  # lower is more severe
             s.out(str(st))
+            shown.append(st.text)
 
     s.client.statustext_listeners.append(warn)
     try:
-        return run_lines(s, lines)
+        return run_lines(s, lines, shown=shown)
     finally:
         s.client.statustext_listeners.remove(warn)
-
-
-def run_script(s: Session, path: Path) -> int:
-    lines = read_script(path)
-    check_lines(lines, f"script {path}: ")
-    return run_lines(s, lines)

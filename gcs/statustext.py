@@ -62,3 +62,15 @@ class StatusTextAssembler:
         else:
             self._pending[src] = (msg_id, m.severity, chunks)
         return out
+
+
+def unshown(text: str, shown: list[str]) -> str:
+    """A command's outcome less the vehicle texts just printed as they came: a line that is one of them
+    (fault answers, "plant: " dropped) goes, and one that ends by quoting one (": TEXT") loses the quote."""
+    out = []
+    for ln in text.splitlines():
+        if ln in shown or f"plant: {ln}" in shown:
+            continue
+        quoted = next((t for t in shown if t and ln.endswith(f": {t}")), None)
+        out.append(ln[:-len(quoted) - 2] if quoted else ln)
+    return "\n".join(out)

@@ -45,6 +45,17 @@ def test_run_shows_the_vehicles_warning_and_signing_setup_fails_when_it_is_refus
     out = capsys.readouterr().out
     assert "[WARNING] SETUP_SIGNING ignored" in out, out
     assert "did not take the key" in out and "line 1: FAILED" in out, out
+    assert out.count("SETUP_SIGNING ignored") == 1, out  # the warning once, not again in the result
+
+
+def test_run_prints_the_vehicles_reason_for_a_denied_reboot_once(start, tmp_path, capsys):
+    v = start()
+    script = tmp_path / "s.txt"
+    script.write_text("arm\nreboot\n")
+    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 1
+    out = capsys.readouterr().out
+    assert "[WARNING] Reboot denied: disarm first" in out and out.count("Reboot denied") == 1, out
+    assert "\nDENIED\n" in out and "line 2: FAILED: reboot" in out, out
 
 
 @pytest.mark.parametrize("refuse", [False, True])
