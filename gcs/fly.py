@@ -185,7 +185,7 @@ def fly(a) -> int:
     s = Session(client)
     progress = _Progress(client, estimate_ascent_s(profile), not a.no_progress)
     s.out = progress.write
-    s.health_check = _health_check(sitl, client, clock)
+    s.stop_check = _health_check(sitl, client, clock)
     failure = interrupted = None
     t_start = clock.monotonic_s()
     s.extra["t_start"] = t_start

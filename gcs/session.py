@@ -17,14 +17,18 @@ log = logging.getLogger(__name__)
 class Session:
     client: VehicleClient
     out: Callable[[str], None] = print
-    #: Returns a one-line error when the run must stop (e.g. the SITL child died), else None.
-    #: Read back, it also fails while the vehicle's link is down (client.link_lost).
-    health_check: Callable[[], str | None] = lambda: None
+    #: Returns a one-line error when the run must stop (e.g. the SITL child died), else None;
+    #: health_check() adds the link.
+    stop_check: Callable[[], str | None] = lambda: None
     signing_key_path: Path | None = None
     tlog_writer: tlog.TlogWriter | None = None
     rerun_logger: object | None = None
     quit_requested: bool = False
     extra: dict = field(default_factory=dict)
+
+    def health_check(self) -> str | None:
+        """Why a waiting command must stop: stop_check's reason, else the link's (client.link_lost), else None."""
+        return self.stop_check() or self.client.link_lost()  # e.g. "SITL died" says more than "link lost"
 
     def start_tlog(self, path: Path, *, append: bool = True) -> None:
         self.stop_tlog()
@@ -55,16 +59,3 @@ class Session:
         if self.rerun_logger is not None:
             self.rerun_logger.close()
 
-
-def _combined_check(s: Session) -> Callable[[], str | None]:
-    def check() -> str | None:
-        return s._own_check() or s.client.link_lost()  # e.g. "SITL died" says more than "link lost"
-    return check
-
-
-def _set_check(s: Session, fn: Callable[[], str | None]) -> None:
-    s._own_check = fn
-
-
-# After the dataclass is built, so that __init__ (and `s.health_check = fn`) go through the setter.
-Session.health_check = property(_combined_check, _set_check)

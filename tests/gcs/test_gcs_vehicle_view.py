@@ -162,14 +162,30 @@ def test_a_wait_fails_with_link_lost_when_the_vehicle_goes_silent():
 
 def test_the_own_health_check_still_wins_over_link_lost():
     s, link, clock, said = _session()
-    s.health_check = lambda: "SITL died"
+    s.stop_check = lambda: "SITL died"
     link.queue = [frame(1, heartbeat())]
     s.client.pump()
     assert s.health_check() == "SITL died"
-    s.health_check = lambda: None
+    s.stop_check = lambda: None
     for _ in range(60):
         s.client.pump(0.1)
     assert s.health_check().startswith("link lost")
+
+
+def test_a_session_copied_for_another_client_checks_that_clients_link():
+    import dataclasses
+
+    s, link, clock, said = _session()
+    link.queue = [frame(1, heartbeat())]
+    s.client.pump()
+    for _ in range(60):
+        s.client.pump(0.1)
+    assert s.health_check().startswith("link lost")
+    other, *_ = _session()
+    copy = dataclasses.replace(s, client=other.client)
+    assert copy.health_check() is None  # the new client's link (none yet), not the old one's
+    s.stop_check = lambda: "SITL died"
+    assert dataclasses.replace(s, client=other.client).health_check() == "SITL died"
 
 
 def test_a_given_target_system_has_no_link_until_it_is_heard():
