@@ -45,6 +45,12 @@ def test_fault_inject_list_clear(session):
     assert r.ok and "valve stuck_closed" in r.text, r.text
     r = execute(session, "fault list")
     assert r.ok and r.text.splitlines()[0] == "faults: 2" and len(r.text.splitlines()) == 3, r.text
+    c = session.client
+    for i in range(c.statustexts.maxlen):  # a long-running station: its STATUSTEXT history (200 kept) is full
+        c.statustexts.append((6, f"old text {i}"))
+        c.statustext_count += 1
+    r = execute(session, "fault list")
+    assert r.ok and r.text.splitlines()[0] == "faults: 2", r.text  # the plant's answer is still seen
     r = execute(session, "fault clear 1")
     assert r.ok and "cleared 1" in r.text, r.text
     r = execute(session, "fault rudder stuck")
