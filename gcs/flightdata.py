@@ -8,16 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.linkstats import SequenceTracker
+from gcs.linkstats import SequenceTracker, restarted
 from gcs.statustext import StatusTextAssembler
 from gcs.tlog import TlogReader
 from mavlink_dialect import mavlink
 
 _ES = mavlink.MAVLink_envelope_status_message.fieldnames
-#: A new boot: ENVELOPE_STATUS time falls back by more than this AND to less than half of the last time. A
-#: restarted vehicle's clock starts again near 0; a late row (a reordered or held-back datagram, seconds of
-#: sim time at lockstep speed) falls back a little and is sorted into the flight (_columns).
-BOOT_FALLBACK_MS = 60_000
 
 
 @dataclass
@@ -57,7 +53,7 @@ def _columns(rows: list, chunks: tuple = ()) -> dict[str, np.ndarray]:
 class FlightRecorder:
     """Client listener that keeps the flight in memory (so `fly` need not re-read its tlog).
 
-    ENVELOPE_STATUS time going back to near 0 (``BOOT_FALLBACK_MS``) is a new boot of the vehicle: what was
+    ENVELOPE_STATUS time going back to near 0 (``gcs.linkstats.restarted``) is a new boot of the vehicle: what was
     recorded so far becomes an earlier flight (``FlightData.earlier``) instead of being sorted into this one.
     """
 
@@ -92,7 +88,7 @@ class FlightRecorder:
         """One ENVELOPE_STATUS as its field values in _ES order (time_boot_ms first)."""
         t_ms, last = row[0], self._last_ms
         if t_ms < last:
-            if t_ms + BOOT_FALLBACK_MS < last and 2 * t_ms < last:
+            if restarted(t_ms, last):  # a restarted vehicle (a late row is sorted in, _columns)
                 self._earlier.append(self._this_boot())
                 self.rows, self._chunks, self.texts, self.maps = [], [], [], []
                 self._last_ms = t_ms

@@ -46,7 +46,7 @@ def test_run_script_flies_and_logs(vehicle, tmp_path, capsys, monkeypatch):
                "--tlog", str(tlog), "--rerun", "save", str(rrd)])
     out = capsys.readouterr().out
     assert rc == 0, out
-    assert "phase==HOLD: phase = HOLD" in out and "altitude 1200.0 m" in out
+    assert "phase==HOLD: phase = HOLD" in out and "altitude 1200.0 m" in out, out
     assert tlog.stat().st_size > 0
     assert any(c.entity_path == "/flight/altitude" for c in RrdReader(str(rrd)).stream())
 

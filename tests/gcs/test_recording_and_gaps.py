@@ -38,8 +38,28 @@ def test_sequence_jump_is_loss_and_a_boot_time_reset_is_a_restart():
     assert s.restarts == 1 and s.lost == lost_before  # the jump into the new boot is not loss
     s.update(1, 1, 3, 1_100)
     assert s.lost == lost_before + 1
-    s.update(1, 1, 2, 1_050)  # one late frame: reordering, not 254 lost
-    assert s.lost == lost_before + 1 and s.senders[(1, 1)].reordered == 1
+    s.update(1, 1, 2, 1_050)  # one late frame: reordering, not 254 lost, and not lost at all
+    assert s.lost == lost_before and s.senders[(1, 1)].reordered == 1
+
+
+def test_late_frames_are_taken_back_from_the_loss_and_a_late_envelope_is_no_restart():
+    """A reordered link (each message its own datagram, some held back): frames skipped and then arrived are
+    not lost, however late (within 128 numbers); a late ENVELOPE_STATUS seconds old is no restart, and the
+    time-gap count stays 0."""
+    s, g = SequenceTracker(), TimeGapTracker()
+    order = list(range(600))
+    for k in range(40, 560, 50):  # every 50th frame arrives 30 frames late
+        order.remove(k)
+        order.insert(order.index(k + 30) + 1, k)
+    for n in order:
+        t_ms = 600_000 + n * 100
+        s.update(1, 1, n & 0xFF, t_ms)
+        g.update(t_ms)
+    st = s.senders[(1, 1)]
+    assert (s.lost, st.reordered, s.restarts) == (0, 11, 0)
+    assert (g.gaps, g.missing, g.restarts) == (0, 0, 0)
+    s.update(1, 1, 200)  # a burst of lost frames, no time on the next: still loss
+    assert s.lost == (200 - (599 & 0xFF)) % 256 - 1
 
 
 def test_time_gaps_are_listed_and_make_a_flight_degraded():
