@@ -20,7 +20,7 @@ from typing import Callable
 
 from gcs.linkstats import SequenceTracker, TimeGapTracker
 from gcs.statustext import StatusTextAssembler
-from gcs.telemetry import TelemetryState
+from gcs.telemetry import TelemetryState, is_vehicle_heartbeat
 from mavlink_dialect import mavlink, signing_key
 
 log = logging.getLogger(__name__)
@@ -197,7 +197,7 @@ class VehicleClient:
         return f"link {q}"
 
     def _on_heartbeat(self, m) -> None:
-        if m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+        if not is_vehicle_heartbeat(m):
             return
         if self.target_system == 0 and m.get_srcSystem() == self.telemetry.system:  # the vehicle telemetry follows
             self.target_system = m.get_srcSystem()
@@ -239,7 +239,7 @@ class VehicleClient:
         """The first vehicle heartbeat (not a ground station's) from the vehicle followed (--target-system, or
         the one telemetry locked onto), from any vehicle while none is; ClientError on timeout."""
         def match(m) -> bool:
-            if m.get_type() != "HEARTBEAT" or m.type == mavlink.MAV_TYPE_GCS or m.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+            if not is_vehicle_heartbeat(m):
                 return False
             want = self.telemetry.system or self.target_system  # read per message: telemetry locks on the first
             return not want or m.get_srcSystem() == want
