@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 REORDER_WINDOW = 8
-RESTART_TOLERANCE_MS = 1000  # a timestamp this far back is late (out of order), not the same moment
+LATE_TOLERANCE_MS = 1000  # a timestamp this far back is late (out of order), not the same moment
 #: A sender restarted when its clock falls back by more than this and to less than half of its latest time.
 BOOT_FALLBACK_MS = 60_000
 _LATE_WINDOW = 128  # skipped sequence numbers remembered, so that a late arrival is taken back from the loss
@@ -88,7 +88,7 @@ class SequenceTracker:
                 st.lost -= st.lost_since_stamp  # those "gaps" were the new boot's first frames
                 st.last_seq = -1
                 st.skipped.clear()
-            elif boot_ms + RESTART_TOLERANCE_MS < st.last_boot_ms:
+            elif boot_ms + LATE_TOLERANCE_MS < st.last_boot_ms:
                 return self._late(st, seq)  # its time says it is old: keep the newest number and time
             st.last_boot_ms = max(boot_ms, st.last_boot_ms) if st.last_seq >= 0 else boot_ms
             st.lost_since_stamp = 0

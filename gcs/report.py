@@ -75,14 +75,14 @@ def summarize(fd: FlightData, *, ceiling_m: float | None = None, propeller: Prop
     s = _summarize_one(fd, ceiling_m, propeller)
     if not fd.earlier:
         return s
-    flights = []
-    for k, e in enumerate(fd.earlier, 1):
-        es = _summarize_one(e, ceiling_m, propeller) if len(e) else {"status": "NO FLIGHT", "failures": []}
-        flights.append({"flight": k, "status": es["status"], "failures": es["failures"],
-                        "max_altitude_m": es.get("max_altitude_m"), "time_to_ceiling_s": es.get("time_to_ceiling_s")})
+    def row(k: int, one: dict) -> dict:
+        return {"flight": k, "status": one["status"], "failures": one["failures"],
+                "max_altitude_m": one.get("max_altitude_m"), "time_to_ceiling_s": one.get("time_to_ceiling_s")}
+
+    flights = [row(k, _summarize_one(e, ceiling_m, propeller) if len(e) else {"status": "NO FLIGHT", "failures": []})
+               for k, e in enumerate(fd.earlier, 1)]
     n = len(flights) + 1
-    flights.append({"flight": n, "status": s["status"], "failures": s["failures"],
-                    "max_altitude_m": s.get("max_altitude_m"), "time_to_ceiling_s": s.get("time_to_ceiling_s")})
+    flights.append(row(n, s))
     s["flights"] = flights
     s["notes"] = [f"this file holds {n} boots of the vehicle (flights appended to one tlog); "
                   f"the figures and numbers are of the last one (flight {n})", *s.get("notes", [])]

@@ -58,4 +58,3 @@ class Session:
         self.stop_tlog()
         if self.rerun_logger is not None:
             self.rerun_logger.close()
-
