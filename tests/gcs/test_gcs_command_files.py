@@ -86,17 +86,6 @@ def test_a_profile_written_reads_back_exactly(name):
     assert back == prof
 
 
-@pytest.mark.parametrize("body, words", [
-    ("[[segment]]\ntop_altitude_m = true\nclimb_mps = 1\n", "top_altitude_m = True: not a number"),
-    ('[[segment]]\ntop_altitude_m = "5000"\nclimb_mps = 1\n', "top_altitude_m = '5000': not a number"),
-    ("[[segments]]\ntop_altitude_m = 5000\nclimb_mps = 1\n", "unknown key 'segments'"),
-])
-def test_a_profile_with_a_bool_a_string_or_an_unknown_key_is_refused(body, words, tmp_path):
-    f = tmp_path / "p.toml"
-    f.write_text(body)
-    with pytest.raises(trajectory.ProfileError) as exc:
-        trajectory.load_profile(f)
-    assert str(exc.value).startswith(f"{f}: ") and words in str(exc.value)
 
 
 def test_the_script_check_loads_every_profile_and_parameter_file_before_the_first_line(tmp_path):

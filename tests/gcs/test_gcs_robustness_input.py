@@ -92,17 +92,23 @@ def test_a_script_that_is_not_a_regular_file_is_one_line_exit_2(tmp_path, capsys
     assert err.count("\n") == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("text, why", [
-    ("foo = 1\n[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1\n", "unknown key 'foo'"),
-    ("[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1\nspeed = 2\n", "unknown key 'speed'"),
-    ("[[segment]]\ntop_altitude_m = 1e308\nclimb_mps = 1\n", "above the limit"),
-    ("[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1e308\n", "outside"),
+@pytest.mark.parametrize("text, why, names_the_file", [
+    ("foo = 1\n[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1\n", "unknown key 'foo'", True),
+    ("[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1\nspeed = 2\n", "unknown key 'speed'", True),
+    ("[[segment]]\ntop_altitude_m = 1e308\nclimb_mps = 1\n", "above the limit", False),
+    ("[[segment]]\ntop_altitude_m = 100\nclimb_mps = 1e308\n", "outside", False),
+    ("[[segment]]\ntop_altitude_m = true\nclimb_mps = 1\n", "top_altitude_m = True: not a number", True),
+    ('[[segment]]\ntop_altitude_m = "5000"\nclimb_mps = 1\n', "top_altitude_m = '5000': not a number", True),
+    ("[[segments]]\ntop_altitude_m = 5000\nclimb_mps = 1\n", "unknown key 'segments'", True),
 ])
-def test_profiles_with_unknown_keys_or_absurd_values_are_refused(tmp_path, text, why):
+def test_profiles_with_unknown_keys_absurd_values_or_non_numbers_are_refused(tmp_path, text, why, names_the_file):
+    """A bool or a quoted number is not a number; a file that does not parse is named first (a range error
+    names the profile and its segment)."""
     p = tmp_path / "p.toml"
     p.write_text(text)
-    with pytest.raises(trajectory.ProfileError, match=why):
+    with pytest.raises(trajectory.ProfileError, match=why) as exc:
         trajectory.load_profile(p)
+    assert str(exc.value).startswith(f"{p}: ") is names_the_file
 
 
 def test_fly_with_an_absurd_profile_exits_2_before_the_sitl(tmp_path, capsys):

@@ -9,6 +9,7 @@ from fake_vehicle import FakeVehicle
 from gcs.cli import main
 from gcs.commands import execute
 from gcs.session import Session
+from mavlink_dialect import mavlink
 
 
 @pytest.fixture
@@ -26,34 +27,32 @@ def start():
             v.stop()
 
 
-def test_run_starts_after_the_first_heartbeat(start, tmp_path, capsys):
-    v = start()
+def _run(v: FakeVehicle, tmp_path, capsys, text: str) -> tuple[int, str]:
+    """``airship-gcs run`` of a script holding ``text`` against ``v``: (exit code, stdout)."""
     script = tmp_path / "s.txt"
-    script.write_text("status\narm\n")
-    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 0
-    out = capsys.readouterr().out
+    script.write_text(text)
+    rc = main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"])
+    return rc, capsys.readouterr().out
+
+
+def test_run_starts_after_the_first_heartbeat(start, tmp_path, capsys):
+    rc, out = _run(start(), tmp_path, capsys, "status\narm\n")
+    assert rc == 0, out
     assert "phase IDLE" in out and "armed no" in out, out  # the first status knows the vehicle
     assert "ACCEPTED" in out, out  # the first command went to the vehicle heard
 
 
 def test_run_shows_the_vehicles_warning_and_signing_setup_fails_when_it_is_refused(start, tmp_path, capsys):
-    v = start(refuse_signing=True)
-    key = tmp_path / "k.key"
-    script = tmp_path / "s.txt"
-    script.write_text(f"signing setup {key}\nstatus\n")
-    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 1
-    out = capsys.readouterr().out
+    rc, out = _run(start(refuse_signing=True), tmp_path, capsys, f"signing setup {tmp_path / 'k.key'}\nstatus\n")
+    assert rc == 1, out
     assert "[WARNING] SETUP_SIGNING ignored" in out, out
     assert "did not take the key" in out and "line 1: FAILED" in out, out
     assert out.count("SETUP_SIGNING ignored") == 1, out  # the warning once, not again in the result
 
 
 def test_run_prints_the_vehicles_reason_for_a_denied_reboot_once(start, tmp_path, capsys):
-    v = start()
-    script = tmp_path / "s.txt"
-    script.write_text("arm\nreboot\n")
-    assert main(["run", str(script), "--connect", f"udpout:127.0.0.1:{v.port}"]) == 1
-    out = capsys.readouterr().out
+    rc, out = _run(start(), tmp_path, capsys, "arm\nreboot\n")
+    assert rc == 1, out
     assert "[WARNING] Reboot denied: disarm first" in out and out.count("Reboot denied") == 1, out
     assert "\nDENIED\n" in out and "line 2: FAILED: reboot" in out, out
 
@@ -79,13 +78,11 @@ def test_reboot_is_accepted_disarmed_and_denied_armed_with_the_vehicles_reason(c
     assert execute(s, "arm").ok
     r = execute(s, "reboot")
     assert not r.ok and r.text == "DENIED: Reboot denied: disarm first", r.text
-    assert [c for c, _ in v.commands].count(__import__("mavlink_dialect").mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) == 2
+    assert [c for c, _ in v.commands].count(mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) == 2
     assert not execute(s, "reboot now").ok  # no arguments
 
 
 def test_run_with_a_signing_key_the_vehicle_refuses_stops_before_the_script(start, tmp_path, capsys):
-    from mavlink_dialect import mavlink
-
     v = start(refuse_signing=True)
     key = tmp_path / "k.key"
     key.write_bytes(bytes(range(32)))
